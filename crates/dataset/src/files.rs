@@ -1,0 +1,228 @@
+//! Encoders for the contract's image files, hashing, and atomic writes.
+//!
+//! Everything is encoded in memory first: the bytes are hashed for the record and written to a
+//! temporary name that is renamed into place, so a crash never leaves a truncated file under a final
+//! name, and a file's sha256 in the record always describes exactly what was renamed.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use image::ImageEncoder;
+use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+use sha2::{Digest, Sha256};
+
+/// Errors from encoding or writing a dataset file.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FileError {
+    /// A buffer's length does not match the image size it was given with.
+    #[error("{what}: expected {expected} values for a {width}x{height} image, found {found}")]
+    SizeMismatch { what: &'static str, width: u32, height: u32, expected: usize, found: usize },
+    /// The PNG or JPEG encoder failed.
+    #[error("encoding {what}: {source}")]
+    Image { what: &'static str, source: image::ImageError },
+    /// The EXR encoder failed.
+    #[error("encoding {what} EXR: {source}")]
+    Exr { what: &'static str, source: exr::error::Error },
+    /// Writing, syncing or renaming the file failed (full disk, read-only directory, ...).
+    #[error("writing {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+}
+
+fn check_len(what: &'static str, width: u32, height: u32, per_px: usize, found: usize) -> Result<(), FileError> {
+    let expected = width as usize * height as usize * per_px;
+    if expected == found {
+        Ok(())
+    } else {
+        Err(FileError::SizeMismatch { what, width, height, expected, found })
+    }
+}
+
+/// PNG settings chosen for throughput while staying lossless (see `docs/PERFORMANCE.md`).
+fn png_encoder(out: &mut Vec<u8>) -> PngEncoder<&mut Vec<u8>> {
+    PngEncoder::new_with_quality(out, CompressionType::Fast, FilterType::Adaptive)
+}
+
+/// 8-bit sRGB RGB PNG from `width * height * 3` bytes.
+pub fn encode_rgb_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, FileError> {
+    check_len("rgb", width, height, 3, rgb.len())?;
+    let mut out = Vec::new();
+    png_encoder(&mut out)
+        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
+        .map_err(|source| FileError::Image { what: "rgb png", source })?;
+    Ok(out)
+}
+
+/// Baseline JPEG RGB, for recipes that ask for smaller RGB files.
+pub fn encode_rgb_jpeg(rgb: &[u8], width: u32, height: u32, quality: u8) -> Result<Vec<u8>, FileError> {
+    check_len("rgb", width, height, 3, rgb.len())?;
+    let mut out = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality)
+        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
+        .map_err(|source| FileError::Image { what: "rgb jpeg", source })?;
+    Ok(out)
+}
+
+/// 16-bit RGB PNG of the contract's IUV image: R = part index, G = round(U * 65535),
+/// B = round(V * 65535), all zero on background (part 0).
+pub fn encode_iuv_png(part: &[u8], uv: &[[f32; 2]], width: u32, height: u32) -> Result<Vec<u8>, FileError> {
+    check_len("iuv part", width, height, 1, part.len())?;
+    check_len("iuv uv", width, height, 1, uv.len())?;
+    let mut samples = Vec::with_capacity(part.len() * 6);
+    for (&p, &[u, v]) in part.iter().zip(uv) {
+        let (g, b) = if p == 0 { (0, 0) } else { (quantize_unit(u), quantize_unit(v)) };
+        for value in [u16::from(p), g, b] {
+            samples.extend_from_slice(&value.to_ne_bytes());
+        }
+    }
+    let mut out = Vec::new();
+    png_encoder(&mut out)
+        .write_image(&samples, width, height, image::ExtendedColorType::Rgb16)
+        .map_err(|source| FileError::Image { what: "iuv png", source })?;
+    Ok(out)
+}
+
+/// `round(x * 65535)` for x in [0, 1]; values outside are clamped (UVs can overshoot by round-off).
+pub fn quantize_unit(x: f32) -> u16 {
+    (x.clamp(0.0, 1.0) * 65535.0).round() as u16
+}
+
+/// Single-channel float32 EXR (`channel` is "Z" for depth, "Y" for distortion).
+///
+/// Scan lines in increasing order and single-threaded compression keep the bytes deterministic;
+/// the generator parallelises across samples instead.
+pub fn encode_exr_channel(values: &[f32], width: u32, height: u32, channel: &'static str) -> Result<Vec<u8>, FileError> {
+    use exr::prelude::*;
+    check_len(channel, width, height, 1, values.len())?;
+    let encoding = Encoding {
+        compression: Compression::ZIP16,
+        blocks: Blocks::ScanLines,
+        line_order: LineOrder::Increasing,
+    };
+    let channels = AnyChannels::sort(SmallVec::from_vec(vec![AnyChannel::new(
+        channel,
+        FlatSamples::F32(values.to_vec()),
+    )]));
+    let layer = Layer::new((width as usize, height as usize), LayerAttributes::default(), encoding, channels);
+    let mut out = std::io::Cursor::new(Vec::new());
+    Image::from_layer(layer)
+        .write()
+        .non_parallel()
+        .to_buffered(&mut out)
+        .map_err(|source| FileError::Exr { what: channel, source })?;
+    Ok(out.into_inner())
+}
+
+/// Lower-case hex SHA-256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex::encode(Sha256::digest(bytes))
+}
+
+/// Writes `bytes` to `path` through a temporary sibling and a rename, after an fsync, so `path`
+/// either holds the complete new content or is untouched. Creates missing parent directories.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    let io = |source| FileError::Io { path: path.to_path_buf(), source };
+    if let Some(parent) = path.parent() {
+        fs::create_dir_all(parent).map_err(io)?;
+    }
+    let tmp = temp_sibling(path);
+    let result = (|| {
+        let mut file = fs::File::create(&tmp)?;
+        file.write_all(bytes)?;
+        file.sync_data()?;
+        fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        // Best effort: a leftover temp file is harmless (resume ignores it) but untidy.
+        let _ = fs::remove_file(&tmp);
+    }
+    result.map_err(io)
+}
+
+/// `dir/name` → `dir/.name.tmp`: hidden, and never matching a final file name.
+fn temp_sibling(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rgb_png_round_trips_through_the_image_crate() {
+        let (w, h) = (5, 3);
+        let rgb: Vec<u8> = (0..w * h * 3).map(|i| (i * 7 % 256) as u8).collect();
+        let png = encode_rgb_png(&rgb, w, h).unwrap();
+        let decoded = image::load_from_memory(&png).unwrap();
+        assert_eq!(decoded.color(), image::ColorType::Rgb8);
+        assert_eq!(decoded.into_rgb8().into_raw(), rgb);
+    }
+
+    #[test]
+    fn iuv_png_is_16_bit_with_the_contract_channels() {
+        let (w, h) = (2, 2);
+        let part = [0u8, 3, 24, 1];
+        let uv = [[0.3, 0.7], [0.0, 1.0], [0.5, 0.25], [1.0, 0.0]];
+        let png = encode_iuv_png(&part, &uv, w, h).unwrap();
+        let decoded = image::load_from_memory(&png).unwrap();
+        assert_eq!(decoded.color(), image::ColorType::Rgb16);
+        let px = decoded.into_rgb16().into_raw();
+        // Background is all zero even though its UV slot held values.
+        assert_eq!(&px[0..3], &[0, 0, 0]);
+        assert_eq!(&px[3..6], &[3, 0, 65535]);
+        assert_eq!(&px[6..9], &[24, 32768, 16384]); // round(0.5*65535) = 32768, round(0.25*65535) = 16384
+        assert_eq!(&px[9..12], &[1, 65535, 0]);
+    }
+
+    #[test]
+    fn exr_round_trips_exact_floats_in_the_named_channel() {
+        use exr::prelude::*;
+        let (w, h) = (4, 3);
+        let values: Vec<f32> = (0..12).map(|i| if i % 5 == 0 { 0.0 } else { 1.0 / (i as f32 + 0.37) }).collect();
+        let bytes = encode_exr_channel(&values, w, h, "Z").unwrap();
+        let image = read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .all_channels()
+            .all_layers()
+            .all_attributes()
+            .from_buffered(std::io::Cursor::new(&bytes))
+            .unwrap();
+        let layer = &image.layer_data[0];
+        assert_eq!(layer.size, Vec2(4, 3));
+        assert_eq!(layer.channel_data.list.len(), 1);
+        let channel = &layer.channel_data.list[0];
+        assert_eq!(channel.name, Text::from("Z"));
+        match &channel.sample_data {
+            FlatSamples::F32(read_back) => assert_eq!(read_back, &values),
+            other => panic!("expected f32 samples, found {other:?}"),
+        }
+        // Deterministic bytes.
+        assert_eq!(bytes, encode_exr_channel(&values, w, h, "Z").unwrap());
+    }
+
+    #[test]
+    fn size_mismatch_is_an_error_not_a_panic() {
+        let err = encode_rgb_png(&[0; 5], 2, 2).unwrap_err();
+        assert!(err.to_string().contains("expected 12"), "{err}");
+    }
+
+    #[test]
+    fn write_atomic_replaces_content_and_leaves_no_temp_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sub/a.bin");
+        write_atomic(&path, b"first").unwrap();
+        write_atomic(&path, b"second").unwrap();
+        assert_eq!(fs::read(&path).unwrap(), b"second");
+        let names: Vec<_> = fs::read_dir(path.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("a.bin")]);
+    }
+
+    #[test]
+    fn sha256_matches_a_known_digest() {
+        // sha256("abc") from FIPS 180-2.
+        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+    }
+}
