@@ -1,0 +1,550 @@
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::{Camera, CameraError, Intrinsics, Orbit};
+
+/// How many (FoV, fill) draws one sample may use before the sampler gives up. At the PDHuman
+/// ranges about a quarter of the draws are rejected, so this bound is only reached by range sets
+/// that (almost) cannot produce a radius inside `distance_m`.
+pub const MAX_DRAWS: u32 = 10_000;
+
+/// The recipe's `[camera]` sampling ranges (the recipe crate embeds this struct; the keys are the
+/// recipe keys). Two-element arrays are closed intervals `[min, max]`, sampled uniformly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CameraRanges {
+    /// Horizontal field of view, degrees, inside (0, 180).
+    pub fov_deg: [f64; 2],
+    /// Accepted camera-to-body-centre radius, metres. Draws outside are rejected, never clamped.
+    pub distance_m: [f64; 2],
+    /// Image fill phi: the body's bounding radius over the frame's half-width at the body's
+    /// distance (see [`CameraSampler::sample`]).
+    pub fill: [f64; 2],
+    /// Azimuth, degrees: 0 = in front of the body (+Z), positive toward +X.
+    pub azimuth_deg: [f64; 2],
+    /// Elevation, degrees, inside (-90, 90): positive = camera above the body centre.
+    pub elevation_deg: [f64; 2],
+    /// Roll about the optical axis is uniform in `[-roll_deg, roll_deg]`.
+    pub roll_deg: f64,
+    /// Half-size of the look-at offset cube, in metres for a body whose bounding sphere exactly
+    /// fills the frame (fill = 1); scaled by 1/fill, see [`CameraSampler::sample`].
+    pub look_at_offset_m: f64,
+}
+
+impl Default for CameraRanges {
+    /// PDHuman's ranges: the paper's FoV [10, 140] degrees and radius [0.5, 10] m, the Zolly
+    /// prototype's elevation [-20, 40], all azimuths, and the fill range chosen in
+    /// `manifests/pdhuman.toml` (the simulation behind it is recorded there).
+    fn default() -> Self {
+        Self {
+            fov_deg: [10.0, 140.0],
+            distance_m: [0.5, 10.0],
+            fill: [0.3, 0.9],
+            azimuth_deg: [-180.0, 180.0],
+            elevation_deg: [-20.0, 40.0],
+            roll_deg: 10.0,
+            look_at_offset_m: 0.1,
+        }
+    }
+}
+
+impl CameraRanges {
+    /// Checks every range; the error names the recipe key.
+    pub fn validate(&self) -> Result<(), CameraError> {
+        check_interval(
+            "fov_deg",
+            self.fov_deg,
+            "[min, max] degrees with 0 < min <= max < 180",
+            |lo, hi| lo > 0.0 && hi < 180.0,
+        )?;
+        check_interval(
+            "distance_m",
+            self.distance_m,
+            "[min, max] metres with 0 < min <= max",
+            |lo, _| lo > 0.0,
+        )?;
+        check_interval(
+            "fill",
+            self.fill,
+            "[min, max] with 0 < min <= max",
+            |lo, _| lo > 0.0,
+        )?;
+        check_interval(
+            "azimuth_deg",
+            self.azimuth_deg,
+            "[min, max] degrees with min <= max and max - min <= 360",
+            |lo, hi| hi - lo <= 360.0,
+        )?;
+        check_interval(
+            "elevation_deg",
+            self.elevation_deg,
+            "[min, max] degrees with -90 < min <= max < 90 (the look-at needs a horizon)",
+            |lo, hi| lo > -90.0 && hi < 90.0,
+        )?;
+        check_scalar(
+            "roll_deg",
+            self.roll_deg,
+            "a maximum roll in [0, 180) degrees",
+            |v| (0.0..180.0).contains(&v),
+        )?;
+        check_scalar(
+            "look_at_offset_m",
+            self.look_at_offset_m,
+            "a finite half-size >= 0 metres",
+            |v| v >= 0.0,
+        )
+    }
+
+    /// The smallest and largest radius the FoV and fill ranges can produce for a body of
+    /// bounding radius `radius_m`, before the `distance_m` filter.
+    pub fn reachable_radii_m(&self, radius_m: f64) -> [f64; 2] {
+        [
+            radius_for(radius_m, self.fill[1], self.fov_deg[1]),
+            radius_for(radius_m, self.fill[0], self.fov_deg[0]),
+        ]
+    }
+}
+
+/// The radius at which a bounding sphere of `radius_m` fills `fill` of the frame.
+///
+/// Geometry: the camera looks at the body centre from distance r. In the plane through the centre
+/// perpendicular to the optical axis, the frame's half-width is `r tan(fov/2)` and the body's
+/// extent is its bounding radius R, so the fill is `phi = R / (r tan(fov/2))`, i.e.
+/// `r = R / (phi tan(fov/2))`. Holding phi while the FoV varies is the dolly zoom: a wider lens
+/// brings the camera closer and the perspective distortion grows. (This measures the extent at
+/// the centre's depth and ignores that a near sphere looks slightly larger, exactly as the dolly
+/// zoom's own definition does.)
+fn radius_for(radius_m: f64, fill: f64, fov_deg: f64) -> f64 {
+    radius_m / (fill * (fov_deg.to_radians() / 2.0).tan())
+}
+
+fn check_interval(
+    field: &'static str,
+    [lo, hi]: [f64; 2],
+    expected: &'static str,
+    bounds_ok: impl Fn(f64, f64) -> bool,
+) -> Result<(), CameraError> {
+    if lo.is_finite() && hi.is_finite() && lo <= hi && bounds_ok(lo, hi) {
+        Ok(())
+    } else {
+        Err(CameraError::InvalidRange {
+            field,
+            expected,
+            found: format!("[{lo}, {hi}]"),
+        })
+    }
+}
+
+fn check_scalar(
+    field: &'static str,
+    value: f64,
+    expected: &'static str,
+    ok: impl Fn(f64) -> bool,
+) -> Result<(), CameraError> {
+    if value.is_finite() && ok(value) {
+        Ok(())
+    } else {
+        Err(CameraError::InvalidRange {
+            field,
+            expected,
+            found: value.to_string(),
+        })
+    }
+}
+
+/// The posed body as the sampler sees it: the centre of its bounding sphere (world frame) and
+/// that sphere's radius.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyExtent {
+    pub centre_world: [f64; 3],
+    pub radius_m: f64,
+}
+
+/// One accepted camera, the fill phi it was drawn with and how many (FoV, fill) draws were
+/// rejected before it because their radius fell outside `distance_m`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampledCamera {
+    pub camera: Camera,
+    pub fill: f64,
+    pub radius_rejections: u32,
+}
+
+/// The dolly-zoom camera sampler of the Zolly paper (Sup. Mat. A.1, contract section 4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraSampler {
+    ranges: CameraRanges,
+}
+
+impl CameraSampler {
+    pub fn new(ranges: &CameraRanges) -> Result<Self, CameraError> {
+        ranges.validate()?;
+        Ok(Self {
+            ranges: ranges.clone(),
+        })
+    }
+
+    pub fn ranges(&self) -> &CameraRanges {
+        &self.ranges
+    }
+
+    /// Draws one camera for `body` on a `width` x `height` image.
+    ///
+    /// FoV and fill are uniform in their ranges; the radius follows from them
+    /// (`r = R / (phi tan(fov/2))`). A radius outside `distance_m` rejects the whole (FoV, fill)
+    /// pair, which is drawn again, so the accepted FoV and radius distributions are the uniform
+    /// ones conditioned on the radius filter, with nothing piled up at the bounds. Then azimuth,
+    /// elevation and roll are uniform, and the look-at offset is uniform in a cube of half-size
+    /// `look_at_offset_m / phi`: a lateral offset o shifts the body by `o phi / R` of the frame's
+    /// half-width, so this scaling makes the shift the same fraction of the frame
+    /// (`look_at_offset_m / R` at most per axis) whatever the dolly-zoom setting.
+    ///
+    /// The number of random draws depends only on the number of rejections, so a seeded `rng`
+    /// gives the same camera on every run.
+    pub fn sample(
+        &self,
+        rng: &mut impl Rng,
+        body: &BodyExtent,
+        width: u32,
+        height: u32,
+    ) -> Result<SampledCamera, CameraError> {
+        check_body(body)?;
+        let ranges = &self.ranges;
+        let [reachable_min_m, reachable_max_m] = ranges.reachable_radii_m(body.radius_m);
+        let incompatible = |draws| CameraError::IncompatibleRanges {
+            draws,
+            radius_m: body.radius_m,
+            fov_deg: ranges.fov_deg,
+            fill: ranges.fill,
+            distance_m: ranges.distance_m,
+            reachable_min_m,
+            reachable_max_m,
+        };
+        let [distance_min, distance_max] = ranges.distance_m;
+        if reachable_max_m < distance_min || reachable_min_m > distance_max {
+            return Err(incompatible(0));
+        }
+
+        let mut radius_rejections = 0;
+        let (fov_deg, fill, distance_m) = loop {
+            if radius_rejections == MAX_DRAWS {
+                return Err(incompatible(MAX_DRAWS));
+            }
+            let fov_deg = rng.random_range(ranges.fov_deg[0]..=ranges.fov_deg[1]);
+            let fill = rng.random_range(ranges.fill[0]..=ranges.fill[1]);
+            let radius = radius_for(body.radius_m, fill, fov_deg);
+            if (distance_min..=distance_max).contains(&radius) {
+                break (fov_deg, fill, radius);
+            }
+            radius_rejections += 1;
+        };
+
+        let azimuth_deg = rng.random_range(ranges.azimuth_deg[0]..=ranges.azimuth_deg[1]);
+        let elevation_deg = rng.random_range(ranges.elevation_deg[0]..=ranges.elevation_deg[1]);
+        let roll_deg = rng.random_range(-ranges.roll_deg..=ranges.roll_deg);
+        let half_size = ranges.look_at_offset_m / fill;
+        let mut offset_axis = || rng.random_range(-half_size..=half_size);
+        let look_at_offset = [offset_axis(), offset_axis(), offset_axis()];
+
+        let intrinsics = Intrinsics::from_fov(fov_deg, width, height)?;
+        let orbit = Orbit {
+            distance_m,
+            azimuth_deg,
+            elevation_deg,
+            roll_deg,
+            look_at_offset,
+        };
+        Ok(SampledCamera {
+            camera: Camera::look_at(intrinsics, body.centre_world, &orbit)?,
+            fill,
+            radius_rejections,
+        })
+    }
+}
+
+fn check_body(body: &BodyExtent) -> Result<(), CameraError> {
+    if !(body.radius_m.is_finite() && body.radius_m > 0.0) {
+        return Err(CameraError::InvalidBody {
+            field: "radius_m",
+            expected: "a positive finite bounding radius in metres",
+            found: body.radius_m.to_string(),
+        });
+    }
+    if body.centre_world.iter().any(|c| !c.is_finite()) {
+        return Err(CameraError::InvalidBody {
+            field: "centre_world",
+            expected: "three finite coordinates",
+            found: format!("{:?}", body.centre_world),
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    const BODY: BodyExtent = BodyExtent {
+        centre_world: [0.0, 0.2, 0.0],
+        radius_m: 0.9,
+    };
+    const SAMPLES: usize = 10_000;
+
+    /// Kolmogorov's asymptotic critical value at alpha = 0.001 is 1.949 / sqrt(n). With n =
+    /// 10,000 that is 0.0195, while the trapezoid integration below is accurate to ~1e-5, so a
+    /// failure means the sampler's distribution is wrong, not the reference.
+    fn ks_critical(n: usize) -> f64 {
+        1.95 / (n as f64).sqrt()
+    }
+
+    fn draw(ranges: &CameraRanges, seed: u64, n: usize) -> Vec<SampledCamera> {
+        let sampler = CameraSampler::new(ranges).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| sampler.sample(&mut rng, &BODY, 512, 512).unwrap())
+            .collect()
+    }
+
+    /// The measure of fill values phi in the fill range whose radius at `fov_deg` lies in
+    /// [r_lo, r_hi]: r in [r_lo, r_hi] <=> phi in [R / (r_hi t), R / (r_lo t)], t = tan(fov/2).
+    fn accepted_fill_measure(ranges: &CameraRanges, tan_half: f64, r_lo: f64, r_hi: f64) -> f64 {
+        let lo = ranges.fill[0].max(BODY.radius_m / (r_hi * tan_half));
+        let hi = ranges.fill[1].min(BODY.radius_m / (r_lo * tan_half));
+        (hi - lo).max(0.0)
+    }
+
+    /// FoV grid for integrating over the (uniform) FoV density.
+    fn fov_grid(ranges: &CameraRanges, points: usize) -> Vec<(f64, f64)> {
+        let [lo, hi] = ranges.fov_deg;
+        (0..points)
+            .map(|i| {
+                let fov = lo + (hi - lo) * i as f64 / (points - 1) as f64;
+                (fov, (fov.to_radians() / 2.0).tan())
+            })
+            .collect()
+    }
+
+    fn trapezoid(grid: &[(f64, f64)], f: impl Fn(f64) -> f64) -> f64 {
+        grid.windows(2)
+            .map(|w| (w[1].0 - w[0].0) * (f(w[0].1) + f(w[1].1)) / 2.0)
+            .sum()
+    }
+
+    /// One-sample KS statistic of `values` against the CDF `cdf`.
+    fn ks_statistic(mut values: Vec<f64>, cdf: impl Fn(f64) -> f64) -> f64 {
+        values.sort_by(f64::total_cmp);
+        let n = values.len() as f64;
+        values
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| {
+                let f = cdf(x);
+                (f - i as f64 / n).max((i + 1) as f64 / n - f)
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn fov_and_radius_follow_the_conditioned_uniform_law() {
+        let ranges = CameraRanges::default();
+        let samples = draw(&ranges, 2023, SAMPLES);
+        let [d_lo, d_hi] = ranges.distance_m;
+        let grid = fov_grid(&ranges, 4001);
+        let total = trapezoid(&grid, |t| accepted_fill_measure(&ranges, t, d_lo, d_hi));
+
+        // Accepted FoV CDF: the accepted fill measure integrated from fov_min to x.
+        let mut cumulative = vec![0.0];
+        for w in grid.windows(2) {
+            let area = (w[1].0 - w[0].0)
+                * (accepted_fill_measure(&ranges, w[0].1, d_lo, d_hi)
+                    + accepted_fill_measure(&ranges, w[1].1, d_lo, d_hi))
+                / 2.0;
+            cumulative.push(cumulative.last().unwrap() + area / total);
+        }
+        let fov_cdf = |x: f64| {
+            let step = grid[1].0 - grid[0].0;
+            let pos = ((x - grid[0].0) / step).clamp(0.0, (grid.len() - 1) as f64);
+            let i = (pos.floor() as usize).min(grid.len() - 2);
+            let frac = pos - i as f64;
+            cumulative[i] * (1.0 - frac) + cumulative[i + 1] * frac
+        };
+        let fovs = samples
+            .iter()
+            .map(|s| s.camera.intrinsics.fov_deg())
+            .collect();
+        let d_fov = ks_statistic(fovs, fov_cdf);
+        assert!(d_fov < ks_critical(SAMPLES), "FoV KS statistic {d_fov}");
+
+        // Accepted radius CDF: P(r <= rho | accepted), integrating the fill measure with r_hi = rho.
+        let coarse = fov_grid(&ranges, 1001);
+        let radius_cdf =
+            |rho: f64| trapezoid(&coarse, |t| accepted_fill_measure(&ranges, t, d_lo, rho)) / total;
+        let radii: Vec<f64> = samples.iter().map(|s| s.camera.distance_m).collect();
+        assert!(radii.iter().all(|r| (d_lo..=d_hi).contains(r)));
+        let d_radius = ks_statistic(radii, radius_cdf);
+        assert!(
+            d_radius < ks_critical(SAMPLES),
+            "radius KS statistic {d_radius}"
+        );
+
+        // The test has power: the unconditioned uniform FoV law is rejected by the same test.
+        let fovs = samples
+            .iter()
+            .map(|s| s.camera.intrinsics.fov_deg())
+            .collect();
+        let d_uniform = ks_statistic(fovs, |x| (x - 10.0) / 130.0);
+        assert!(
+            d_uniform > ks_critical(SAMPLES),
+            "uniform KS statistic {d_uniform}"
+        );
+    }
+
+    #[test]
+    fn radius_is_the_dolly_zoom_distance_and_angles_stay_in_range() {
+        let ranges = CameraRanges::default();
+        for s in draw(&ranges, 5, 2000) {
+            let cam = &s.camera;
+            let half_tan = (cam.intrinsics.fov_deg().to_radians() / 2.0).tan();
+            let expected = BODY.radius_m / (s.fill * half_tan);
+            assert!((cam.distance_m - expected).abs() < 1e-9 * expected);
+            let centre = glam::DVec3::from_array(BODY.centre_world);
+            let from_centre = glam::DVec3::from_array(cam.position_world) - centre;
+            assert!((from_centre.length() - cam.distance_m).abs() < 1e-9);
+            assert!((-180.0..=180.0).contains(&cam.azimuth_deg));
+            assert!((-20.0..=40.0).contains(&cam.elevation_deg));
+            assert!(cam.roll_deg.abs() <= 10.0);
+            let bound = ranges.look_at_offset_m / s.fill;
+            assert!(cam.look_at_offset.iter().all(|c| c.abs() <= bound));
+        }
+    }
+
+    #[test]
+    fn seeded_sampling_is_deterministic() {
+        let ranges = CameraRanges::default();
+        assert_eq!(draw(&ranges, 99, 50), draw(&ranges, 99, 50));
+        assert_ne!(draw(&ranges, 99, 50), draw(&ranges, 100, 50));
+    }
+
+    #[test]
+    fn rejections_are_counted_only_when_the_ranges_force_them() {
+        let ranges = CameraRanges::default();
+        let forced: u32 = draw(&ranges, 1, 500)
+            .iter()
+            .map(|s| s.radius_rejections)
+            .sum();
+        assert!(forced > 0);
+        let wide = CameraRanges {
+            distance_m: [0.01, 1000.0],
+            ..CameraRanges::default()
+        };
+        let none: u32 = draw(&wide, 1, 500)
+            .iter()
+            .map(|s| s.radius_rejections)
+            .sum();
+        assert_eq!(none, 0);
+    }
+
+    #[test]
+    fn disjoint_ranges_fail_at_once_with_the_ranges_named() {
+        let ranges = CameraRanges {
+            fov_deg: [10.0, 20.0],
+            fill: [0.5, 0.6],
+            distance_m: [0.5, 0.6],
+            ..CameraRanges::default()
+        };
+        let sampler = CameraSampler::new(&ranges).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let err = sampler.sample(&mut rng, &BODY, 512, 512).unwrap_err();
+        let message = err.to_string();
+        assert!(matches!(
+            err,
+            CameraError::IncompatibleRanges { draws: 0, .. }
+        ));
+        for needle in [
+            "distance_m [0.5, 0.6]",
+            "fill [0.5, 0.6]",
+            "fov_deg [10, 20]",
+        ] {
+            assert!(message.contains(needle), "{message}");
+        }
+    }
+
+    #[test]
+    fn ranges_touching_in_one_point_give_up_after_max_draws() {
+        // Only fill = max and FoV = max reach this radius: probability zero, so every draw is
+        // rejected and the sampler must stop rather than loop forever.
+        let base = CameraRanges::default();
+        let [touch, _] = base.reachable_radii_m(BODY.radius_m);
+        let ranges = CameraRanges {
+            distance_m: [touch * 0.999_999_999, touch],
+            ..base
+        };
+        let sampler = CameraSampler::new(&ranges).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let err = sampler.sample(&mut rng, &BODY, 512, 512).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                CameraError::IncompatibleRanges {
+                    draws: MAX_DRAWS,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn invalid_ranges_and_bodies_are_named() {
+        let cases = [
+            (
+                CameraRanges {
+                    fov_deg: [10.0, 180.0],
+                    ..CameraRanges::default()
+                },
+                "`fov_deg`",
+            ),
+            (
+                CameraRanges {
+                    distance_m: [2.0, 1.0],
+                    ..CameraRanges::default()
+                },
+                "`distance_m`",
+            ),
+            (
+                CameraRanges {
+                    fill: [f64::NAN, 1.0],
+                    ..CameraRanges::default()
+                },
+                "`fill`",
+            ),
+            (
+                CameraRanges {
+                    elevation_deg: [-90.0, 0.0],
+                    ..CameraRanges::default()
+                },
+                "`elevation_deg`",
+            ),
+            (
+                CameraRanges {
+                    roll_deg: -1.0,
+                    ..CameraRanges::default()
+                },
+                "`roll_deg`",
+            ),
+        ];
+        for (ranges, field) in cases {
+            let err = CameraSampler::new(&ranges).unwrap_err();
+            assert!(err.to_string().contains(field), "{err}");
+        }
+        let sampler = CameraSampler::new(&CameraRanges::default()).unwrap();
+        let body = BodyExtent {
+            radius_m: 0.0,
+            ..BODY
+        };
+        let err = sampler
+            .sample(&mut ChaCha8Rng::seed_from_u64(0), &body, 64, 64)
+            .unwrap_err();
+        assert!(err.to_string().contains("`radius_m`"), "{err}");
+    }
+}
