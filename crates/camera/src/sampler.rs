@@ -38,7 +38,7 @@ impl Default for CameraRanges {
         Self {
             fov_deg: [10.0, 140.0],
             distance_m: [0.5, 10.0],
-            fill: [0.3, 0.9],
+            fill: [0.3, 1.2],
             azimuth_deg: [-180.0, 180.0],
             elevation_deg: [-20.0, 40.0],
             roll_deg: 10.0,
