@@ -1,0 +1,628 @@
+//! The in-memory body model: what a SMPL-format file holds, validated once so that the forward pass
+//! can trust it, and stored sparsely where SMPL data is sparse (skinning weights, joint regressor).
+
+use std::collections::BTreeMap;
+
+use crate::error::BodyError;
+use crate::joints::{Gender, NUM_BODY_JOINTS, NUM_POSE_BASIS};
+
+/// How far a vertex's skinning weights may sum from 1 (SMPL files store them as float32).
+pub const WEIGHT_SUM_TOLERANCE: f64 = 1e-3;
+
+/// Prefixes of the optional per-model texture masks (`(H, W)` uint8) the open-body builder stores.
+pub const EXTRA_PREFIXES: [&str; 2] = ["tex_", "skin_"];
+
+/// Texture coordinates: `vt` (T, 2) and, per face, the indices `ft` into `vt`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Uvs {
+    pub vt: Vec<[f64; 2]>,
+    pub ft: Vec<[u32; 3]>,
+}
+
+/// An `(H, W)` uint8 image stored with the model (row-major), such as a texture region mask.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Mask {
+    pub height: usize,
+    pub width: usize,
+    pub data: Vec<u8>,
+}
+
+/// Everything a SMPL-format model consists of, in plain dense form.
+///
+/// This is the exchange type between files and [`BodyModel`]: the loaders build it from the file's
+/// arrays, builders (the open body) fill it directly, and [`BodyModel::from_parts`] validates it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyModelParts {
+    /// `v_template` (V, 3): the rest-pose mesh at zero shape.
+    pub v_template: Vec<[f64; 3]>,
+    /// `f` (F, 3): triangles as vertex indices.
+    pub faces: Vec<[u32; 3]>,
+    /// `vt` and `ft`, when the model has texture coordinates.
+    pub uvs: Option<Uvs>,
+    /// Row 0 of `kintree_table`: each joint's parent, `None` for the root.
+    pub parents: [Option<usize>; NUM_BODY_JOINTS],
+    /// `shapedirs` (V, 3, B) in C order.
+    pub shapedirs: Vec<f64>,
+    /// B, the number of shape components in `shapedirs`.
+    pub num_betas: usize,
+    /// `posedirs` (V, 3, 207) in C order, or `None` for a model without pose blend shapes.
+    pub posedirs: Option<Vec<f64>>,
+    /// `J_regressor` (24, V) as one list of `(vertex, weight)` per joint.
+    pub j_regressor: Vec<Vec<(u32, f64)>>,
+    /// `weights` (V, 24): each vertex's linear-blend-skinning weight per joint.
+    pub weights: Vec<[f64; NUM_BODY_JOINTS]>,
+    pub gender: Gender,
+    /// Arrays named `tex_*` or `skin_*`, kept by name.
+    pub extras: BTreeMap<String, Mask>,
+}
+
+/// A validated SMPL-family body model (24 joints), ready for [`BodyModel::forward`].
+#[derive(Clone, Debug)]
+pub struct BodyModel {
+    pub(crate) origin: String,
+    pub(crate) sha256: Option<String>,
+    pub(crate) gender: Gender,
+    pub(crate) v_template: Vec<[f64; 3]>,
+    pub(crate) faces: Vec<[u32; 3]>,
+    pub(crate) uvs: Option<Uvs>,
+    pub(crate) parents: [Option<usize>; NUM_BODY_JOINTS],
+    pub(crate) num_betas: usize,
+    pub(crate) shapedirs: Vec<f64>,
+    /// Absent when the file's posedirs are all zero, so the forward pass skips that work.
+    pub(crate) posedirs: Option<Vec<f64>>,
+    pub(crate) j_regressor: Vec<Vec<(u32, f64)>>,
+    pub(crate) skin: SparseWeights,
+    pub(crate) extras: BTreeMap<String, Mask>,
+}
+
+impl BodyModel {
+    /// Validates `parts` and builds the model. `origin` names where the data came from (a file path,
+    /// or a label such as "open body") and appears in every error message.
+    pub fn from_parts(origin: &str, parts: BodyModelParts) -> Result<Self, BodyError> {
+        let file = origin;
+        let vertex_count = parts.v_template.len();
+        if vertex_count == 0 {
+            return Err(invalid(file, "v_template", "at least one vertex", "none"));
+        }
+        check_finite(file, "v_template", parts.v_template.iter().flatten())?;
+        check_triangles(file, "f", &parts.faces, vertex_count)?;
+        if let Some(uvs) = &parts.uvs {
+            check_finite(file, "vt", uvs.vt.iter().flatten())?;
+            if uvs.ft.len() != parts.faces.len() {
+                return Err(BodyError::Shape {
+                    file: file.to_owned(),
+                    key: "ft".to_owned(),
+                    expected: format!("({}, 3), one row per face of `f`", parts.faces.len()),
+                    found: vec![uvs.ft.len(), 3],
+                });
+            }
+            check_triangles(file, "ft", &uvs.ft, uvs.vt.len())?;
+        }
+        check_tree(file, &parts.parents)?;
+
+        let shape_len = vertex_count * 3 * parts.num_betas;
+        if parts.shapedirs.len() != shape_len {
+            return Err(flat_shape(
+                file,
+                "shapedirs",
+                format!("(V, 3, B) = ({vertex_count}, 3, {})", parts.num_betas),
+                parts.shapedirs.len(),
+            ));
+        }
+        check_finite(file, "shapedirs", &parts.shapedirs)?;
+
+        let posedirs = match parts.posedirs {
+            Some(posedirs) => {
+                if posedirs.len() != vertex_count * 3 * NUM_POSE_BASIS {
+                    return Err(flat_shape(
+                        file,
+                        "posedirs",
+                        format!("(V, 3, {NUM_POSE_BASIS}) = ({vertex_count}, 3, {NUM_POSE_BASIS})"),
+                        posedirs.len(),
+                    ));
+                }
+                check_finite(file, "posedirs", &posedirs)?;
+                posedirs
+                    .iter()
+                    .any(|&value| value != 0.0)
+                    .then_some(posedirs)
+            }
+            None => None,
+        };
+
+        let j_regressor = sparse_regressor(file, parts.j_regressor, vertex_count)?;
+
+        if parts.weights.len() != vertex_count {
+            return Err(BodyError::Shape {
+                file: file.to_owned(),
+                key: "weights".to_owned(),
+                expected: format!("(V, 24) = ({vertex_count}, 24), V from `v_template`"),
+                found: vec![parts.weights.len(), NUM_BODY_JOINTS],
+            });
+        }
+        let skin = sparse_weights(file, &parts.weights)?;
+
+        for (name, mask) in &parts.extras {
+            if !EXTRA_PREFIXES.iter().any(|prefix| name.starts_with(prefix)) {
+                return Err(invalid(
+                    file,
+                    name,
+                    "an extra array name starting with `tex_` or `skin_`",
+                    name,
+                ));
+            }
+            if mask.data.len() != mask.height * mask.width {
+                return Err(flat_shape(
+                    file,
+                    name,
+                    format!("(H, W) = ({}, {}) uint8 values", mask.height, mask.width),
+                    mask.data.len(),
+                ));
+            }
+        }
+
+        Ok(Self {
+            origin: origin.to_owned(),
+            sha256: None,
+            gender: parts.gender,
+            v_template: parts.v_template,
+            faces: parts.faces,
+            uvs: parts.uvs,
+            parents: parts.parents,
+            num_betas: parts.num_betas,
+            shapedirs: parts.shapedirs,
+            posedirs,
+            j_regressor,
+            skin,
+            extras: parts.extras,
+        })
+    }
+
+    /// The model in dense form again (posedirs as `None` when the model has none).
+    pub fn to_parts(&self) -> BodyModelParts {
+        let weights = (0..self.num_vertices())
+            .map(|vertex| {
+                let mut row = [0.0; NUM_BODY_JOINTS];
+                for &(joint, weight) in self.skin_weights(vertex) {
+                    row[usize::from(joint)] = weight;
+                }
+                row
+            })
+            .collect();
+        BodyModelParts {
+            v_template: self.v_template.clone(),
+            faces: self.faces.clone(),
+            uvs: self.uvs.clone(),
+            parents: self.parents,
+            shapedirs: self.shapedirs.clone(),
+            num_betas: self.num_betas,
+            posedirs: self.posedirs.clone(),
+            j_regressor: self.j_regressor.clone(),
+            weights,
+            gender: self.gender,
+            extras: self.extras.clone(),
+        }
+    }
+
+    /// The file path (or in-memory label) this model came from.
+    pub fn origin(&self) -> &str {
+        &self.origin
+    }
+
+    /// Lowercase hex SHA-256 of the model file's bytes; `None` for a model built in memory.
+    pub fn sha256(&self) -> Option<&str> {
+        self.sha256.as_deref()
+    }
+
+    pub fn gender(&self) -> Gender {
+        self.gender
+    }
+
+    pub fn num_vertices(&self) -> usize {
+        self.v_template.len()
+    }
+
+    pub fn num_faces(&self) -> usize {
+        self.faces.len()
+    }
+
+    /// Number of shape components B; shorter `betas` are zero-padded, longer ones are an error.
+    pub fn num_betas(&self) -> usize {
+        self.num_betas
+    }
+
+    pub fn v_template(&self) -> &[[f64; 3]] {
+        &self.v_template
+    }
+
+    pub fn faces(&self) -> &[[u32; 3]] {
+        &self.faces
+    }
+
+    pub fn uvs(&self) -> Option<&Uvs> {
+        self.uvs.as_ref()
+    }
+
+    pub fn parents(&self) -> &[Option<usize>; NUM_BODY_JOINTS] {
+        &self.parents
+    }
+
+    /// Whether posedirs has any nonzero entry (the open body has none).
+    pub fn has_pose_blend_shapes(&self) -> bool {
+        self.posedirs.is_some()
+    }
+
+    /// The nonzero `(joint, weight)` skinning weights of `vertex`. Panics if `vertex` is not below
+    /// [`BodyModel::num_vertices`].
+    pub fn skin_weights(&self, vertex: usize) -> &[(u8, f64)] {
+        &self.skin.entries[self.skin.offsets[vertex]..self.skin.offsets[vertex + 1]]
+    }
+
+    /// The nonzero `(vertex, weight)` entries of `J_regressor` row `joint`, by vertex index.
+    /// Panics if `joint` is not below 24.
+    pub fn j_regressor_row(&self, joint: usize) -> &[(u32, f64)] {
+        &self.j_regressor[joint]
+    }
+
+    /// The `tex_*` / `skin_*` masks stored with the model, by name.
+    pub fn extras(&self) -> &BTreeMap<String, Mask> {
+        &self.extras
+    }
+
+    pub fn extra(&self, name: &str) -> Option<&Mask> {
+        self.extras.get(name)
+    }
+}
+
+fn invalid(file: &str, key: &str, expected: &str, found: impl ToString) -> BodyError {
+    BodyError::Invalid {
+        file: file.to_owned(),
+        key: key.to_owned(),
+        expected: expected.to_owned(),
+        found: found.to_string(),
+    }
+}
+
+fn flat_shape(file: &str, key: &str, expected: String, found_len: usize) -> BodyError {
+    BodyError::Shape {
+        file: file.to_owned(),
+        key: key.to_owned(),
+        expected: format!("{expected} (flattened)"),
+        found: vec![found_len],
+    }
+}
+
+/// Rejects NaN and infinities, naming the first offending flat index.
+pub(crate) fn check_finite<'a>(
+    file: &str,
+    key: &str,
+    values: impl IntoIterator<Item = &'a f64>,
+) -> Result<(), BodyError> {
+    match values
+        .into_iter()
+        .enumerate()
+        .find(|(_, value)| !value.is_finite())
+    {
+        Some((index, &value)) => Err(BodyError::NonFinite {
+            file: file.to_owned(),
+            key: key.to_owned(),
+            index,
+            value,
+        }),
+        None => Ok(()),
+    }
+}
+
+fn check_triangles(
+    file: &str,
+    key: &str,
+    triangles: &[[u32; 3]],
+    count: usize,
+) -> Result<(), BodyError> {
+    for (row, triangle) in triangles.iter().enumerate() {
+        if let Some(&found) = triangle.iter().find(|&&index| index as usize >= count) {
+            return Err(BodyError::IndexOutOfRange {
+                file: file.to_owned(),
+                key: key.to_owned(),
+                row,
+                found: i64::from(found),
+                count,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The forward pass walks joints in index order, so every parent must come before its children.
+fn check_tree(file: &str, parents: &[Option<usize>; NUM_BODY_JOINTS]) -> Result<(), BodyError> {
+    let problem = |problem: String| BodyError::Kintree {
+        file: file.to_owned(),
+        problem,
+    };
+    if let Some(parent) = parents[0] {
+        return Err(problem(format!(
+            "expected joint 0 to be the root without a parent, found parent {parent}"
+        )));
+    }
+    for (joint, parent) in parents.iter().enumerate().skip(1) {
+        match parent {
+            None => {
+                return Err(problem(format!(
+                    "expected only joint 0 to have no parent, found joint {joint} without one"
+                )));
+            }
+            Some(parent) if *parent >= joint => {
+                return Err(problem(format!(
+                    "expected each parent to precede its child, found joint {joint} with parent {parent}"
+                )));
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(())
+}
+
+/// Sorts each row by vertex and drops zeros, so equal regressors compare equal however they were given.
+fn sparse_regressor(
+    file: &str,
+    rows: Vec<Vec<(u32, f64)>>,
+    vertex_count: usize,
+) -> Result<Vec<Vec<(u32, f64)>>, BodyError> {
+    if rows.len() != NUM_BODY_JOINTS {
+        return Err(BodyError::Shape {
+            file: file.to_owned(),
+            key: "J_regressor".to_owned(),
+            expected: format!("(24, V) = (24, {vertex_count})"),
+            found: vec![rows.len(), vertex_count],
+        });
+    }
+    rows.into_iter()
+        .enumerate()
+        .map(|(joint, mut row)| {
+            check_finite(file, "J_regressor", row.iter().map(|(_, weight)| weight))?;
+            row.retain(|&(_, weight)| weight != 0.0);
+            row.sort_by_key(|&(vertex, _)| vertex);
+            for pair in row.windows(2) {
+                if pair[0].0 == pair[1].0 {
+                    return Err(invalid(
+                        file,
+                        "J_regressor",
+                        "at most one entry per (joint, vertex)",
+                        format!("two entries for joint {joint}, vertex {}", pair[0].0),
+                    ));
+                }
+            }
+            if let Some(&(vertex, _)) = row
+                .last()
+                .filter(|(vertex, _)| *vertex as usize >= vertex_count)
+            {
+                return Err(BodyError::IndexOutOfRange {
+                    file: file.to_owned(),
+                    key: "J_regressor".to_owned(),
+                    row: joint,
+                    found: i64::from(vertex),
+                    count: vertex_count,
+                });
+            }
+            Ok(row)
+        })
+        .collect()
+}
+
+/// Skinning weights without the zeros (SMPL vertices have at most a handful of nonzero weights):
+/// vertex `v`'s `(joint, weight)` pairs are `entries[offsets[v]..offsets[v + 1]]`.
+#[derive(Clone, Debug)]
+pub(crate) struct SparseWeights {
+    offsets: Vec<usize>,
+    entries: Vec<(u8, f64)>,
+}
+
+fn sparse_weights(
+    file: &str,
+    weights: &[[f64; NUM_BODY_JOINTS]],
+) -> Result<SparseWeights, BodyError> {
+    check_finite(file, "weights", weights.iter().flatten())?;
+    let mut offsets = Vec::with_capacity(weights.len() + 1);
+    let mut entries = Vec::new();
+    offsets.push(0);
+    for (vertex, row) in weights.iter().enumerate() {
+        if let Some((joint, &found)) = row.iter().enumerate().find(|(_, weight)| **weight < 0.0) {
+            return Err(BodyError::NegativeWeight {
+                file: file.to_owned(),
+                vertex,
+                joint,
+                found,
+            });
+        }
+        let sum: f64 = row.iter().sum();
+        if (sum - 1.0).abs() > WEIGHT_SUM_TOLERANCE {
+            return Err(BodyError::WeightSum {
+                file: file.to_owned(),
+                vertex,
+                found: sum,
+                tolerance: WEIGHT_SUM_TOLERANCE,
+            });
+        }
+        entries.extend(
+            (0u8..)
+                .zip(row)
+                .filter(|(_, weight)| **weight != 0.0)
+                .map(|(joint, &weight)| (joint, weight)),
+        );
+        offsets.push(entries.len());
+    }
+    Ok(SparseWeights { offsets, entries })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::{add_vertex, marker_model};
+
+    fn rejected(parts: BodyModelParts) -> BodyError {
+        BodyModel::from_parts("test.npz", parts).unwrap_err()
+    }
+
+    #[test]
+    fn weights_are_stored_sparsely_and_densify_back() {
+        let mut parts = marker_model(2, false);
+        let vertex = add_vertex(&mut parts, [0.0; 3], &[(3, 0.25), (9, 0.75)]);
+        let model = BodyModel::from_parts("test.npz", parts.clone()).unwrap();
+        assert_eq!(model.skin_weights(vertex), &[(3, 0.25), (9, 0.75)]);
+        assert_eq!(model.skin_weights(5), &[(5, 1.0)]);
+        assert_eq!(model.j_regressor_row(7), &[(7, 1.0)]);
+        assert_eq!(model.to_parts(), parts);
+    }
+
+    #[test]
+    fn regressor_rows_are_sorted_and_zeros_dropped() {
+        let mut parts = marker_model(0, false);
+        parts.j_regressor[2] = vec![(9, 0.5), (4, 0.0), (1, 0.5)];
+        let model = BodyModel::from_parts("test.npz", parts).unwrap();
+        assert_eq!(model.j_regressor_row(2), &[(1, 0.5), (9, 0.5)]);
+    }
+
+    #[test]
+    fn face_index_out_of_range_names_the_face_and_key() {
+        let mut parts = marker_model(0, false);
+        parts.faces = vec![[0, 1, 2], [3, 24, 5]];
+        let err = rejected(parts);
+        assert!(matches!(
+            err,
+            BodyError::IndexOutOfRange { ref key, row: 1, found: 24, count: 24, .. } if key == "f"
+        ));
+        let message = err.to_string();
+        assert!(
+            message.contains("test.npz") && message.contains("`f`"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn uv_faces_must_match_faces_and_vt() {
+        let mut parts = marker_model(0, false);
+        parts.faces = vec![[0, 1, 2]];
+        parts.uvs = Some(Uvs {
+            vt: vec![[0.0, 0.0]; 3],
+            ft: vec![],
+        });
+        assert!(matches!(rejected(parts.clone()), BodyError::Shape { ref key, .. } if key == "ft"));
+        parts.uvs = Some(Uvs {
+            vt: vec![[0.0, 0.0]; 3],
+            ft: vec![[0, 1, 3]],
+        });
+        assert!(matches!(
+            rejected(parts),
+            BodyError::IndexOutOfRange { ref key, found: 3, count: 3, .. } if key == "ft"
+        ));
+    }
+
+    #[test]
+    fn negative_and_unnormalised_weights_are_rejected() {
+        let mut parts = marker_model(0, false);
+        add_vertex(&mut parts, [0.0; 3], &[(1, 1.1), (2, -0.1)]);
+        let err = rejected(parts);
+        assert!(
+            matches!(
+                err,
+                BodyError::NegativeWeight {
+                    vertex: 24,
+                    joint: 2,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert!(err.to_string().contains("`weights`"));
+
+        let mut parts = marker_model(0, false);
+        add_vertex(&mut parts, [0.0; 3], &[(1, 0.5), (2, 0.498)]);
+        let err = rejected(parts);
+        assert!(
+            matches!(err, BodyError::WeightSum { vertex: 24, .. }),
+            "{err}"
+        );
+
+        // Within the tolerance (float32 rounding of real SMPL files) is fine.
+        let mut parts = marker_model(0, false);
+        add_vertex(&mut parts, [0.0; 3], &[(1, 0.5), (2, 0.4995)]);
+        assert!(BodyModel::from_parts("test.npz", parts).is_ok());
+    }
+
+    #[test]
+    fn non_finite_values_name_key_and_index() {
+        let mut parts = marker_model(2, false);
+        parts.shapedirs[7] = f64::NAN;
+        let err = rejected(parts);
+        assert!(
+            matches!(err, BodyError::NonFinite { ref key, index: 7, .. } if key == "shapedirs")
+        );
+        let mut parts = marker_model(0, true);
+        parts.posedirs.as_mut().unwrap()[3] = f64::NEG_INFINITY;
+        assert!(
+            matches!(rejected(parts), BodyError::NonFinite { ref key, index: 3, .. } if key == "posedirs")
+        );
+    }
+
+    #[test]
+    fn kintree_must_be_rooted_and_topologically_ordered() {
+        let mut parts = marker_model(0, false);
+        parts.parents[5] = Some(7);
+        let err = rejected(parts);
+        assert!(matches!(err, BodyError::Kintree { .. }));
+        assert!(err.to_string().contains("joint 5 with parent 7"), "{err}");
+
+        let mut parts = marker_model(0, false);
+        parts.parents[0] = Some(1);
+        assert!(matches!(rejected(parts), BodyError::Kintree { .. }));
+        let mut parts = marker_model(0, false);
+        parts.parents[3] = None;
+        assert!(rejected(parts).to_string().contains("joint 3 without one"));
+    }
+
+    #[test]
+    fn array_lengths_must_agree_with_the_vertex_count() {
+        let mut parts = marker_model(3, false);
+        parts.shapedirs.pop();
+        assert!(matches!(rejected(parts), BodyError::Shape { ref key, .. } if key == "shapedirs"));
+        let mut parts = marker_model(0, false);
+        parts.weights.pop();
+        assert!(matches!(rejected(parts), BodyError::Shape { ref key, .. } if key == "weights"));
+        let mut parts = marker_model(0, false);
+        parts.j_regressor.pop();
+        assert!(
+            matches!(rejected(parts), BodyError::Shape { ref key, .. } if key == "J_regressor")
+        );
+        let mut parts = marker_model(0, false);
+        parts.j_regressor[4] = vec![(24, 1.0)];
+        assert!(matches!(
+            rejected(parts),
+            BodyError::IndexOutOfRange { ref key, row: 4, .. } if key == "J_regressor"
+        ));
+    }
+
+    #[test]
+    fn extras_need_a_known_prefix_and_a_full_image() {
+        let mut parts = marker_model(0, false);
+        let mask = Mask {
+            height: 2,
+            width: 3,
+            data: vec![0, 1, 2, 3, 4, 5],
+        };
+        parts.extras.insert("tex_eyes".to_owned(), mask.clone());
+        let model = BodyModel::from_parts("test.npz", parts.clone()).unwrap();
+        assert_eq!(model.extra("tex_eyes"), Some(&mask));
+
+        let mut bad_name = parts.clone();
+        bad_name.extras.insert("eyes".to_owned(), mask.clone());
+        assert!(matches!(rejected(bad_name), BodyError::Invalid { ref key, .. } if key == "eyes"));
+        parts.extras.insert(
+            "skin_face".to_owned(),
+            Mask {
+                data: vec![0; 5],
+                ..mask
+            },
+        );
+        assert!(matches!(rejected(parts), BodyError::Shape { ref key, .. } if key == "skin_face"));
+    }
+}
