@@ -6,4 +6,5 @@
 //! name.
 
 pub mod files;
+pub mod labels;
 pub mod seed;
