@@ -7,4 +7,5 @@
 
 pub mod files;
 pub mod labels;
+pub mod protocols;
 pub mod seed;
