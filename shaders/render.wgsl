@@ -1,0 +1,177 @@
+// PDHuman renderer: the label pass (part, U, V, camera z at pixel centres) and the RGB pass
+// (environment background + image-based-lit body). Compiled into pdhuman-render with include_str!.
+//
+// Camera frame: OpenCV (x right, y down, z forward). A camera-space point (X, Y, Z) lands at pixel
+// coordinates (fx X/Z + cx, fy Y/Z + cy), pixel (i, j) centred at (i + 0.5, j + 0.5).
+
+struct Frame {
+    intrinsics: vec4<f32>,   // fx, fy, cx, cy
+    viewport: vec4<f32>,     // width, height, near plane (m), exposure
+    // Rows of the camera-to-world rotation (w unused).
+    cam_to_world_x: vec4<f32>,
+    cam_to_world_y: vec4<f32>,
+    cam_to_world_z: vec4<f32>,
+    skin_tone: vec4<f32>,    // linear RGB albedo of the skin, w unused
+    env: vec4<f32>,          // cos(rotation), sin(rotation), coarsest mip level, skin roughness
+    env_index: vec4<u32>,    // x: environment layer
+}
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+// Per vertex: position (camera frame, w = 1) then normal (camera frame, w = 0).
+@group(0) @binding(1) var<storage, read> vertices: array<vec4<f32>>;
+@group(0) @binding(2) var env_maps: texture_2d_array<f32>;
+@group(0) @binding(3) var env_sampler: sampler;
+// 9 irradiance SH coefficients (rgb) per environment, see environment.rs::irradiance_sh.
+@group(0) @binding(4) var<storage, read> env_sh: array<vec4<f32>>;
+@group(0) @binding(5) var albedo_map: texture_2d<f32>;
+@group(0) @binding(6) var albedo_sampler: sampler;
+
+const PI: f32 = 3.14159265358979;
+// Normal-incidence Fresnel reflectance of skin (refractive index about 1.4).
+const SKIN_F0: f32 = 0.028;
+
+struct Corner {
+    @location(0) vertex_id: u32,
+    @location(1) part: u32,
+    @location(2) uv: vec2<f32>,
+}
+
+// Reversed-Z with an infinite far plane: depth = near / Z, so 1 at the near plane, 0 at infinity,
+// and points with Z < near are clipped (z_clip > w_clip).
+fn project(p: vec3<f32>) -> vec4<f32> {
+    let k = frame.intrinsics;
+    let size = frame.viewport.xy;
+    let x = 2.0 * k.x * p.x / size.x + (2.0 * k.z / size.x - 1.0) * p.z;
+    let y = -2.0 * k.y * p.y / size.y + (1.0 - 2.0 * k.w / size.y) * p.z;
+    return vec4<f32>(x, y, frame.viewport.z, p.z);
+}
+
+fn to_world(d: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(dot(frame.cam_to_world_x.xyz, d), dot(frame.cam_to_world_y.xyz, d), dot(frame.cam_to_world_z.xyz, d));
+}
+
+// World direction into the environment's own frame (undoing its rotation about +Y).
+fn to_environment(d: vec3<f32>) -> vec3<f32> {
+    let c = frame.env.x;
+    let s = frame.env.y;
+    return vec3<f32>(c * d.x - s * d.z, d.y, s * d.x + c * d.z);
+}
+
+fn sample_environment(world_dir: vec3<f32>, lod: f32) -> vec3<f32> {
+    let d = normalize(to_environment(world_dir));
+    let uv = vec2<f32>(0.5 + atan2(d.x, -d.z) / (2.0 * PI), acos(clamp(d.y, -1.0, 1.0)) / PI);
+    return textureSampleLevel(env_maps, env_sampler, uv, i32(frame.env_index.x), lod).rgb;
+}
+
+fn irradiance(world_normal: vec3<f32>) -> vec3<f32> {
+    let n = normalize(to_environment(world_normal));
+    let base = frame.env_index.x * 9u;
+    let p = array<f32, 9>(1.0, n.y, n.z, n.x, n.x * n.y, n.y * n.z, 3.0 * n.z * n.z - 1.0, n.x * n.z, n.x * n.x - n.y * n.y);
+    var e = vec3<f32>(0.0);
+    for (var i = 0u; i < 9u; i++) {
+        e += env_sh[base + i].rgb * p[i];
+    }
+    return max(e, vec3<f32>(0.0));
+}
+
+// Exposure, then Narkowicz's fit of the ACES filmic curve; the sRGB target encodes the result.
+fn tone_map(radiance: vec3<f32>) -> vec3<f32> {
+    let x = radiance * frame.viewport.w;
+    return clamp(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), vec3<f32>(0.0), vec3<f32>(1.0));
+}
+
+// ---- label pass -------------------------------------------------------------------------------
+
+struct LabelVarying {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(flat) part: u32,
+    // Perspective-correct (the default): exact barycentric interpolation on the triangle.
+    @location(1) uv: vec2<f32>,
+    // Camera z is linear over a planar triangle, so perspective-correct interpolation is exact.
+    @location(2) z: f32,
+}
+
+struct LabelTargets {
+    @location(0) part: u32,
+    @location(1) uv: vec2<f32>,
+    @location(2) z: f32,
+}
+
+@vertex
+fn label_vs(corner: Corner) -> LabelVarying {
+    let p = vertices[2u * corner.vertex_id].xyz;
+    var out: LabelVarying;
+    out.clip = project(p);
+    out.part = corner.part;
+    out.uv = corner.uv;
+    out.z = p.z;
+    return out;
+}
+
+@fragment
+fn label_fs(v: LabelVarying) -> LabelTargets {
+    return LabelTargets(v.part, v.uv, v.z);
+}
+
+// ---- RGB pass: background ---------------------------------------------------------------------
+
+@vertex
+fn background_vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    // One triangle covering the viewport.
+    let xy = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u)) * 2.0 - 1.0;
+    return vec4<f32>(xy, 0.0, 1.0);
+}
+
+@fragment
+fn background_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
+    let k = frame.intrinsics;
+    let d = vec3<f32>((pixel.x - k.z) / k.x, (pixel.y - k.w) / k.y, 1.0);
+    // A pixel subtends about 1 / (f (1 + r^2)) radians at radius r = |d.xy| from the axis; pick
+    // the mip whose texels (pi / height radians) match, so wide and narrow lenses do not alias.
+    let r2 = dot(d.xy, d.xy);
+    let pixel_angle = 1.0 / (min(k.x, k.y) * (1.0 + r2));
+    let texel_angle = PI / f32(textureDimensions(env_maps).y);
+    let lod = clamp(log2(pixel_angle / texel_angle), 0.0, frame.env.z);
+    return vec4<f32>(tone_map(sample_environment(to_world(d), lod)), 1.0);
+}
+
+// ---- RGB pass: body ---------------------------------------------------------------------------
+
+struct ShadeVarying {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) uv: vec2<f32>,
+    @location(1) normal_cam: vec3<f32>,
+    @location(2) position_cam: vec3<f32>,
+}
+
+@vertex
+fn body_vs(corner: Corner) -> ShadeVarying {
+    let p = vertices[2u * corner.vertex_id].xyz;
+    var out: ShadeVarying;
+    out.clip = project(p);
+    out.uv = corner.uv;
+    out.normal_cam = vertices[2u * corner.vertex_id + 1u].xyz;
+    out.position_cam = p;
+    return out;
+}
+
+@fragment
+fn body_fs(v: ShadeVarying) -> @location(0) vec4<f32> {
+    let to_eye = to_world(normalize(-v.position_cam));
+    var n = to_world(normalize(v.normal_cam));
+    // Two-sided: winding is not trusted, so the normal faces the viewer.
+    if (dot(n, to_eye) < 0.0) {
+        n = -n;
+    }
+    // OBJ convention: v = 0 at the bottom of the texture image, whose row 0 is the top.
+    let albedo = textureSample(albedo_map, albedo_sampler, vec2<f32>(v.uv.x, 1.0 - v.uv.y)).rgb * frame.skin_tone.rgb;
+    let n_dot_v = clamp(dot(n, to_eye), 0.0, 1.0);
+    let fresnel = SKIN_F0 + (1.0 - SKIN_F0) * pow(1.0 - n_dot_v, 5.0);
+    let diffuse = albedo * irradiance(n) / PI;
+    let roughness = frame.env.w;
+    let specular = sample_environment(reflect(-to_eye, n), roughness * frame.env.z);
+    // Rough surfaces reflect less of the grazing Fresnel gain (a cheap stand-in for the
+    // split-sum lookup table).
+    let f = fresnel * (1.0 - 0.5 * roughness);
+    return vec4<f32>(tone_map(diffuse * (1.0 - f) + specular * f), 1.0);
+}
