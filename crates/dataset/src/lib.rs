@@ -8,4 +8,5 @@
 pub mod files;
 pub mod labels;
 pub mod protocols;
+pub mod sample;
 pub mod seed;
