@@ -8,5 +8,6 @@
 pub mod files;
 pub mod labels;
 pub mod protocols;
+pub mod record;
 pub mod sample;
 pub mod seed;

@@ -1,0 +1,155 @@
+//! One line of `samples/{split}.jsonl` (contract section 3), written and read back.
+//!
+//! The record is plain data so that resume, merge, HumanData export and the statistics read
+//! exactly what was written; field names follow the contract.
+
+use serde::{Deserialize, Serialize};
+
+use pdhuman_camera::{Camera, WeakPerspective};
+
+/// A file of the sample, relative to the dataset root, with its SHA-256.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FileRef {
+    pub path: String,
+    pub sha256: String,
+}
+
+/// The four images of a sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleFiles {
+    pub rgb: FileRef,
+    pub iuv: FileRef,
+    pub depth: FileRef,
+    pub distortion: FileRef,
+}
+
+impl SampleFiles {
+    pub fn all(&self) -> [&FileRef; 4] {
+        [&self.rgb, &self.iuv, &self.depth, &self.distortion]
+    }
+}
+
+/// The camera as the contract records it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CameraRecord {
+    #[serde(rename = "K")]
+    pub k: [[f64; 3]; 3],
+    pub fov_deg: f64,
+    pub focal_px: f64,
+    #[serde(rename = "R")]
+    pub r: [[f64; 3]; 3],
+    pub t: [f64; 3],
+    pub position_world: [f64; 3],
+    pub distance_m: f64,
+    pub azimuth_deg: f64,
+    pub elevation_deg: f64,
+    pub roll_deg: f64,
+    pub look_at_offset: [f64; 3],
+}
+
+impl From<&Camera> for CameraRecord {
+    fn from(c: &Camera) -> Self {
+        Self {
+            k: c.intrinsics.k_matrix(),
+            fov_deg: c.intrinsics.fov_deg(),
+            focal_px: c.intrinsics.fx,
+            r: c.rotation,
+            t: c.translation,
+            position_world: c.position_world,
+            distance_m: c.distance_m,
+            azimuth_deg: c.azimuth_deg,
+            elevation_deg: c.elevation_deg,
+            roll_deg: c.roll_deg,
+            look_at_offset: c.look_at_offset,
+        }
+    }
+}
+
+/// SMPL parameters in the camera frame (what Zolly reads) and in the world frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BodyRecord {
+    pub model_sha256: String,
+    pub gender: String,
+    pub betas: Vec<f64>,
+    pub global_orient: [f64; 3],
+    pub body_pose: Vec<[f64; 3]>,
+    pub transl: [f64; 3],
+    pub global_orient_world: [f64; 3],
+    pub transl_world: [f64; 3],
+    pub pose_source: String,
+}
+
+/// The square crop and the weak-perspective camera of the 224x224 crop.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WeakPerspectiveRecord {
+    /// `[x, y, size]` in full-image pixels.
+    pub crop: [f64; 3],
+    pub s: f64,
+    pub tx: f64,
+    pub ty: f64,
+    pub f_crop: f64,
+}
+
+impl From<&WeakPerspective> for WeakPerspectiveRecord {
+    fn from(w: &WeakPerspective) -> Self {
+        Self { crop: [w.crop.x, w.crop.y, w.crop.size], s: w.s, tx: w.tx, ty: w.ty, f_crop: w.f_crop }
+    }
+}
+
+/// How the sample looks: environment, skin, light.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AppearanceRecord {
+    pub environment: String,
+    pub environment_rotation_deg: f64,
+    pub exposure: f64,
+    pub skin_tone: [f64; 3],
+}
+
+/// One sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleRecord {
+    pub id: String,
+    pub split: String,
+    pub index: u64,
+    pub seed: u64,
+    /// `None` in records-only mode.
+    pub files: Option<SampleFiles>,
+    pub image_size: [u32; 2],
+    pub camera: CameraRecord,
+    pub body: BodyRecord,
+    pub pelvis_cam: [f64; 3],
+    #[serde(rename = "T_z")]
+    pub t_z: f64,
+    pub transl_z: f64,
+    pub joints3d_cam: Vec<[f64; 3]>,
+    pub joints2d: Vec<[f64; 2]>,
+    pub joints_visible: Vec<bool>,
+    pub bbox_xywh: [f64; 4],
+    pub weak_perspective: WeakPerspectiveRecord,
+    /// The distortion image's maximum; `None` in records-only mode (no image).
+    pub tau: Option<f64>,
+    pub tau_vertices: f64,
+    pub min_depth_m: f64,
+    pub visible_vertex_fraction: f64,
+    pub truncated: bool,
+    /// `None` in records-only mode.
+    pub appearance: Option<AppearanceRecord>,
+    /// Draws rejected before this one was accepted, by reason.
+    pub rejections: std::collections::BTreeMap<String, u64>,
+}
+
+/// The id of sample `index`: zero-padded to 8 digits (contract section 1).
+pub fn sample_id(index: u64) -> String {
+    format!("{index:08}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_are_zero_padded_to_eight_digits() {
+        assert_eq!(sample_id(0), "00000000");
+        assert_eq!(sample_id(123_456), "00123456");
+    }
+}
