@@ -14,6 +14,28 @@ pub enum BodyError {
         source: std::io::Error,
     },
 
+    #[error("{file}: cannot write the model file: {source}")]
+    Write {
+        file: PathBuf,
+        #[source]
+        source: Box<pdhuman_pyio::PyIoError>,
+    },
+
+    #[error("{file}: not a readable .npz archive: {source}")]
+    Npz {
+        file: PathBuf,
+        #[source]
+        source: Box<pdhuman_pyio::PyIoError>,
+    },
+
+    #[error("{file}: key `{key}` cannot be read: {source}")]
+    Array {
+        file: String,
+        key: String,
+        #[source]
+        source: Box<pdhuman_pyio::PyIoError>,
+    },
+
     #[error(
         "{file}: cannot read this pickle ({reason}). Convert it to .npz with the smplx package's own \
          loader, then load the .npz:\n{snippet}"

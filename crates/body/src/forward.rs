@@ -238,7 +238,7 @@ mod tests {
 
     use super::*;
     use crate::joints::SMPL_PARENTS;
-    use crate::test_support::{JOINTS, add_vertex, marker_model, noise};
+    use crate::test_support::{JOINTS, add_vertex, busy_parts, marker_model, noise};
 
     const LEFT_HIP: usize = 1;
     const LEFT_SHOULDER: usize = 16;
@@ -268,23 +268,8 @@ mod tests {
         params
     }
 
-    /// A model whose every array is busy: random shapedirs and posedirs, vertices blended over
-    /// several joints (weights that sum to exactly 1 in binary).
     fn busy_model() -> BodyModel {
-        let mut parts = marker_model(4, true);
-        for i in 0..40u64 {
-            let joint = (i as usize * 7) % NUM_BODY_JOINTS;
-            let other = (joint + 5) % NUM_BODY_JOINTS;
-            let location = std::array::from_fn(|k| noise(i * 3 + k as u64));
-            add_vertex(&mut parts, location, &[(joint, 0.75), (other, 0.25)]);
-        }
-        for (i, value) in parts.shapedirs.iter_mut().enumerate() {
-            *value = 0.01 * noise(1000 + i as u64);
-        }
-        for (i, value) in parts.posedirs.iter_mut().flatten().enumerate() {
-            *value = 0.01 * noise(50_000 + i as u64);
-        }
-        BodyModel::from_parts("busy model", parts).unwrap()
+        BodyModel::from_parts("busy model", busy_parts()).unwrap()
     }
 
     #[test]
@@ -301,9 +286,11 @@ mod tests {
             for (found, template) in posed.vertices.iter().zip(model.v_template()) {
                 assert_eq!(*found, add(*template, transl));
             }
-            for (found, joint) in posed.joints.iter().zip(JOINTS) {
+            let rest = model.rest_joints(&[]).unwrap();
+            for (found, joint) in posed.joints.iter().zip(rest) {
                 assert_eq!(*found, add(joint, transl));
             }
+            assert_eq!(rest[3], JOINTS[3]);
         }
     }
 

@@ -3,6 +3,7 @@
 //! blend skinning) in f64, per-triangle part labels, and writing a model back to `.npz`.
 
 mod error;
+mod file;
 mod forward;
 mod joints;
 mod model;

@@ -81,8 +81,9 @@ impl BodyModel {
     pub fn from_parts(origin: &str, parts: BodyModelParts) -> Result<Self, BodyError> {
         let file = origin;
         let vertex_count = parts.v_template.len();
-        if vertex_count == 0 {
-            return Err(invalid(file, "v_template", "at least one vertex", "none"));
+        if vertex_count == 0 || vertex_count > u32::MAX as usize {
+            let expected = "between 1 and 2^32 - 1 vertices (faces index them as uint32)";
+            return Err(invalid(file, "v_template", expected, vertex_count));
         }
         check_finite(file, "v_template", parts.v_template.iter().flatten())?;
         check_triangles(file, "f", &parts.faces, vertex_count)?;

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use crate::joints::{Gender, NUM_BODY_JOINTS, NUM_POSE_BASIS, SMPL_PARENTS};
-use crate::model::BodyModelParts;
+use crate::model::{BodyModelParts, Mask, Uvs};
 
 /// Rest locations of the 24 joints: a plausible stick figure in SMPL's frame (Y up, left at +X).
 pub(crate) const JOINTS: [[f64; 3]; NUM_BODY_JOINTS] = [
@@ -89,4 +89,162 @@ pub(crate) fn noise(seed: u64) -> f64 {
     x = x.wrapping_mul(0xFF51_AFD7_ED55_8CCD);
     x ^= x >> 33;
     (x >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+}
+
+/// A model whose every array is busy: random shapedirs and posedirs, vertices blended over two
+/// joints (weights that sum to exactly 1), faces, UVs, a mask and a gender.
+pub(crate) fn busy_parts() -> BodyModelParts {
+    let mut parts = marker_model(4, true);
+    for i in 0..40u64 {
+        let joint = (i as usize * 7) % NUM_BODY_JOINTS;
+        let other = (joint + 5) % NUM_BODY_JOINTS;
+        let location = std::array::from_fn(|k| noise(i * 3 + k as u64));
+        add_vertex(&mut parts, location, &[(joint, 0.75), (other, 0.25)]);
+    }
+    for (i, value) in parts.shapedirs.iter_mut().enumerate() {
+        *value = 0.01 * noise(1000 + i as u64);
+    }
+    for (i, value) in parts.posedirs.iter_mut().flatten().enumerate() {
+        *value = 0.01 * noise(50_000 + i as u64);
+    }
+    parts.j_regressor[15] = vec![(30, 0.25), (31, 0.5), (40, 0.25)];
+    let vertex_count = parts.v_template.len() as u32;
+    parts.faces = (0..vertex_count - 2).map(|i| [i, i + 1, i + 2]).collect();
+    parts.uvs = Some(Uvs {
+        vt: (0..10u64)
+            .map(|i| [noise(7000 + i).abs(), noise(8000 + i).abs()])
+            .collect(),
+        ft: (0..parts.faces.len() as u32)
+            .map(|i| [i % 10, (i + 3) % 10, (i + 7) % 10])
+            .collect(),
+    });
+    parts.gender = Gender::Female;
+    parts.extras.insert(
+        "tex_eyes".to_owned(),
+        Mask {
+            height: 2,
+            width: 3,
+            data: vec![0, 255, 1, 2, 3, 4],
+        },
+    );
+    parts
+}
+
+/// `parts` as a float32 file stores it: every float rounded to the nearest f32.
+pub(crate) fn rounded_to_f32(mut parts: BodyModelParts) -> BodyModelParts {
+    let round = |value: &mut f64| *value = *value as f32 as f64;
+    parts.v_template.iter_mut().flatten().for_each(round);
+    parts.shapedirs.iter_mut().for_each(round);
+    parts.posedirs.iter_mut().flatten().for_each(round);
+    parts
+        .j_regressor
+        .iter_mut()
+        .flatten()
+        .for_each(|(_, weight)| round(weight));
+    parts.weights.iter_mut().flatten().for_each(round);
+    if let Some(uvs) = &mut parts.uvs {
+        uvs.vt.iter_mut().flatten().for_each(round);
+    }
+    parts
+}
+
+/// Runs a python3 script with arguments, failing the test with python's stderr if it fails.
+pub(crate) fn python(script: &str, args: &[&std::ffi::OsStr]) -> String {
+    let output = std::process::Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .args(args)
+        .output()
+        .expect("python3 with numpy is installed for the tests");
+    assert!(
+        output.status.success(),
+        "python3 failed:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// The parts as JSON for the python writers below (floats print exactly, so nothing is lost).
+fn parts_json(parts: &BodyModelParts) -> String {
+    let vertex_count = parts.v_template.len();
+    let mut j_regressor = vec![0.0; NUM_BODY_JOINTS * vertex_count];
+    for (joint, row) in parts.j_regressor.iter().enumerate() {
+        for &(vertex, weight) in row {
+            j_regressor[joint * vertex_count + vertex as usize] = weight;
+        }
+    }
+    let posedirs = parts
+        .posedirs
+        .clone()
+        .unwrap_or_else(|| vec![0.0; vertex_count * 3 * NUM_POSE_BASIS]);
+    let extras: BTreeMap<_, _> = parts
+        .extras
+        .iter()
+        .map(|(name, mask)| {
+            (
+                name,
+                serde_json::json!({"h": mask.height, "w": mask.width, "data": mask.data}),
+            )
+        })
+        .collect();
+    serde_json::json!({
+        "v_template": parts.v_template.as_flattened(),
+        "f": parts.faces.as_flattened(),
+        "shapedirs": parts.shapedirs,
+        "num_betas": parts.num_betas,
+        "posedirs": posedirs,
+        "J_regressor": j_regressor,
+        "weights": parts.weights.as_flattened(),
+        "parents": parts.parents.map(|parent| parent.map_or(-1, |p| p as i64)),
+        "vt": parts.uvs.as_ref().map(|uvs| uvs.vt.as_flattened().to_vec()),
+        "ft": parts.uvs.as_ref().map(|uvs| uvs.ft.as_flattened().to_vec()),
+        "gender": parts.gender.as_str(),
+        "extras": extras,
+    })
+    .to_string()
+}
+
+/// Python that turns the JSON of [`parts_json`] (argv[1]) into the dict `a` of SMPL-format arrays,
+/// laid out and typed as the SMPL release files are (float32, uint32 faces, 2^32-1 as root parent).
+const SMPL_ARRAYS_PY: &str = r#"
+import json, sys
+import numpy as np
+d = json.load(open(sys.argv[1]))
+V = len(d["v_template"]) // 3
+a = {
+    "v_template": np.array(d["v_template"], np.float32).reshape(V, 3),
+    "f": np.array(d["f"], np.uint32).reshape(-1, 3),
+    "shapedirs": np.array(d["shapedirs"], np.float32).reshape(V, 3, d["num_betas"]),
+    "posedirs": np.array(d["posedirs"], np.float32).reshape(V, 3, 207),
+    "J_regressor": np.array(d["J_regressor"], np.float32).reshape(24, V),
+    "weights": np.array(d["weights"], np.float32).reshape(V, 24),
+    "kintree_table": np.array([[4294967295] + d["parents"][1:], list(range(24))], np.int64),
+}
+if d["vt"] is not None:
+    a["vt"] = np.array(d["vt"], np.float32).reshape(-1, 2)
+    a["ft"] = np.array(d["ft"], np.uint32).reshape(-1, 3)
+for name, m in d["extras"].items():
+    a[name] = np.array(m["data"], np.uint8).reshape(m["h"], m["w"])
+a["gender"] = np.array(d["gender"])
+"#;
+
+/// Writes `parts` as an SMPL-format `.npz` with numpy, after running `edit` (python that may change
+/// the dict `a`, to make broken files). Returns the path.
+pub(crate) fn write_npz_with_python(
+    dir: &std::path::Path,
+    name: &str,
+    parts: &BodyModelParts,
+    edit: &str,
+) -> std::path::PathBuf {
+    let json = dir.join(format!("{name}.json"));
+    std::fs::write(&json, parts_json(parts)).unwrap();
+    let path = dir.join(name);
+    let script = format!(
+        "{SMPL_ARRAYS_PY}
+{edit}
+np.savez(sys.argv[2], **a)
+"
+    );
+    python(&script, &[json.as_os_str(), path.as_os_str()]);
+    path
 }

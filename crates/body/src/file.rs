@@ -1,0 +1,710 @@
+//! SMPL-format model files: reading `.npz` (and `.pkl`) in the layout the `smplx` package reads, and
+//! writing a model back to `.npz`.
+
+use std::collections::BTreeMap;
+use std::io::Cursor;
+use std::path::Path;
+
+use pdhuman_pyio::{DType, NpyArray, NpzReader, Origin};
+use sha2::{Digest, Sha256};
+
+use crate::error::BodyError;
+use crate::joints::{Gender, NUM_BODY_JOINTS, NUM_POSE_BASIS};
+use crate::model::{BodyModel, BodyModelParts, EXTRA_PREFIXES, Mask, Uvs};
+
+impl BodyModel {
+    /// Loads and validates a SMPL-format `.npz` or `.pkl` model. The gender comes from the file's
+    /// optional `gender` key, else it is neutral.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, BodyError> {
+        Self::load_with_gender(path, None)
+    }
+
+    /// As [`BodyModel::load`], for files without a `gender` key whose gender the caller knows (the
+    /// original SMPL `.pkl` files carry it only in their names). A `gender` key that disagrees with
+    /// `gender_hint` is an error.
+    pub fn load_with_gender(
+        path: impl AsRef<Path>,
+        gender_hint: Option<Gender>,
+    ) -> Result<Self, BodyError> {
+        let path = path.as_ref();
+        let extension = path
+            .extension()
+            .map(|ext| ext.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default();
+        if extension != "npz" && extension != "pkl" {
+            return Err(BodyError::Extension {
+                file: path.to_path_buf(),
+                found: extension,
+            });
+        }
+        let bytes = std::fs::read(path).map_err(|source| BodyError::Read {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        let sha256 = hex::encode(Sha256::digest(&bytes));
+        let file = path.display().to_string();
+        let parts = if extension == "npz" {
+            let reader =
+                NpzReader::new(Cursor::new(bytes), Origin::file(path)).map_err(|source| {
+                    BodyError::Npz {
+                        file: path.to_path_buf(),
+                        source: Box::new(source),
+                    }
+                })?;
+            read_parts(
+                &file,
+                &mut NpzArrays {
+                    file: &file,
+                    reader,
+                },
+                gender_hint,
+            )?
+        } else {
+            return Err(pickle_unsupported(
+                path,
+                "pyio cannot read pickles yet",
+                gender_hint,
+            ));
+        };
+        let mut model = Self::from_parts(&file, parts)?;
+        model.sha256 = Some(sha256);
+        Ok(model)
+    }
+}
+
+/// A model file's named arrays, whatever the container holds them in.
+trait ModelArrays {
+    /// All keys, in file order.
+    fn keys(&self) -> Vec<String>;
+    /// The array under `key`, or `None` when the file has no such key.
+    fn array(&mut self, key: &str) -> Result<Option<NpyArray>, BodyError>;
+}
+
+struct NpzArrays<'a> {
+    file: &'a str,
+    reader: NpzReader<Cursor<Vec<u8>>>,
+}
+
+impl ModelArrays for NpzArrays<'_> {
+    fn keys(&self) -> Vec<String> {
+        self.reader.names().to_vec()
+    }
+
+    fn array(&mut self, key: &str) -> Result<Option<NpyArray>, BodyError> {
+        if !self.reader.contains(key) {
+            return Ok(None);
+        }
+        self.reader
+            .get(key)
+            .map(Some)
+            .map_err(conversion_error(self.file, key))
+    }
+}
+
+/// The error for a pickle this crate cannot read, with a conversion recipe that uses smplx's own
+/// loader (which needs `chumpy` to unpickle the original SMPL files).
+fn pickle_unsupported(path: &Path, reason: &str, gender_hint: Option<Gender>) -> BodyError {
+    let input = path.display().to_string();
+    let output = path.with_extension("npz").display().to_string();
+    let gender = gender_hint.unwrap_or_default();
+    let snippet = format!(
+        r#"    pip install smplx torch "chumpy" "numpy<1.24"  # chumpy, needed to unpickle SMPL, breaks on newer numpy
+    python3 - <<'PY'
+import numpy as np, smplx
+m = smplx.SMPL(model_path={input:?}, gender="{gender}", num_betas=300)
+parents = m.parents.numpy().astype(np.int64)
+parents[0] = -1
+np.savez({output:?},
+         v_template=m.v_template.numpy(), shapedirs=m.shapedirs.numpy(),
+         posedirs=m.posedirs.numpy(), J_regressor=m.J_regressor.numpy(),
+         weights=m.lbs_weights.numpy(), f=np.asarray(m.faces, dtype=np.int64),
+         kintree_table=np.stack([parents, np.arange(24)]), gender="{gender}")
+PY"#
+    );
+    BodyError::Pickle {
+        file: path.to_path_buf(),
+        reason: reason.to_owned(),
+        snippet,
+    }
+}
+
+/// Reads every SMPL key, checking presence, dtype and shape; value checks are `from_parts`'s job.
+fn read_parts(
+    file: &str,
+    source: &mut dyn ModelArrays,
+    gender_hint: Option<Gender>,
+) -> Result<BodyModelParts, BodyError> {
+    let mut take = |key: &str, expected: &str| {
+        source.array(key)?.ok_or_else(|| BodyError::MissingKey {
+            file: file.to_owned(),
+            key: key.to_owned(),
+            expected: expected.to_owned(),
+        })
+    };
+
+    let v_template = take("v_template", "the (V, 3) template vertices")?;
+    let vertex_count = first_dim(&v_template);
+    let by_vertex = format!("V = {vertex_count} from `v_template`");
+    check_shape(file, "v_template", &v_template, &[None, Some(3)], "(V, 3)")?;
+    let v_template = triples(&floats(file, "v_template", &v_template)?);
+
+    let faces = take("f", "the (F, 3) triangle vertex indices")?;
+    check_shape(file, "f", &faces, &[None, Some(3)], "(F, 3)")?;
+    let faces = index_triples(file, "f", &faces, vertex_count)?;
+
+    let shapedirs = take("shapedirs", "the (V, 3, B) shape blend shapes")?;
+    let expected = format!("(V, 3, B) with {by_vertex}");
+    check_shape(
+        file,
+        "shapedirs",
+        &shapedirs,
+        &[Some(vertex_count), Some(3), None],
+        &expected,
+    )?;
+    let num_betas = shapedirs.shape()[2];
+    let shapedirs = floats(file, "shapedirs", &shapedirs)?;
+
+    let posedirs = take(
+        "posedirs",
+        "the pose blend shapes, (V, 3, 207) or (207, 3V)",
+    )?;
+    let posedirs = vertex_major_posedirs(file, &posedirs, vertex_count)?;
+
+    let j_regressor = take("J_regressor", "the (24, V) joint regressor")?;
+    let expected = format!("(24, V) with {by_vertex}");
+    let joints_by_vertex = [Some(NUM_BODY_JOINTS), Some(vertex_count)];
+    check_shape(
+        file,
+        "J_regressor",
+        &j_regressor,
+        &joints_by_vertex,
+        &expected,
+    )?;
+    let j_regressor = floats(file, "J_regressor", &j_regressor)?
+        .chunks_exact(vertex_count.max(1))
+        .map(|row| {
+            (0u32..)
+                .zip(row)
+                .filter(|(_, weight)| **weight != 0.0)
+                .map(|(vertex, &weight)| (vertex, weight))
+                .collect()
+        })
+        .collect();
+
+    let weights = take("weights", "the (V, 24) skinning weights")?;
+    let expected = format!("(V, 24) with {by_vertex}");
+    check_shape(
+        file,
+        "weights",
+        &weights,
+        &[Some(vertex_count), Some(NUM_BODY_JOINTS)],
+        &expected,
+    )?;
+    let weights = floats(file, "weights", &weights)?
+        .chunks_exact(NUM_BODY_JOINTS)
+        .map(|row| std::array::from_fn(|joint| row[joint]))
+        .collect();
+
+    let kintree = take("kintree_table", "the (2, 24) kinematic tree")?;
+    let expected = "(2, 24): row 0 the parents, row 1 the joint ids";
+    check_shape(
+        file,
+        "kintree_table",
+        &kintree,
+        &[Some(2), Some(NUM_BODY_JOINTS)],
+        expected,
+    )?;
+    let parents = parents_from_kintree(file, &integers(file, "kintree_table", &kintree)?)?;
+
+    let uvs = match (source.array("vt")?, source.array("ft")?) {
+        (None, None) => None,
+        (Some(vt), Some(ft)) => {
+            check_shape(file, "vt", &vt, &[None, Some(2)], "(T, 2)")?;
+            let texcoord_count = first_dim(&vt);
+            let vt = floats(file, "vt", &vt)?
+                .chunks_exact(2)
+                .map(|uv| [uv[0], uv[1]])
+                .collect();
+            check_shape(file, "ft", &ft, &[None, Some(3)], "(F, 3)")?;
+            let ft = index_triples(file, "ft", &ft, texcoord_count)?;
+            Some(Uvs { vt, ft })
+        }
+        (Some(_), None) => return Err(missing_pair(file, "ft", "vt")),
+        (None, Some(_)) => return Err(missing_pair(file, "vt", "ft")),
+    };
+
+    let gender = match source.array("gender")? {
+        Some(array) => {
+            let found = file_gender(file, &array)?;
+            if let Some(hint) = gender_hint.filter(|&hint| hint != found) {
+                return Err(BodyError::Invalid {
+                    file: file.to_owned(),
+                    key: "gender".to_owned(),
+                    expected: format!("`{hint}`, the gender the caller asked for"),
+                    found: format!("`{found}`"),
+                });
+            }
+            found
+        }
+        None => gender_hint.unwrap_or_default(),
+    };
+
+    let mut extras = BTreeMap::new();
+    for key in source.keys() {
+        if EXTRA_PREFIXES.iter().any(|prefix| key.starts_with(prefix)) {
+            let mask = source.array(&key)?.ok_or_else(|| BodyError::MissingKey {
+                file: file.to_owned(),
+                key: key.clone(),
+                expected: "the array the file lists under this key".to_owned(),
+            })?;
+            extras.insert(key.clone(), read_mask(file, &key, mask)?);
+        }
+    }
+
+    Ok(BodyModelParts {
+        v_template,
+        faces,
+        uvs,
+        parents,
+        shapedirs,
+        num_betas,
+        posedirs,
+        j_regressor,
+        weights,
+        gender,
+        extras,
+    })
+}
+
+fn first_dim(array: &NpyArray) -> usize {
+    array.shape().first().copied().unwrap_or(0)
+}
+
+/// `expected` gives each dimension, `None` where any size is allowed; `description` is the message.
+fn check_shape(
+    file: &str,
+    key: &str,
+    array: &NpyArray,
+    expected: &[Option<usize>],
+    description: &str,
+) -> Result<(), BodyError> {
+    let shape = array.shape();
+    let matches = shape.len() == expected.len()
+        && shape
+            .iter()
+            .zip(expected)
+            .all(|(&found, want)| want.is_none_or(|want| want == found));
+    if matches {
+        Ok(())
+    } else {
+        Err(BodyError::Shape {
+            file: file.to_owned(),
+            key: key.to_owned(),
+            expected: description.to_owned(),
+            found: shape.to_vec(),
+        })
+    }
+}
+
+fn dtype_error(file: &str, key: &str, expected: &str, array: &NpyArray) -> BodyError {
+    BodyError::Dtype {
+        file: file.to_owned(),
+        key: key.to_owned(),
+        expected: expected.to_owned(),
+        found: array.dtype().descr(),
+    }
+}
+
+fn conversion_error(file: &str, key: &str) -> impl Fn(pdhuman_pyio::PyIoError) -> BodyError {
+    move |source: pdhuman_pyio::PyIoError| BodyError::Array {
+        file: file.to_owned(),
+        key: key.to_owned(),
+        source: Box::new(source.at(&Origin::member(file, key))),
+    }
+}
+
+/// Numbers as f64; booleans and strings are not model data.
+fn floats(file: &str, key: &str, array: &NpyArray) -> Result<Vec<f64>, BodyError> {
+    match array.dtype() {
+        DType::Bool | DType::Unicode(_) => Err(dtype_error(
+            file,
+            key,
+            "a numeric array (float32 or float64)",
+            array,
+        )),
+        _ => array.to_f64().map_err(conversion_error(file, key)),
+    }
+}
+
+/// Integers (floats holding whole numbers are accepted, as some converted models store `f` so).
+fn integers(file: &str, key: &str, array: &NpyArray) -> Result<Vec<i64>, BodyError> {
+    match array.dtype() {
+        DType::Bool | DType::Unicode(_) => Err(dtype_error(file, key, "an integer array", array)),
+        _ => array.to_i64().map_err(conversion_error(file, key)),
+    }
+}
+
+fn triples(values: &[f64]) -> Vec<[f64; 3]> {
+    values.chunks_exact(3).map(|v| [v[0], v[1], v[2]]).collect()
+}
+
+/// Index rows as u32; indices that are negative or too large for u32 are out of range of `count`.
+fn index_triples(
+    file: &str,
+    key: &str,
+    array: &NpyArray,
+    count: usize,
+) -> Result<Vec<[u32; 3]>, BodyError> {
+    let indices = integers(file, key, array)?;
+    let mut triangles = Vec::with_capacity(indices.len() / 3);
+    for (row, triangle) in indices.chunks_exact(3).enumerate() {
+        let mut converted = [0u32; 3];
+        for (slot, &index) in converted.iter_mut().zip(triangle) {
+            *slot = u32::try_from(index).map_err(|_| BodyError::IndexOutOfRange {
+                file: file.to_owned(),
+                key: key.to_owned(),
+                row,
+                found: index,
+                count,
+            })?;
+        }
+        triangles.push(converted);
+    }
+    Ok(triangles)
+}
+
+/// posedirs in (V, 3, 207) order, from either the SMPL file layout (V, 3, 207) or smplx's
+/// reshaped (207, 3V) (element [p, 3v + k] = posedirs[v, k, p]).
+fn vertex_major_posedirs(
+    file: &str,
+    array: &NpyArray,
+    vertex_count: usize,
+) -> Result<Option<Vec<f64>>, BodyError> {
+    let shape = array.shape();
+    let values = || floats(file, "posedirs", array);
+    if shape == [vertex_count, 3, NUM_POSE_BASIS] {
+        return Ok(Some(values()?));
+    }
+    if shape == [NUM_POSE_BASIS, 3 * vertex_count] {
+        let basis_major = values()?;
+        let mut vertex_major = vec![0.0; basis_major.len()];
+        for (basis, row) in basis_major.chunks_exact(3 * vertex_count).enumerate() {
+            for (coordinate, &value) in row.iter().enumerate() {
+                vertex_major[coordinate * NUM_POSE_BASIS + basis] = value;
+            }
+        }
+        return Ok(Some(vertex_major));
+    }
+    Err(BodyError::Shape {
+        file: file.to_owned(),
+        key: "posedirs".to_owned(),
+        expected: format!(
+            "(V, 3, {NUM_POSE_BASIS}) or ({NUM_POSE_BASIS}, 3V) with V = {vertex_count} from `v_template`"
+        ),
+        found: shape.to_vec(),
+    })
+}
+
+/// Row 0 holds the parents; the root's entry is not a joint index (SMPL writes 2^32 - 1, smplx -1).
+/// Row 1 holds the joint ids, which must be 0..23 in order for row 0 to mean what SMPL means.
+fn parents_from_kintree(
+    file: &str,
+    table: &[i64],
+) -> Result<[Option<usize>; NUM_BODY_JOINTS], BodyError> {
+    let problem = |problem: String| BodyError::Kintree {
+        file: file.to_owned(),
+        problem,
+    };
+    let (parents, ids) = table.split_at(NUM_BODY_JOINTS);
+    if let Some((joint, &id)) = ids
+        .iter()
+        .enumerate()
+        .find(|&(joint, &id)| id != joint as i64)
+    {
+        return Err(problem(format!(
+            "expected row 1 to list the joint ids 0..23 in order, found {id} at column {joint}"
+        )));
+    }
+    let is_joint = |parent: i64| (0..NUM_BODY_JOINTS as i64).contains(&parent);
+    if is_joint(parents[0]) {
+        return Err(problem(format!(
+            "expected the root (column 0) to have no parent (-1 or 4294967295), found {}",
+            parents[0]
+        )));
+    }
+    let mut result = [None; NUM_BODY_JOINTS];
+    for (joint, &parent) in parents.iter().enumerate().skip(1) {
+        if !is_joint(parent) {
+            return Err(problem(format!(
+                "expected joint {joint}'s parent to be a joint index below 24, found {parent}"
+            )));
+        }
+        result[joint] = Some(parent as usize);
+    }
+    Ok(result)
+}
+
+fn missing_pair(file: &str, missing: &str, present: &str) -> BodyError {
+    BodyError::MissingKey {
+        file: file.to_owned(),
+        key: missing.to_owned(),
+        expected: format!("`vt` and `ft` together, as the file has `{present}`"),
+    }
+}
+
+fn file_gender(file: &str, array: &NpyArray) -> Result<Gender, BodyError> {
+    let strings = match array.dtype() {
+        DType::Unicode(_) => array
+            .to_strings()
+            .map_err(conversion_error(file, "gender"))?,
+        _ => return Err(dtype_error(file, "gender", "a string", array)),
+    };
+    let [text] = strings.as_slice() else {
+        return Err(BodyError::Shape {
+            file: file.to_owned(),
+            key: "gender".to_owned(),
+            expected: "a single string".to_owned(),
+            found: array.shape().to_vec(),
+        });
+    };
+    text.parse().map_err(|_| BodyError::Invalid {
+        file: file.to_owned(),
+        key: "gender".to_owned(),
+        expected: "`neutral`, `male` or `female`".to_owned(),
+        found: format!("`{text}`"),
+    })
+}
+
+fn read_mask(file: &str, key: &str, array: NpyArray) -> Result<Mask, BodyError> {
+    if array.dtype() != DType::U8 {
+        return Err(dtype_error(file, key, "uint8 (an (H, W) mask)", &array));
+    }
+    check_shape(file, key, &array, &[None, None], "(H, W)")?;
+    let (height, width) = (array.shape()[0], array.shape()[1]);
+    match array.into_data() {
+        pdhuman_pyio::ArrayData::U8(data) => Ok(Mask {
+            height,
+            width,
+            data,
+        }),
+        // The dtype was checked above.
+        other => Err(BodyError::Dtype {
+            file: file.to_owned(),
+            key: key.to_owned(),
+            expected: "uint8 (an (H, W) mask)".to_owned(),
+            found: other.dtype().descr(),
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use super::*;
+    use crate::test_support::{busy_parts, python, rounded_to_f32, write_npz_with_python};
+
+    fn load_error(dir: &tempfile::TempDir, edit: &str) -> (BodyError, PathBuf) {
+        let path = write_npz_with_python(dir.path(), "broken.npz", &busy_parts(), edit);
+        (BodyModel::load(&path).unwrap_err(), path)
+    }
+
+    /// The message must let a user find the problem: the file and the key.
+    fn assert_names(err: &BodyError, path: &Path, key: &str) {
+        let message = err.to_string();
+        assert!(
+            message.contains(&path.display().to_string()),
+            "no file in: {message}"
+        );
+        assert!(message.contains(key), "no `{key}` in: {message}");
+    }
+
+    #[test]
+    fn loads_a_numpy_written_smpl_file_exactly() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = write_npz_with_python(dir.path(), "smpl.npz", &busy_parts(), "");
+        let model = BodyModel::load(&path).unwrap();
+        assert_eq!(model.to_parts(), rounded_to_f32(busy_parts()));
+        assert_eq!(model.gender(), Gender::Female);
+        assert_eq!(model.extra("tex_eyes").unwrap().data, [0, 255, 1, 2, 3, 4]);
+        assert_eq!(model.origin(), path.display().to_string());
+        let script = "import hashlib, sys; print(hashlib.sha256(open(sys.argv[1], 'rb').read()).hexdigest())";
+        let expected = python(script, &[path.as_os_str()]);
+        assert_eq!(model.sha256(), Some(expected.trim()));
+    }
+
+    #[test]
+    fn smplx_layouts_of_posedirs_kintree_and_faces_load_the_same() {
+        let dir = tempfile::tempdir().unwrap();
+        let edit = r#"
+a["posedirs"] = a["posedirs"].reshape(-1, 207).T.copy()
+a["kintree_table"][0, 0] = -1
+a["f"] = a["f"].astype(np.int32)
+a["v_template"] = np.asfortranarray(a["v_template"].astype(np.float64))
+del a["gender"]
+"#;
+        let path = write_npz_with_python(dir.path(), "smplx.npz", &busy_parts(), edit);
+        let model = BodyModel::load_with_gender(&path, Some(Gender::Female)).unwrap();
+        assert_eq!(model.to_parts(), rounded_to_f32(busy_parts()));
+        assert_eq!(BodyModel::load(&path).unwrap().gender(), Gender::Neutral);
+    }
+
+    #[test]
+    fn a_gender_key_that_contradicts_the_hint_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = write_npz_with_python(dir.path(), "female.npz", &busy_parts(), "");
+        let err = BodyModel::load_with_gender(&path, Some(Gender::Male)).unwrap_err();
+        assert!(matches!(err, BodyError::Invalid { ref key, .. } if key == "gender"));
+        assert_names(&err, &path, "gender");
+        let (err, path) = load_error(&dir, r#"a["gender"] = np.array("robot")"#);
+        assert!(matches!(err, BodyError::Invalid { ref key, .. } if key == "gender"));
+        assert_names(&err, &path, "robot");
+    }
+
+    #[test]
+    fn truncated_archive_names_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = write_npz_with_python(dir.path(), "cut.npz", &busy_parts(), "");
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+        let err = BodyModel::load(&path).unwrap_err();
+        assert!(matches!(err, BodyError::Npz { .. }), "{err}");
+        assert_names(&err, &path, ".npz");
+    }
+
+    #[test]
+    fn shapedirs_with_the_wrong_vertex_count_is_a_shape_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let (err, path) = load_error(&dir, r#"a["shapedirs"] = a["shapedirs"][:-1]"#);
+        assert!(
+            matches!(err, BodyError::Shape { ref key, ref found, .. } if key == "shapedirs" && found == &[63, 3, 4]),
+            "{err}"
+        );
+        assert_names(&err, &path, "`shapedirs`");
+        assert!(err.to_string().contains("V = 64"), "{err}");
+    }
+
+    #[test]
+    fn nan_values_name_the_key_and_index() {
+        let dir = tempfile::tempdir().unwrap();
+        let (err, path) = load_error(&dir, r#"a["v_template"][3, 1] = np.nan"#);
+        assert!(
+            matches!(err, BodyError::NonFinite { ref key, index: 10, .. } if key == "v_template"),
+            "{err}"
+        );
+        assert_names(&err, &path, "`v_template`");
+        let (err, _) = load_error(&dir, r#"a["weights"][5, 2] = np.inf"#);
+        assert!(
+            matches!(err, BodyError::NonFinite { ref key, index: 122, .. } if key == "weights"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_missing_key_says_what_was_expected() {
+        let dir = tempfile::tempdir().unwrap();
+        let (err, path) = load_error(&dir, r#"del a["weights"]"#);
+        assert!(
+            matches!(err, BodyError::MissingKey { ref key, .. } if key == "weights"),
+            "{err}"
+        );
+        assert_names(&err, &path, "`weights`");
+        assert!(err.to_string().contains("skinning weights"));
+        let (err, _) = load_error(&dir, r#"del a["ft"]"#);
+        assert!(
+            matches!(err, BodyError::MissingKey { ref key, .. } if key == "ft"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn face_indices_out_of_range_are_rejected() {
+        let dir = tempfile::tempdir().unwrap();
+        let (err, path) = load_error(&dir, r#"a["f"][2, 1] = V + 5"#);
+        assert!(
+            matches!(err, BodyError::IndexOutOfRange { ref key, row: 2, found: 69, count: 64, .. } if key == "f"),
+            "{err}"
+        );
+        assert_names(&err, &path, "`f`");
+        let (err, _) = load_error(
+            &dir,
+            r#"a["f"] = a["f"].astype(np.int64); a["f"][0, 0] = -1"#,
+        );
+        assert!(
+            matches!(err, BodyError::IndexOutOfRange { found: -1, .. }),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn non_numeric_arrays_are_dtype_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let (err, path) = load_error(&dir, r#"a["J_regressor"] = np.full((24, V), "x")"#);
+        assert!(
+            matches!(err, BodyError::Dtype { ref key, .. } if key == "J_regressor"),
+            "{err}"
+        );
+        assert_names(&err, &path, "`J_regressor`");
+        assert!(err.to_string().contains("<U1"), "{err}");
+        let (err, _) = load_error(&dir, r#"a["tex_eyes"] = a["tex_eyes"].astype(np.float32)"#);
+        assert!(
+            matches!(err, BodyError::Dtype { ref key, .. } if key == "tex_eyes"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_kintree_that_is_not_a_tree_is_rejected() {
+        let dir = tempfile::tempdir().unwrap();
+        let (err, path) = load_error(&dir, r#"a["kintree_table"][0, 5] = 7"#);
+        assert!(matches!(err, BodyError::Kintree { .. }), "{err}");
+        assert_names(&err, &path, "`kintree_table`");
+        assert!(err.to_string().contains("joint 5 with parent 7"), "{err}");
+        let (err, _) = load_error(&dir, r#"a["kintree_table"][0, 4] = 30"#);
+        assert!(err.to_string().contains("found 30"), "{err}");
+        let (err, _) = load_error(&dir, r#"a["kintree_table"][1, 3] = 9"#);
+        assert!(err.to_string().contains("row 1"), "{err}");
+        let (err, _) = load_error(&dir, r#"a["kintree_table"] = a["kintree_table"][:, :23]"#);
+        assert!(
+            matches!(err, BodyError::Shape { ref key, .. } if key == "kintree_table"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn negative_or_unnormalised_weights_are_rejected() {
+        let dir = tempfile::tempdir().unwrap();
+        let (err, path) = load_error(&dir, r#"a["weights"][24, :2] = [1.5, -0.5]"#);
+        assert!(
+            matches!(
+                err,
+                BodyError::NegativeWeight {
+                    vertex: 24,
+                    joint: 1,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert_names(&err, &path, "`weights`");
+        let (err, _) = load_error(&dir, r#"a["weights"][30] *= 1.01"#);
+        assert!(
+            matches!(err, BodyError::WeightSum { vertex: 30, .. }),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn unknown_extensions_and_missing_files_are_reported() {
+        let dir = tempfile::tempdir().unwrap();
+        let err = BodyModel::load(dir.path().join("model.obj")).unwrap_err();
+        assert!(
+            matches!(err, BodyError::Extension { ref found, .. } if found == "obj"),
+            "{err}"
+        );
+        let missing = dir.path().join("absent.npz");
+        let err = BodyModel::load(&missing).unwrap_err();
+        assert!(matches!(err, BodyError::Read { .. }), "{err}");
+        assert_names(&err, &missing, "absent.npz");
+    }
+}
