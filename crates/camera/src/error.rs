@@ -10,13 +10,8 @@ pub enum CameraError {
     #[error("image size: expected width and height of at least 1 pixel, found {width}x{height}")]
     InvalidImageSize { width: u32, height: u32 },
 
-    /// A sampler range (named by its recipe key in `[camera]`) is unusable.
-    #[error("camera range `{field}`: expected {expected}, found {found}")]
-    InvalidRange {
-        field: &'static str,
-        expected: &'static str,
-        found: String,
-    },
+    #[error(transparent)]
+    InvalidRange(#[from] RangeError),
 
     #[error("body extent `{field}`: expected {expected}, found {found}")]
     InvalidBody {
@@ -63,4 +58,14 @@ pub enum CameraError {
         expected: &'static str,
         found: String,
     },
+}
+
+/// A sampler range (named by its recipe key in `[camera]`) that is unusable; the recipe crate
+/// adds the file and table to it.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error("camera range `{field}`: expected {expected}, found {found}")]
+pub struct RangeError {
+    pub field: &'static str,
+    pub expected: &'static str,
+    pub found: String,
 }

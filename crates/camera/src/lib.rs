@@ -14,7 +14,7 @@ mod sampler;
 mod weak;
 
 pub use camera::{Camera, Orbit};
-pub use error::CameraError;
+pub use error::{CameraError, RangeError};
 pub use intrinsics::Intrinsics;
 pub use sampler::{BodyExtent, CameraRanges, CameraSampler, MAX_DRAWS, SampledCamera};
 pub use weak::{CROP_SIZE_PX, CropBox, DEFAULT_CROP_SCALE, WeakPerspective};

@@ -1,7 +1,7 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::{Camera, CameraError, Intrinsics, Orbit};
+use crate::{Camera, CameraError, Intrinsics, Orbit, RangeError};
 
 /// How many (FoV, fill) draws one sample may use before the sampler gives up. At the PDHuman
 /// ranges about a quarter of the draws are rejected, so this bound is only reached by range sets
@@ -49,7 +49,7 @@ impl Default for CameraRanges {
 
 impl CameraRanges {
     /// Checks every range; the error names the recipe key.
-    pub fn validate(&self) -> Result<(), CameraError> {
+    pub fn validate(&self) -> Result<(), RangeError> {
         check_interval(
             "fov_deg",
             self.fov_deg,
@@ -122,11 +122,11 @@ fn check_interval(
     [lo, hi]: [f64; 2],
     expected: &'static str,
     bounds_ok: impl Fn(f64, f64) -> bool,
-) -> Result<(), CameraError> {
+) -> Result<(), RangeError> {
     if lo.is_finite() && hi.is_finite() && lo <= hi && bounds_ok(lo, hi) {
         Ok(())
     } else {
-        Err(CameraError::InvalidRange {
+        Err(RangeError {
             field,
             expected,
             found: format!("[{lo}, {hi}]"),
@@ -139,11 +139,11 @@ fn check_scalar(
     value: f64,
     expected: &'static str,
     ok: impl Fn(f64) -> bool,
-) -> Result<(), CameraError> {
+) -> Result<(), RangeError> {
     if value.is_finite() && ok(value) {
         Ok(())
     } else {
-        Err(CameraError::InvalidRange {
+        Err(RangeError {
             field,
             expected,
             found: value.to_string(),

@@ -1,1 +1,901 @@
-//! placeholder
+//! PDHuman recipes: a TOML file that fixes everything a dataset depends on apart from the
+//! generator version and the body model's bytes. Parsing rejects unknown keys (with a
+//! suggestion), fills defaults (the paper's PDHuman values), validates every field with an error
+//! that names the file and the dotted key, and resolves paths against the recipe's directory.
+//!
+//! The parsed [`Recipe`] serialises (serde, or [`Recipe::to_canonical_toml`]) in a fixed field
+//! order with every default written out; dataset identity is checked by comparing that form.
+//! The key-by-key reference is the table in this crate's README.
+
+mod error;
+mod reader;
+
+use std::path::{Path, PathBuf};
+
+use pdhuman_camera::CameraRanges;
+use serde::{Serialize, Serializer};
+
+pub use error::RecipeError;
+use reader::Table;
+
+/// Largest accepted image side: beyond this a render is almost certainly a typo, and the label
+/// buffers would not fit in GPU memory anyway.
+pub const MAX_IMAGE_SIDE_PX: i64 = 8192;
+
+/// Sample ids are the index zero-padded to 8 digits (contract section 1).
+pub const MAX_SPLIT_COUNT: i64 = 100_000_000;
+
+const TOP_KEYS: &[&str] = &[
+    "name",
+    "seed",
+    "image",
+    "camera",
+    "body",
+    "splits",
+    "appearance",
+];
+const IMAGE_KEYS: &[&str] = &["width", "height", "rgb_format", "jpeg_quality"];
+const CAMERA_KEYS: &[&str] = &[
+    "fov_deg",
+    "distance_m",
+    "fill",
+    "azimuth_deg",
+    "elevation_deg",
+    "roll_deg",
+    "look_at_offset_m",
+    "near_m",
+    "min_visible_fraction",
+];
+const BODY_KEYS: &[&str] = &["model", "betas_std", "betas_clip", "gender"];
+const SPLITS_KEYS: &[&str] = &["train", "test"];
+const SPLIT_KEYS: &[&str] = &["count", "tau_min", "tau_max", "protocols"];
+const APPEARANCE_KEYS: &[&str] = &["environments"];
+
+/// A fully resolved recipe. Field order is the serialisation order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Recipe {
+    /// Recipe name (required), recorded in `dataset.json`.
+    pub name: String,
+    /// Master seed; sample i of a split draws from `seed_for(seed, split, i)`.
+    pub seed: u64,
+    pub image: ImageSpec,
+    pub camera: CameraSpec,
+    pub body: BodySpec,
+    pub splits: Splits,
+    pub appearance: AppearanceSpec,
+}
+
+/// `[image]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ImageSpec {
+    /// Pixels, 1..=8192 (default 512).
+    pub width: u32,
+    /// Pixels, 1..=8192 (default 512).
+    pub height: u32,
+    /// Encoding of the RGB image (default png); label images are always PNG/EXR.
+    pub rgb_format: RgbFormat,
+    /// JPEG quality 1..=100 (default 95), used only when `rgb_format = "jpeg"`.
+    pub jpeg_quality: u8,
+}
+
+impl Default for ImageSpec {
+    fn default() -> Self {
+        Self {
+            width: 512,
+            height: 512,
+            rgb_format: RgbFormat::Png,
+            jpeg_quality: 95,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RgbFormat {
+    Png,
+    Jpeg,
+}
+
+/// `[camera]`: the sampler's ranges (keys flattened into the table) and the validity limits
+/// every sample must meet (contract section 4).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CameraSpec {
+    #[serde(flatten)]
+    pub ranges: CameraRanges,
+    /// Near plane in metres: no body vertex may be closer to the camera (default 0.01).
+    pub near_m: f64,
+    /// Smallest fraction of body vertices that must project inside the image, in (0, 1]
+    /// (default 0.6).
+    pub min_visible_fraction: f64,
+}
+
+impl Default for CameraSpec {
+    fn default() -> Self {
+        Self {
+            ranges: CameraRanges::default(),
+            near_m: 0.01,
+            min_visible_fraction: 0.6,
+        }
+    }
+}
+
+/// `[body]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BodySpec {
+    /// `"open"` (the CC0 body built from the anny wheel) or a path to a SMPL-format `.npz`/`.pkl`.
+    pub model: BodyModel,
+    /// Standard deviation of each shape coefficient (default 1.0).
+    pub betas_std: f64,
+    /// Draws with |beta| > betas_clip are redrawn (a truncated normal, not clamping; default 2.5).
+    pub betas_clip: f64,
+    /// Gender label recorded with every sample (default neutral).
+    pub gender: Gender,
+}
+
+impl Default for BodySpec {
+    fn default() -> Self {
+        Self {
+            model: BodyModel::Open,
+            betas_std: 1.0,
+            betas_clip: 2.5,
+            gender: Gender::Neutral,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum BodyModel {
+    Open,
+    File(RecipePath),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Gender {
+    Neutral,
+    Male,
+    Female,
+}
+
+/// `[splits.train]` and `[splits.test]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Splits {
+    pub train: SplitSpec,
+    pub test: SplitSpec,
+}
+
+impl Default for Splits {
+    fn default() -> Self {
+        Self {
+            train: SplitSpec {
+                count: 126_198,
+                tau_min: 1.0,
+                tau_max: 5.0,
+                protocols: Vec::new(),
+            },
+            test: SplitSpec {
+                count: 27_448,
+                tau_min: 1.4,
+                tau_max: 5.0,
+                protocols: vec![1.4, 1.8, 2.2, 2.6, 3.0],
+            },
+        }
+    }
+}
+
+/// One split: how many samples and which tau they must have. A sample is kept iff
+/// `tau_min <= tau < tau_max` (Zolly's data: tau < 5, test tau >= 1.4).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SplitSpec {
+    /// Number of samples, 1..=10^8.
+    pub count: u64,
+    pub tau_min: f64,
+    pub tau_max: f64,
+    /// Protocol thresholds, strictly increasing, inside [tau_min, tau_max): protocol k holds
+    /// the samples with tau >= protocols[k-1].
+    pub protocols: Vec<f64>,
+}
+
+/// `[appearance]`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AppearanceSpec {
+    /// `"procedural"` or a folder holding `.exr`/`.hdr` environment maps.
+    pub environments: Environments,
+}
+
+impl Default for AppearanceSpec {
+    fn default() -> Self {
+        Self {
+            environments: Environments::Procedural,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Environments {
+    Procedural,
+    Folder(RecipePath),
+}
+
+/// A path from a recipe: as written (what serialises, so a dataset's identity does not depend on
+/// where the recipe lives; the assets' sha256 in `dataset.json` pin their content) and resolved
+/// against the recipe file's directory (what the generator opens).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecipePath {
+    pub as_written: String,
+    pub resolved: PathBuf,
+}
+
+impl Serialize for BodyModel {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            BodyModel::Open => serializer.serialize_str("open"),
+            BodyModel::File(path) => serializer.serialize_str(&path.as_written),
+        }
+    }
+}
+
+impl Serialize for Environments {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Environments::Procedural => serializer.serialize_str("procedural"),
+            Environments::Folder(path) => serializer.serialize_str(&path.as_written),
+        }
+    }
+}
+
+impl Recipe {
+    /// Reads and validates the recipe at `path`; relative paths inside resolve against its
+    /// directory.
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self, RecipeError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| RecipeError::Io {
+            file: path.display().to_string(),
+            source,
+        })?;
+        Self::from_str(&text, path)
+    }
+
+    /// Parses recipe text. `source` names the recipe in messages, and its parent directory is
+    /// where relative paths in the recipe resolve (the current directory if it has none).
+    pub fn from_str(text: &str, source: impl AsRef<Path>) -> Result<Self, RecipeError> {
+        let source = source.as_ref();
+        let file = source.display().to_string();
+        let document: toml::Table =
+            text.parse()
+                .map_err(|e: toml::de::Error| RecipeError::Syntax {
+                    file: file.clone(),
+                    message: e.to_string().trim_end().to_owned(),
+                })?;
+        let base_dir = source.parent().unwrap_or(Path::new(""));
+        let root = Table::new(&file, String::new(), Some(&document), TOP_KEYS)?;
+
+        let name = root.required_string("name", "a non-empty recipe name")?;
+        if name.trim().is_empty() {
+            return Err(root.invalid("name", "a non-empty recipe name", "an empty string"));
+        }
+        let seed = root.integer("seed", 0)?;
+        let seed = u64::try_from(seed)
+            .map_err(|_| root.invalid("seed", "an integer >= 0", seed.to_string()))?;
+        Ok(Self {
+            name,
+            seed,
+            image: read_image(&root.table("image", IMAGE_KEYS)?)?,
+            camera: read_camera(&root.table("camera", CAMERA_KEYS)?)?,
+            body: read_body(&root.table("body", BODY_KEYS)?, base_dir)?,
+            splits: read_splits(&root.table("splits", SPLITS_KEYS)?)?,
+            appearance: read_appearance(&root.table("appearance", APPEARANCE_KEYS)?, base_dir)?,
+        })
+    }
+
+    /// The canonical TOML form: fixed key order, every default written out. Parsing it gives the
+    /// same recipe back, and serialising that gives the same text.
+    pub fn to_canonical_toml(&self) -> Result<String, RecipeError> {
+        toml::to_string(self).map_err(|e| RecipeError::Serialise {
+            name: self.name.clone(),
+            message: e.to_string(),
+        })
+    }
+}
+
+fn bounded_integer<T: TryFrom<i64>>(
+    table: &Table,
+    key: &str,
+    default: T,
+    range: std::ops::RangeInclusive<i64>,
+    expected: &str,
+) -> Result<T, RecipeError>
+where
+    i64: From<T>,
+{
+    let value = table.integer(key, i64::from(default))?;
+    if !range.contains(&value) {
+        return Err(table.invalid(key, expected, value.to_string()));
+    }
+    T::try_from(value).map_err(|_| table.invalid(key, expected, value.to_string()))
+}
+
+fn read_image(table: &Table) -> Result<ImageSpec, RecipeError> {
+    let default = ImageSpec::default();
+    let side = |key, default| {
+        bounded_integer(
+            table,
+            key,
+            default,
+            1..=MAX_IMAGE_SIDE_PX,
+            "an image side of 1..=8192 pixels",
+        )
+    };
+    let rgb_format = match table.string("rgb_format", "png")?.as_str() {
+        "png" => RgbFormat::Png,
+        "jpeg" => RgbFormat::Jpeg,
+        other => {
+            return Err(table.invalid("rgb_format", "\"png\" or \"jpeg\"", format!("\"{other}\"")));
+        }
+    };
+    Ok(ImageSpec {
+        width: side("width", default.width)?,
+        height: side("height", default.height)?,
+        rgb_format,
+        jpeg_quality: bounded_integer(
+            table,
+            "jpeg_quality",
+            default.jpeg_quality,
+            1..=100,
+            "a JPEG quality of 1..=100",
+        )?,
+    })
+}
+
+fn read_camera(table: &Table) -> Result<CameraSpec, RecipeError> {
+    let default = CameraSpec::default();
+    let d = &default.ranges;
+    let ranges = CameraRanges {
+        fov_deg: table.pair("fov_deg", d.fov_deg)?,
+        distance_m: table.pair("distance_m", d.distance_m)?,
+        fill: table.pair("fill", d.fill)?,
+        azimuth_deg: table.pair("azimuth_deg", d.azimuth_deg)?,
+        elevation_deg: table.pair("elevation_deg", d.elevation_deg)?,
+        roll_deg: table.number("roll_deg", d.roll_deg)?,
+        look_at_offset_m: table.number("look_at_offset_m", d.look_at_offset_m)?,
+    };
+    // The camera crate owns the rules for its ranges; only the file and table are added here.
+    ranges
+        .validate()
+        .map_err(|e| table.invalid(e.field, e.expected, e.found))?;
+    let near_m = table.number("near_m", default.near_m)?;
+    if !(near_m > 0.0 && near_m < ranges.distance_m[0]) {
+        return Err(table.invalid(
+            "near_m",
+            format!(
+                "a near plane > 0 and below distance_m's minimum {} m",
+                ranges.distance_m[0]
+            ),
+            near_m.to_string(),
+        ));
+    }
+    let min_visible_fraction =
+        table.number("min_visible_fraction", default.min_visible_fraction)?;
+    if !(min_visible_fraction > 0.0 && min_visible_fraction <= 1.0) {
+        return Err(table.invalid(
+            "min_visible_fraction",
+            "a fraction in (0, 1]",
+            min_visible_fraction.to_string(),
+        ));
+    }
+    Ok(CameraSpec {
+        ranges,
+        near_m,
+        min_visible_fraction,
+    })
+}
+
+fn positive(table: &Table, key: &str, default: f64) -> Result<f64, RecipeError> {
+    let value = table.number(key, default)?;
+    if value > 0.0 {
+        Ok(value)
+    } else {
+        Err(table.invalid(key, "a number > 0", value.to_string()))
+    }
+}
+
+/// Resolves `written` against the recipe's directory.
+fn recipe_path(written: &str, base_dir: &Path) -> RecipePath {
+    RecipePath {
+        as_written: written.to_owned(),
+        resolved: base_dir.join(written),
+    }
+}
+
+fn bad_path(
+    table: &Table,
+    key: &str,
+    path: RecipePath,
+    expected: &'static str,
+    found: String,
+) -> RecipeError {
+    RecipeError::BadPath {
+        file: table.file().to_owned(),
+        field: table.field(key),
+        resolved: path.resolved,
+        expected,
+        found,
+    }
+}
+
+fn read_body(table: &Table, base_dir: &Path) -> Result<BodySpec, RecipeError> {
+    let default = BodySpec::default();
+    const MODEL_EXPECTED: &str = "\"open\" or an existing SMPL-format .npz or .pkl file";
+    let model = match table.string("model", "open")?.as_str() {
+        "open" => BodyModel::Open,
+        written => {
+            let path = recipe_path(written, base_dir);
+            let extension = path.resolved.extension().and_then(|e| e.to_str());
+            if !path.resolved.is_file() {
+                return Err(bad_path(
+                    table,
+                    "model",
+                    path,
+                    MODEL_EXPECTED,
+                    "no such file".to_owned(),
+                ));
+            }
+            if !matches!(extension, Some("npz" | "pkl")) {
+                let found = format!("a file with extension {:?}", extension.unwrap_or(""));
+                return Err(bad_path(table, "model", path, MODEL_EXPECTED, found));
+            }
+            BodyModel::File(path)
+        }
+    };
+    let gender = match table.string("gender", "neutral")?.as_str() {
+        "neutral" => Gender::Neutral,
+        "male" => Gender::Male,
+        "female" => Gender::Female,
+        other => {
+            return Err(table.invalid(
+                "gender",
+                "\"neutral\", \"male\" or \"female\"",
+                format!("\"{other}\""),
+            ));
+        }
+    };
+    Ok(BodySpec {
+        model,
+        betas_std: positive(table, "betas_std", default.betas_std)?,
+        betas_clip: positive(table, "betas_clip", default.betas_clip)?,
+        gender,
+    })
+}
+
+fn read_splits(table: &Table) -> Result<Splits, RecipeError> {
+    let default = Splits::default();
+    Ok(Splits {
+        train: read_split(&table.table("train", SPLIT_KEYS)?, &default.train)?,
+        test: read_split(&table.table("test", SPLIT_KEYS)?, &default.test)?,
+    })
+}
+
+fn read_split(table: &Table, default: &SplitSpec) -> Result<SplitSpec, RecipeError> {
+    let count = table.integer("count", default.count as i64)?;
+    if !(1..=MAX_SPLIT_COUNT).contains(&count) {
+        return Err(table.invalid(
+            "count",
+            "a sample count of 1..=100000000 (ids have 8 digits)",
+            count.to_string(),
+        ));
+    }
+    let tau_min = table.number("tau_min", default.tau_min)?;
+    if tau_min < 0.0 {
+        return Err(table.invalid("tau_min", "a tau threshold >= 0", tau_min.to_string()));
+    }
+    let tau_max = table.number("tau_max", default.tau_max)?;
+    if tau_max <= tau_min {
+        return Err(table.invalid(
+            "tau_max",
+            format!("a value above tau_min = {tau_min}"),
+            tau_max.to_string(),
+        ));
+    }
+    let protocols = table.numbers("protocols", &default.protocols)?;
+    let in_range = protocols.iter().all(|t| (tau_min..tau_max).contains(t));
+    let increasing = protocols.windows(2).all(|w| w[0] < w[1]);
+    if !(in_range && increasing) {
+        return Err(table.invalid(
+            "protocols",
+            format!(
+                "strictly increasing thresholds in [tau_min, tau_max) = [{tau_min}, {tau_max})"
+            ),
+            format!("{protocols:?}"),
+        ));
+    }
+    Ok(SplitSpec {
+        count: count as u64,
+        tau_min,
+        tau_max,
+        protocols,
+    })
+}
+
+fn read_appearance(table: &Table, base_dir: &Path) -> Result<AppearanceSpec, RecipeError> {
+    const EXPECTED: &str = "\"procedural\" or a folder holding .exr or .hdr environment maps";
+    let environments = match table.string("environments", "procedural")?.as_str() {
+        "procedural" => Environments::Procedural,
+        written => {
+            let path = recipe_path(written, base_dir);
+            let maps = match std::fs::read_dir(&path.resolved) {
+                Ok(entries) => entries
+                    .filter_map(Result::ok)
+                    .filter(|e| {
+                        let name = e.path();
+                        matches!(
+                            name.extension().and_then(|x| x.to_str()),
+                            Some("exr" | "hdr")
+                        )
+                    })
+                    .count(),
+                Err(e) => {
+                    return Err(bad_path(
+                        table,
+                        "environments",
+                        path,
+                        EXPECTED,
+                        e.to_string(),
+                    ));
+                }
+            };
+            if maps == 0 {
+                return Err(bad_path(
+                    table,
+                    "environments",
+                    path,
+                    EXPECTED,
+                    "a folder with no .exr or .hdr file".to_owned(),
+                ));
+            }
+            Environments::Folder(path)
+        }
+    };
+    Ok(AppearanceSpec { environments })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn manifest(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../manifests")
+            .join(name)
+    }
+
+    fn error_of(text: &str) -> String {
+        match Recipe::from_str(text, "bad.toml") {
+            Ok(recipe) => panic!("accepted a bad recipe: {recipe:?}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    fn assert_mentions(message: &str, needles: &[&str]) {
+        for needle in needles {
+            assert!(
+                message.contains(needle),
+                "`{needle}` missing from: {message}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_pdhuman_manifest_is_the_paper_recipe_and_the_defaults() {
+        let recipe = Recipe::from_path(manifest("pdhuman.toml")).unwrap();
+        assert_eq!(recipe.splits.train.count, 126_198);
+        assert_eq!(recipe.splits.test.count, 27_448);
+        assert_eq!((recipe.image.width, recipe.image.height), (512, 512));
+        assert_eq!(recipe.camera.ranges.fov_deg, [10.0, 140.0]);
+        assert_eq!(recipe.camera.ranges.distance_m, [0.5, 10.0]);
+        assert_eq!(recipe.splits.test.protocols, [1.4, 1.8, 2.2, 2.6, 3.0]);
+        assert_eq!(
+            (recipe.splits.test.tau_min, recipe.splits.test.tau_max),
+            (1.4, 5.0)
+        );
+        assert_eq!(recipe.splits.train.tau_max, 5.0);
+        // The manifest spells out exactly the built-in defaults.
+        let defaults = Recipe::from_str("name = \"pdhuman\"", "defaults.toml").unwrap();
+        assert_eq!(recipe, defaults);
+    }
+
+    #[test]
+    fn the_ci_manifest_is_tiny() {
+        let recipe = Recipe::from_path(manifest("ci-tiny.toml")).unwrap();
+        assert_eq!(
+            (recipe.splits.train.count, recipe.splits.test.count),
+            (4, 4)
+        );
+        assert_eq!((recipe.image.width, recipe.image.height), (128, 128));
+        assert_eq!(recipe.splits.test.tau_min, 1.1);
+        assert_eq!(recipe.camera, CameraSpec::default());
+    }
+
+    #[test]
+    fn absent_keys_take_their_defaults_per_table_and_per_split() {
+        let text = "name = \"partial\"\n[camera]\nfov_deg = [20, 100]\n[splits.test]\ncount = 10\n";
+        let recipe = Recipe::from_str(text, "partial.toml").unwrap();
+        assert_eq!(recipe.camera.ranges.fov_deg, [20.0, 100.0]);
+        assert_eq!(recipe.camera.ranges.fill, CameraRanges::default().fill);
+        assert_eq!(recipe.camera.near_m, 0.01);
+        assert_eq!(recipe.splits.test.count, 10);
+        assert_eq!(recipe.splits.test.tau_min, 1.4);
+        assert_eq!(recipe.splits.test.protocols, [1.4, 1.8, 2.2, 2.6, 3.0]);
+        assert_eq!(recipe.splits.train, Splits::default().train);
+        assert_eq!(recipe.seed, 0);
+        assert_eq!(recipe.image, ImageSpec::default());
+        assert_eq!(recipe.body, BodySpec::default());
+        assert_eq!(recipe.appearance, AppearanceSpec::default());
+    }
+
+    #[test]
+    fn unknown_keys_are_named_with_a_suggestion() {
+        assert_eq!(
+            error_of("name = \"x\"\n[camera]\nfov = [10, 140]\n"),
+            "unknown key `fov` in [camera] of bad.toml; did you mean `fov_deg`?"
+        );
+        assert_eq!(
+            error_of("name = \"x\"\nsed = 3\n"),
+            "unknown key `sed` at the top level of bad.toml; did you mean `seed`?"
+        );
+        assert_eq!(
+            error_of("name = \"x\"\n[splits.test]\ntau_mx = 4\n"),
+            "unknown key `tau_mx` in [splits.test] of bad.toml; did you mean `tau_max`?"
+        );
+        assert_eq!(
+            error_of("name = \"x\"\n[splits.validation]\ncount = 4\n"),
+            "unknown key `validation` in [splits] of bad.toml"
+        );
+    }
+
+    #[test]
+    fn invalid_values_name_the_field_the_expectation_and_the_value() {
+        let cases: &[(&str, &[&str])] = &[
+            (
+                "[camera]\nfov_deg = [10, 190]",
+                &[
+                    "bad.toml",
+                    "`camera.fov_deg`",
+                    "0 < min <= max < 180",
+                    "found [10, 190]",
+                ],
+            ),
+            (
+                "[camera]\nfov_deg = [0, 90]",
+                &["`camera.fov_deg`", "found [0, 90]"],
+            ),
+            (
+                "[camera]\ndistance_m = [5, 1]",
+                &["`camera.distance_m`", "min <= max", "found [5, 1]"],
+            ),
+            (
+                "[camera]\nfill = [0.5]",
+                &[
+                    "`camera.fill`",
+                    "two finite numbers",
+                    "an array of 1 numbers",
+                ],
+            ),
+            (
+                "[camera]\nroll_deg = inf",
+                &[
+                    "`camera.roll_deg`",
+                    "a finite number",
+                    "found the number inf",
+                ],
+            ),
+            (
+                "[camera]\nfill = [nan, 1.0]",
+                &["`camera.fill`", "finite", "found an element the number NaN"],
+            ),
+            (
+                "[camera]\nnear_m = 0.6",
+                &[
+                    "`camera.near_m`",
+                    "below distance_m's minimum 0.5",
+                    "found 0.6",
+                ],
+            ),
+            (
+                "[camera]\nmin_visible_fraction = 1.5",
+                &["`camera.min_visible_fraction`", "(0, 1]", "found 1.5"],
+            ),
+            (
+                "[splits.train]\ncount = 0",
+                &["`splits.train.count`", "1..=100000000", "found 0"],
+            ),
+            (
+                "[splits.test]\ncount = -3",
+                &["`splits.test.count`", "found -3"],
+            ),
+            (
+                "[splits.test]\ncount = 2.5",
+                &["`splits.test.count`", "an integer", "found the number 2.5"],
+            ),
+            (
+                "[splits.test]\nprotocols = [1.8, 1.4]",
+                &[
+                    "`splits.test.protocols`",
+                    "strictly increasing",
+                    "[1.8, 1.4]",
+                ],
+            ),
+            (
+                "[splits.test]\ntau_max = 1.2",
+                &["`splits.test.tau_max`", "above tau_min = 1.4", "found 1.2"],
+            ),
+            (
+                "[image]\nwidth = 0",
+                &["`image.width`", "1..=8192", "found 0"],
+            ),
+            (
+                "[image]\nheight = 10000",
+                &["`image.height`", "1..=8192", "found 10000"],
+            ),
+            (
+                "[image]\nwidth = \"512\"",
+                &["`image.width`", "an integer", "found the string \"512\""],
+            ),
+            (
+                "[image]\nrgb_format = \"gif\"",
+                &["`image.rgb_format`", "\"png\" or \"jpeg\"", "\"gif\""],
+            ),
+            (
+                "[image]\njpeg_quality = 0",
+                &["`image.jpeg_quality`", "1..=100"],
+            ),
+            (
+                "[body]\nbetas_std = -1",
+                &["`body.betas_std`", "a number > 0", "found -1"],
+            ),
+            (
+                "[body]\ngender = \"other\"",
+                &["`body.gender`", "\"neutral\", \"male\" or \"female\""],
+            ),
+            ("seed = -1", &["`seed`", "an integer >= 0", "found -1"]),
+            ("image = 3", &["`image`", "a table", "found the integer 3"]),
+        ];
+        for (body, needles) in cases {
+            assert_mentions(&error_of(&format!("name = \"x\"\n{body}\n")), needles);
+        }
+        assert_mentions(
+            &error_of("seed = 1\n"),
+            &["bad.toml", "missing required key `name`"],
+        );
+        assert_mentions(&error_of("name = \"\"\n"), &["`name`", "an empty string"]);
+        assert_mentions(
+            &error_of("name = \"x\"\n[camera\n"),
+            &["bad.toml is not valid TOML"],
+        );
+    }
+
+    #[test]
+    fn paths_resolve_against_the_recipe_directory_and_must_exist() {
+        let root = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(root.path().join("recipes")).unwrap();
+        std::fs::create_dir_all(root.path().join("models")).unwrap();
+        std::fs::create_dir_all(root.path().join("envs")).unwrap();
+        std::fs::create_dir_all(root.path().join("empty")).unwrap();
+        std::fs::write(root.path().join("models/smpl.npz"), b"").unwrap();
+        std::fs::write(root.path().join("models/smpl.txt"), b"").unwrap();
+        std::fs::write(root.path().join("envs/sky.hdr"), b"").unwrap();
+        let recipe_file = root.path().join("recipes/r.toml");
+        let write = |text: &str| {
+            std::fs::write(&recipe_file, format!("name = \"r\"\n{text}\n")).unwrap();
+            Recipe::from_path(&recipe_file)
+        };
+
+        let recipe = write(
+            "[body]\nmodel = \"../models/smpl.npz\"\n[appearance]\nenvironments = \"../envs\"",
+        )
+        .unwrap();
+        let BodyModel::File(model) = &recipe.body.model else {
+            panic!("expected a model file, got {:?}", recipe.body.model);
+        };
+        assert_eq!(
+            model.resolved,
+            root.path().join("recipes/../models/smpl.npz")
+        );
+        assert!(model.resolved.is_file());
+        assert!(
+            matches!(&recipe.appearance.environments, Environments::Folder(p) if p.resolved.is_dir())
+        );
+        // What serialises is the path as written, not where this machine keeps it.
+        let text = recipe.to_canonical_toml().unwrap();
+        assert!(text.contains("model = \"../models/smpl.npz\""), "{text}");
+        assert!(text.contains("environments = \"../envs\""), "{text}");
+
+        let file = recipe_file.display().to_string();
+        let message = write("[body]\nmodel = \"smpl.npz\"")
+            .unwrap_err()
+            .to_string();
+        assert_mentions(
+            &message,
+            &[&file, "`body.model`", "recipes/smpl.npz", "no such file"],
+        );
+        let message = write("[body]\nmodel = \"../models/smpl.txt\"")
+            .unwrap_err()
+            .to_string();
+        assert_mentions(
+            &message,
+            &["`body.model`", ".npz or .pkl", "extension \"txt\""],
+        );
+        let message = write("[appearance]\nenvironments = \"../nowhere\"")
+            .unwrap_err()
+            .to_string();
+        assert_mentions(
+            &message,
+            &["`appearance.environments`", "nowhere", ".exr or .hdr"],
+        );
+        let message = write("[appearance]\nenvironments = \"../empty\"")
+            .unwrap_err()
+            .to_string();
+        assert_mentions(
+            &message,
+            &[
+                "`appearance.environments`",
+                "a folder with no .exr or .hdr file",
+            ],
+        );
+
+        let missing = root.path().join("recipes/absent.toml");
+        let message = Recipe::from_path(&missing).unwrap_err().to_string();
+        assert_mentions(
+            &message,
+            &["cannot read recipe", &missing.display().to_string()],
+        );
+    }
+
+    #[test]
+    fn canonical_serialisation_is_stable() {
+        for name in ["pdhuman.toml", "ci-tiny.toml"] {
+            let path = manifest(name);
+            let recipe = Recipe::from_path(&path).unwrap();
+            let first = recipe.to_canonical_toml().unwrap();
+            let reparsed = Recipe::from_str(&first, &path).unwrap();
+            assert_eq!(reparsed, recipe);
+            assert_eq!(reparsed.to_canonical_toml().unwrap(), first);
+        }
+        // Defaults are written out: a one-line recipe serialises every key.
+        let text = Recipe::from_str("name = \"x\"", "x.toml")
+            .unwrap()
+            .to_canonical_toml()
+            .unwrap();
+        for key in CAMERA_KEYS
+            .iter()
+            .chain(SPLIT_KEYS)
+            .chain(IMAGE_KEYS)
+            .chain(BODY_KEYS)
+        {
+            assert!(
+                text.contains(&format!("\n{key} = ")),
+                "`{key}` missing from:\n{text}"
+            );
+        }
+        assert!(
+            text.starts_with("name = \"x\"\nseed = 0\n\n[image]\n"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn json_keeps_the_field_order_with_camera_ranges_flattened() {
+        let recipe = Recipe::from_path(manifest("ci-tiny.toml")).unwrap();
+        let json = serde_json::to_string(&recipe).unwrap();
+        assert!(
+            json.starts_with("{\"name\":\"ci-tiny\",\"seed\":0,\"image\":{\"width\":128,"),
+            "{json}"
+        );
+        assert!(
+            json.contains(
+                "\"camera\":{\"fov_deg\":[10.0,140.0],\"distance_m\":[0.5,10.0],\"fill\""
+            ),
+            "{json}"
+        );
+        assert!(json.contains("\"body\":{\"model\":\"open\""), "{json}");
+    }
+}
