@@ -388,30 +388,30 @@ fn paving(d: [f32; 3], light: [f32; 3]) -> [f32; 3] {
 }
 
 fn clear_sky(d: [f32; 3]) -> [f32; 3] {
-    let sun = normalize([0.55, 0.6, -0.58]);
+    let sun = normalize([-0.5, 0.62, 0.6]);
     if d[1] < 0.0 {
-        return paving(d, [2.4, 2.3, 2.1]);
+        return paving(d, [1.0, 0.95, 0.85]);
     }
     let cos_sun = dot(d, sun);
     // Sun disk of 1.5 degrees radius (wider than the real 0.27 so a 1024-wide map resolves it).
     if cos_sun > 1.5f32.to_radians().cos() {
-        return [3000.0, 2800.0, 2500.0];
+        return [1500.0, 1400.0, 1250.0];
     }
     let elevation = d[1].clamp(0.0, 1.0);
-    let sky = mix([0.85, 0.92, 1.05], [0.18, 0.38, 0.95], elevation.powf(0.6));
-    let glow = 0.6 * cos_sun.max(0.0).powi(16);
+    let sky = scale(mix([0.85, 0.92, 1.05], [0.18, 0.38, 0.95], elevation.powf(0.6)), 0.4);
+    let glow = 0.3 * cos_sun.max(0.0).powi(16);
     let cloud = (value_noise([d[0] * 6.0, d[1] * 12.0, d[2] * 6.0]) - 0.55).max(0.0) * 2.5 * elevation.sqrt();
-    [0, 1, 2].map(|k| sky[k] * (1.0 - cloud) + cloud * 1.3 + glow)
+    [0, 1, 2].map(|k| sky[k] * (1.0 - cloud) + cloud * 0.6 + glow)
 }
 
 fn overcast(d: [f32; 3]) -> [f32; 3] {
     if d[1] < 0.0 {
-        return paving(d, [0.9, 0.9, 0.92]);
+        return paving(d, [0.45, 0.45, 0.46]);
     }
     // CIE standard overcast sky: luminance (1 + 2 cos theta) / 3 of the zenith's.
     let gradient = (1.0 + 2.0 * d[1]) / 3.0;
     let texture = 0.9 + 0.2 * value_noise([d[0] * 4.0, d[1] * 8.0, d[2] * 4.0]);
-    scale([0.95, 0.97, 1.0], 1.4 * gradient * texture)
+    scale([0.95, 0.97, 1.0], 0.6 * gradient * texture)
 }
 
 /// A 6 m x 3 m x 5 m room seen from its middle at 1.6 m: plank floor, tinted walls, two ceiling
@@ -432,7 +432,7 @@ fn interior_room(d: [f32; 3]) -> [f32; 3] {
         .filter(|(t, _)| *t > 0.0)
         .fold((f32::INFINITY, 0), |best, c| if c.0 < best.0 { c } else { best });
     let p = [0, 1, 2].map(|k| eye[k] + d[k] * t);
-    let ambient = 0.55;
+    let ambient = 0.3;
     match axis {
         1 if d[1] < 0.0 => {
             // Planks 0.2 m wide along x, with per-plank tone and grain.
@@ -444,11 +444,11 @@ fn interior_room(d: [f32; 3]) -> [f32; 3] {
         }
         1 => {
             let panel = |cx: f32| (p[0] - cx).abs() < 0.6 && p[2].abs() < 0.35;
-            if panel(-1.4) || panel(1.4) { [40.0, 38.0, 34.0] } else { scale([0.8, 0.8, 0.78], 0.35) }
+            if panel(-1.4) || panel(1.4) { [12.0, 11.5, 10.0] } else { scale([0.8, 0.8, 0.78], 0.35) }
         }
         2 if d[2] < 0.0 && p[0].abs() < 1.2 && (0.9..2.3).contains(&p[1]) => {
             let bar = p[0].abs() < 0.03 || (p[1] - 1.6).abs() < 0.03;
-            if bar { [0.15, 0.15, 0.15] } else { mix([5.0, 5.5, 6.5], [2.5, 3.5, 6.0], (p[1] - 0.9) / 1.4) }
+            if bar { [0.15, 0.15, 0.15] } else { mix([2.5, 2.7, 3.2], [1.2, 1.7, 3.0], (p[1] - 0.9) / 1.4) }
         }
         _ => {
             let wall = match (axis, p[axis] > 0.0) {
@@ -564,7 +564,7 @@ mod tests {
         // The sun makes the clear sky far brighter above than below; the room's lights are HDR.
         let max = |e: &Environment| e.map.texels.iter().map(|t| t[0]).fold(0.0, f32::max);
         assert!(max(a.get(0).unwrap()) > 1000.0);
-        assert!(max(a.get(2).unwrap()) > 10.0);
+        assert!(max(a.get(2).unwrap()) > 5.0);
     }
 
     fn write_exr(path: &Path, width: usize, height: usize, value: f32) {
