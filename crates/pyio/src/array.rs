@@ -571,7 +571,7 @@ impl NpyArray {
 
     /// All elements as `f32` in C order (f64 values round to nearest).
     pub fn to_f32(&self) -> Result<Vec<f32>> {
-        self.map_numeric("f32", |x| x as f32, |x| x as f32)
+        self.map_numeric("f32", |x| x as f32, |x| x)
     }
 
     /// All elements as `i64` in C order. Floats are accepted only when every value is an integer in range,

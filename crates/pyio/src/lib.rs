@@ -9,9 +9,15 @@ mod array;
 mod error;
 mod npy;
 mod npz;
+mod pickle;
 #[cfg(test)]
 mod test_python;
+mod torch;
 
 pub use array::{ArrayData, DType, NpyArray};
 pub use error::{Origin, PyIoError, Result};
 pub use npz::NpzReader;
+pub use pickle::{
+    MAX_DENSE_ELEMENTS, PyValue, SparseFormat, SparseMatrix, load_pickle, load_pickle_from_bytes,
+};
+pub use torch::{load_torch, load_torch_from_bytes};
