@@ -471,8 +471,9 @@ mod tests {
 
     #[test]
     fn ranges_touching_in_one_point_give_up_after_max_draws() {
-        // Only fill = max and FoV = max reach this radius: probability zero, so every draw is
-        // rejected and the sampler must stop rather than loop forever.
+        // Every reachable radius is >= `touch`, and only fill = max with FoV = max (both drawn
+        // exactly, probability ~2^-104) gives `touch` itself, so every draw is rejected and the
+        // sampler must stop rather than loop forever.
         let base = CameraRanges::default();
         let [touch, _] = base.reachable_radii_m(BODY.radius_m);
         let ranges = CameraRanges {
