@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
 
-use pdhuman_pyio::{DType, NpyArray, NpzReader, Origin};
+use pdhuman_pyio::{DType, NpyArray, NpzReader, Origin, PyValue, load_pickle_from_bytes};
 use sha2::{Digest, Sha256};
 
 use crate::error::BodyError;
@@ -60,11 +60,21 @@ impl BodyModel {
                 gender_hint,
             )?
         } else {
-            return Err(pickle_unsupported(
+            let unreadable = |reason: String| pickle_unreadable(path, &reason, gender_hint);
+            let root = load_pickle_from_bytes(&bytes, &Origin::file(path))
+                .map_err(|source| unreadable(source.to_string()))?;
+            if root.as_dict().is_none() {
+                let found = root.describe();
+                return Err(unreadable(format!(
+                    "expected a dict of SMPL arrays at the top level, found {found}"
+                )));
+            }
+            let mut arrays = PickleArrays {
                 path,
-                "pyio cannot read pickles yet",
                 gender_hint,
-            ));
+                root,
+            };
+            read_parts(&file, &mut arrays, gender_hint)?
         };
         let mut model = Self::from_parts(&file, parts)?;
         model.sha256 = Some(sha256);
@@ -101,9 +111,39 @@ impl ModelArrays for NpzArrays<'_> {
     }
 }
 
+/// An SMPL `.pkl`: a dict whose values are numpy arrays, chumpy `Ch` objects (`x` holds the array)
+/// and, for `J_regressor`, a scipy sparse matrix; all of which pyio turns into arrays.
+struct PickleArrays<'a> {
+    path: &'a Path,
+    gender_hint: Option<Gender>,
+    root: PyValue,
+}
+
+impl ModelArrays for PickleArrays<'_> {
+    fn keys(&self) -> Vec<String> {
+        let pairs = self.root.as_dict().unwrap_or_default();
+        pairs
+            .iter()
+            .filter_map(|(key, _)| key.as_str().map(str::to_owned))
+            .collect()
+    }
+
+    fn array(&mut self, key: &str) -> Result<Option<NpyArray>, BodyError> {
+        match self.root.get(key) {
+            None => Ok(None),
+            Some(PyValue::Str(text)) => Ok(Some(NpyArray::scalar_str(text))),
+            // An object pyio cannot turn into an array: smplx's own loader may still manage.
+            Some(value) => value.to_array().map(Some).map_err(|source| {
+                let reason = format!("key `{key}`: {source}");
+                pickle_unreadable(self.path, &reason, self.gender_hint)
+            }),
+        }
+    }
+}
+
 /// The error for a pickle this crate cannot read, with a conversion recipe that uses smplx's own
 /// loader (which needs `chumpy` to unpickle the original SMPL files).
-fn pickle_unsupported(path: &Path, reason: &str, gender_hint: Option<Gender>) -> BodyError {
+fn pickle_unreadable(path: &Path, reason: &str, gender_hint: Option<Gender>) -> BodyError {
     let input = path.display().to_string();
     let output = path.with_extension("npz").display().to_string();
     let gender = gender_hint.unwrap_or_default();
@@ -502,11 +542,21 @@ mod tests {
     use std::path::PathBuf;
 
     use super::*;
-    use crate::test_support::{busy_parts, python, rounded_to_f32, write_npz_with_python};
+    use crate::test_support::{
+        busy_parts, python, rounded_to_f32, write_npz_with_python, write_pkl_with_python,
+    };
+
+    /// The error of a load that must fail (without printing a whole model if it does not).
+    fn expect_error(result: Result<BodyModel, BodyError>) -> BodyError {
+        match result {
+            Ok(model) => panic!("{} loaded, expected an error", model.origin()),
+            Err(err) => err,
+        }
+    }
 
     fn load_error(dir: &tempfile::TempDir, edit: &str) -> (BodyError, PathBuf) {
         let path = write_npz_with_python(dir.path(), "broken.npz", &busy_parts(), edit);
-        (BodyModel::load(&path).unwrap_err(), path)
+        (expect_error(BodyModel::load(&path)), path)
     }
 
     /// The message must let a user find the problem: the file and the key.
@@ -553,7 +603,7 @@ del a["gender"]
     fn a_gender_key_that_contradicts_the_hint_is_an_error() {
         let dir = tempfile::tempdir().unwrap();
         let path = write_npz_with_python(dir.path(), "female.npz", &busy_parts(), "");
-        let err = BodyModel::load_with_gender(&path, Some(Gender::Male)).unwrap_err();
+        let err = expect_error(BodyModel::load_with_gender(&path, Some(Gender::Male)));
         assert!(matches!(err, BodyError::Invalid { ref key, .. } if key == "gender"));
         assert_names(&err, &path, "gender");
         let (err, path) = load_error(&dir, r#"a["gender"] = np.array("robot")"#);
@@ -567,7 +617,7 @@ del a["gender"]
         let path = write_npz_with_python(dir.path(), "cut.npz", &busy_parts(), "");
         let bytes = std::fs::read(&path).unwrap();
         std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
-        let err = BodyModel::load(&path).unwrap_err();
+        let err = expect_error(BodyModel::load(&path));
         assert!(matches!(err, BodyError::Npz { .. }), "{err}");
         assert_names(&err, &path, ".npz");
     }
@@ -697,14 +747,73 @@ del a["gender"]
     #[test]
     fn unknown_extensions_and_missing_files_are_reported() {
         let dir = tempfile::tempdir().unwrap();
-        let err = BodyModel::load(dir.path().join("model.obj")).unwrap_err();
+        let err = expect_error(BodyModel::load(dir.path().join("model.obj")));
         assert!(
             matches!(err, BodyError::Extension { ref found, .. } if found == "obj"),
             "{err}"
         );
         let missing = dir.path().join("absent.npz");
-        let err = BodyModel::load(&missing).unwrap_err();
+        let err = expect_error(BodyModel::load(&missing));
         assert!(matches!(err, BodyError::Read { .. }), "{err}");
         assert_names(&err, &missing, "absent.npz");
+    }
+
+    #[test]
+    fn an_smpl_style_pickle_loads_to_the_same_model_as_the_npz() {
+        let dir = tempfile::tempdir().unwrap();
+        let npz = write_npz_with_python(dir.path(), "smpl.npz", &busy_parts(), "");
+        let pkl = write_pkl_with_python(dir.path(), "smpl.pkl", &busy_parts(), "");
+        let from_npz = BodyModel::load(&npz).unwrap();
+        let from_pkl = BodyModel::load_with_gender(&pkl, Some(Gender::Female)).unwrap();
+        assert_eq!(from_pkl.to_parts(), from_npz.to_parts());
+        assert_ne!(from_pkl.sha256(), from_npz.sha256());
+        assert_eq!(BodyModel::load(&pkl).unwrap().gender(), Gender::Neutral);
+    }
+
+    #[test]
+    fn an_unreadable_pickle_explains_how_to_convert_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("SMPL_MALE.pkl");
+        std::fs::write(&path, b"\x80\x02not a pickle").unwrap();
+        let err = expect_error(BodyModel::load_with_gender(&path, Some(Gender::Male)));
+        assert!(matches!(err, BodyError::Pickle { .. }), "{err}");
+        let message = err.to_string();
+        for needle in [
+            "smplx.SMPL(",
+            "gender=\"male\"",
+            "SMPL_MALE.npz",
+            "np.savez",
+            "lbs_weights",
+        ] {
+            assert!(message.contains(needle), "no {needle:?} in: {message}");
+        }
+
+        // An object pyio does not know (here a collections.Counter) gets the same advice.
+        let edit = "import collections; d['J_regressor'] = collections.Counter()";
+        let path = write_pkl_with_python(dir.path(), "coo.pkl", &busy_parts(), edit);
+        let err = expect_error(BodyModel::load(&path));
+        assert!(
+            matches!(err, BodyError::Pickle { ref reason, .. } if reason.contains("J_regressor")),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn the_conversion_snippet_is_valid_python() {
+        let BodyError::Pickle { snippet, .. } =
+            pickle_unreadable(Path::new("/m/SMPL.pkl"), "r", None)
+        else {
+            unreachable!()
+        };
+        let program = snippet
+            .split("<<'PY'\n")
+            .nth(1)
+            .unwrap()
+            .trim_end()
+            .trim_end_matches("PY");
+        python(
+            "import ast, sys; ast.parse(sys.argv[1])",
+            &[program.as_ref()],
+        );
     }
 }

@@ -461,7 +461,10 @@ mod tests {
     use crate::test_support::{add_vertex, marker_model};
 
     fn rejected(parts: BodyModelParts) -> BodyError {
-        BodyModel::from_parts("test.npz", parts).unwrap_err()
+        match BodyModel::from_parts("test.npz", parts) {
+            Ok(_) => panic!("the model was accepted, expected an error"),
+            Err(err) => err,
+        }
     }
 
     #[test]

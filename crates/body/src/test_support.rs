@@ -3,6 +3,7 @@
 //! test adds.
 
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 use crate::joints::{Gender, NUM_BODY_JOINTS, NUM_POSE_BASIS, SMPL_PARENTS};
 use crate::model::{BodyModelParts, Mask, Uvs};
@@ -231,20 +232,71 @@ a["gender"] = np.array(d["gender"])
 /// Writes `parts` as an SMPL-format `.npz` with numpy, after running `edit` (python that may change
 /// the dict `a`, to make broken files). Returns the path.
 pub(crate) fn write_npz_with_python(
-    dir: &std::path::Path,
+    dir: &Path,
     name: &str,
     parts: &BodyModelParts,
     edit: &str,
-) -> std::path::PathBuf {
+) -> PathBuf {
+    run_writer(
+        dir,
+        name,
+        parts,
+        &format!("{edit}\nnp.savez(sys.argv[2], **a)\n"),
+    )
+}
+
+/// Writes `parts` as a pickle laid out like the SMPL release `.pkl` files (protocol 2; chumpy `Ch`
+/// objects for the dense arrays, a scipy `csc_matrix` for `J_regressor`, no gender), using stand-in
+/// `chumpy.ch.Ch` and `scipy.sparse._csc.csc_matrix` classes in fake modules under `dir`. `edit` may
+/// change the dict `d` before it is pickled.
+pub(crate) fn write_pkl_with_python(
+    dir: &Path,
+    name: &str,
+    parts: &BodyModelParts,
+    edit: &str,
+) -> PathBuf {
+    let script = format!(
+        r#"
+import os, pickle
+fake = os.path.join(os.path.dirname(sys.argv[2]), "fake_modules")
+for package in ["chumpy", "scipy", "scipy/sparse"]:
+    os.makedirs(os.path.join(fake, package), exist_ok=True)
+    open(os.path.join(fake, package, "__init__.py"), "w").close()
+with open(os.path.join(fake, "chumpy", "ch.py"), "w") as out:
+    out.write("class Ch(object):\n    def __init__(self, x):\n        self.x = x\n")
+with open(os.path.join(fake, "scipy", "sparse", "_csc.py"), "w") as out:
+    out.write("class csc_matrix(object):\n"
+              "    def __init__(self, data, indices, indptr, shape):\n"
+              "        self.data, self.indices, self.indptr, self._shape = data, indices, indptr, shape\n")
+sys.path.insert(0, fake)
+from chumpy.ch import Ch
+from scipy.sparse._csc import csc_matrix
+
+J = a.pop("J_regressor").astype(np.float64)
+columns = [np.nonzero(J[:, c])[0] for c in range(J.shape[1])]
+indptr = np.cumsum([0] + [len(rows) for rows in columns]).astype(np.int32)
+indices = np.concatenate(columns).astype(np.int32)
+data = np.concatenate([J[rows, c] for c, rows in enumerate(columns)])
+del a["gender"]
+d = {{k: Ch(v) if k in ("v_template", "shapedirs", "posedirs", "weights") else v for k, v in a.items()}}
+d["J_regressor"] = csc_matrix(data, indices, indptr, J.shape)
+d["bs_style"] = "lbs"
+{edit}
+with open(sys.argv[2], "wb") as out:
+    pickle.dump(d, out, protocol=2)
+"#
+    );
+    run_writer(dir, name, parts, &script)
+}
+
+/// Runs [`SMPL_ARRAYS_PY`] on `parts`, then `tail`, which writes the file `dir/name` (argv[2]).
+fn run_writer(dir: &Path, name: &str, parts: &BodyModelParts, tail: &str) -> PathBuf {
     let json = dir.join(format!("{name}.json"));
     std::fs::write(&json, parts_json(parts)).unwrap();
     let path = dir.join(name);
-    let script = format!(
-        "{SMPL_ARRAYS_PY}
-{edit}
-np.savez(sys.argv[2], **a)
-"
+    python(
+        &format!("{SMPL_ARRAYS_PY}\n{tail}"),
+        &[json.as_os_str(), path.as_os_str()],
     );
-    python(&script, &[json.as_os_str(), path.as_os_str()]);
     path
 }
