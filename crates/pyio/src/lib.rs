@@ -16,7 +16,7 @@ mod torch;
 
 pub use array::{ArrayData, DType, NpyArray};
 pub use error::{Origin, PyIoError, Result};
-pub use npz::NpzReader;
+pub use npz::{Compression, NpzReader, NpzWriter};
 pub use pickle::{
     MAX_DENSE_ELEMENTS, PyValue, SparseFormat, SparseMatrix, load_pickle, load_pickle_from_bytes,
 };

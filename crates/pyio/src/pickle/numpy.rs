@@ -24,7 +24,7 @@ pub(crate) fn resolve(value: PyValue, origin: &Origin) -> Result<PyValue> {
                 if numpy_function(callable, "multiarray", "_reconstruct") =>
             {
                 check_reconstruct_args(args, origin)?;
-                ndarray_from_state(state, origin).map(PyValue::Array)
+                ndarray_from_state(state, origin)
             }
             _ => Ok(value),
         },
@@ -78,7 +78,10 @@ fn check_reconstruct_args(args: &PyValue, origin: &Origin) -> Result<()> {
 }
 
 /// The ndarray `__setstate__` tuple: `([version,] shape, dtype, is_fortran, raw_data)`.
-fn ndarray_from_state(state: &PyValue, origin: &Origin) -> Result<NpyArray> {
+///
+/// Object arrays carry a list of Python values instead of bytes: a 0-d one becomes its element (what
+/// `.item()` gives, e.g. the dict `np.savez(smpl=dict(...))` stores), a 1-d one a [`PyValue::List`].
+fn ndarray_from_state(state: &PyValue, origin: &Origin) -> Result<PyValue> {
     let (shape, dtype, fortran, raw) = match state.as_items() {
         Some([_, shape, dtype, fortran, raw]) | Some([shape, dtype, fortran, raw]) => {
             (shape, dtype, fortran, raw)
@@ -100,13 +103,22 @@ fn ndarray_from_state(state: &PyValue, origin: &Origin) -> Result<NpyArray> {
             fortran.describe(),
         )
     })?;
-    NpyArray::from_raw(
-        parse_dtype(dtype, origin)?,
-        parse_shape(shape, origin)?,
-        fortran,
-        &raw_bytes(raw, origin)?,
-        origin,
-    )
+    let shape = parse_shape(shape, origin)?;
+    let (order, code) = dtype_parts(dtype, origin)?;
+    if code.starts_with('O') {
+        return match (shape.as_slice(), raw) {
+            ([], PyValue::List(items)) if items.len() == 1 => Ok(items[0].clone()),
+            ([n], PyValue::List(items)) if items.len() == *n => Ok(PyValue::List(items.clone())),
+            _ => Err(wrong(
+                origin,
+                "numpy object array",
+                "0-d or 1-d with one list item per element",
+                format!("shape {shape:?}, data {}", raw.describe()),
+            )),
+        };
+    }
+    let dtype = DType::from_parts(order, code, &format!("{order}{code}"), origin)?;
+    NpyArray::from_raw(dtype, shape, fortran, &raw_bytes(raw, origin)?, origin).map(PyValue::Array)
 }
 
 /// `_frombuffer(buffer, dtype, shape, order)` as numpy writes for pickle protocol 5.
@@ -186,8 +198,14 @@ fn raw_bytes(raw: &PyValue, origin: &Origin) -> Result<Vec<u8>> {
     }
 }
 
-/// `numpy.dtype(code, align, copy)` followed by BUILD `(version, byteorder, subarray, names, fields, ...)`.
 fn parse_dtype(value: &PyValue, origin: &Origin) -> Result<DType> {
+    let (order, code) = dtype_parts(value, origin)?;
+    DType::from_parts(order, code, &format!("{order}{code}"), origin)
+}
+
+/// The byte order and type code of `numpy.dtype(code, align, copy)` followed by BUILD
+/// `(version, byteorder, subarray, names, fields, ...)`.
+fn dtype_parts<'v>(value: &'v PyValue, origin: &Origin) -> Result<(char, &'v str)> {
     let (reduce, state) = match value {
         PyValue::Build { object, state } => (&**object, Some(&**state)),
         other => (other, None),
@@ -234,5 +252,5 @@ fn parse_dtype(value: &PyValue, origin: &Origin) -> Result<DType> {
             }
         }
     };
-    DType::from_parts(order, code, &format!("{order}{code}"), origin)
+    Ok((order, code))
 }
