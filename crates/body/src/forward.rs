@@ -102,7 +102,8 @@ impl BodyModel {
                     (Some(posedirs), Some(feature)) => {
                         let basis = &posedirs[vertex * 3 * NUM_POSE_BASIS..][..3 * NUM_POSE_BASIS];
                         std::array::from_fn(|k| {
-                            shaped[k] + dot(&basis[k * NUM_POSE_BASIS..][..NUM_POSE_BASIS], feature)
+                            shaped[k]
+                                + blend_dot(&basis[k * NUM_POSE_BASIS..][..NUM_POSE_BASIS], feature)
                         })
                     }
                     _ => shaped,
@@ -140,7 +141,7 @@ impl BodyModel {
             .map(|(vertex, template)| {
                 std::array::from_fn(|k| {
                     let dirs = &self.shapedirs[(vertex * 3 + k) * components..][..betas.len()];
-                    template[k] + dot(dirs, betas)
+                    template[k] + blend_dot(dirs, betas)
                 })
             })
             .collect())
@@ -210,6 +211,20 @@ fn pose_feature(local: &[Mat3; NUM_BODY_JOINTS]) -> [f64; NUM_POSE_BASIS] {
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// A long dot product (blend-shape bases) summed in four interleaved lanes, so the additions do not
+/// wait on each other and vectorise. The order is fixed, so results do not depend on threads.
+fn blend_dot(a: &[f64], b: &[f64]) -> f64 {
+    let (a_chunks, b_chunks) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail = dot(a_chunks.remainder(), b_chunks.remainder());
+    let mut lanes = [0.0; 4];
+    for (x, y) in a_chunks.zip(b_chunks) {
+        for lane in 0..4 {
+            lanes[lane] += x[lane] * y[lane];
+        }
+    }
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
 }
 
 fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
