@@ -14,11 +14,18 @@ pub enum BodyError {
         source: std::io::Error,
     },
 
+    #[error("{file}: cannot encode the model as .npz: {source}")]
+    Encode {
+        file: PathBuf,
+        #[source]
+        source: Box<pdhuman_pyio::PyIoError>,
+    },
+
     #[error("{file}: cannot write the model file: {source}")]
     Write {
         file: PathBuf,
         #[source]
-        source: Box<pdhuman_pyio::PyIoError>,
+        source: std::io::Error,
     },
 
     #[error("{file}: not a readable .npz archive: {source}")]

@@ -5,7 +5,9 @@ use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
 
-use pdhuman_pyio::{DType, NpyArray, NpzReader, Origin, PyValue, load_pickle_from_bytes};
+use pdhuman_pyio::{
+    Compression, DType, NpyArray, NpzReader, NpzWriter, Origin, PyValue, load_pickle_from_bytes,
+};
 use sha2::{Digest, Sha256};
 
 use crate::error::BodyError;
@@ -79,6 +81,119 @@ impl BodyModel {
         let mut model = Self::from_parts(&file, parts)?;
         model.sha256 = Some(sha256);
         Ok(model)
+    }
+}
+
+impl BodyModel {
+    /// Writes the model as an SMPL-format `.npz` that smplx-style readers and [`BodyModel::load`]
+    /// read: float32 arrays as the SMPL files have them, int64 `f`, `ft` and `kintree_table` (root
+    /// parent -1), `gender` as a string, posedirs as zeros when the model has none (smplx requires
+    /// the key), and the extras. Deflated and byte-deterministic; written to a temporary file and
+    /// renamed, so an interrupted save never leaves a half-written model under `path`.
+    pub fn save_npz(&self, path: impl AsRef<Path>) -> Result<(), BodyError> {
+        let path = path.as_ref();
+        let encode_error = |source| BodyError::Encode {
+            file: path.to_path_buf(),
+            source: Box::new(source),
+        };
+        let mut writer = NpzWriter::new(
+            Cursor::new(Vec::new()),
+            Compression::Deflated,
+            Origin::file(path),
+        );
+        for (key, array) in self.smpl_arrays() {
+            let array = array.map_err(encode_error)?;
+            writer.add(key, &array).map_err(encode_error)?;
+        }
+        for (key, mask) in &self.extras {
+            let array = NpyArray::from_u8(&[mask.height, mask.width], mask.data.clone());
+            writer
+                .add(key, &array.map_err(encode_error)?)
+                .map_err(encode_error)?;
+        }
+        let bytes = writer.finish().map_err(encode_error)?.into_inner();
+
+        let mut temporary = path.as_os_str().to_owned();
+        temporary.push(".tmp");
+        let write_error = |source| BodyError::Write {
+            file: path.to_path_buf(),
+            source,
+        };
+        std::fs::write(&temporary, bytes).map_err(write_error)?;
+        std::fs::rename(&temporary, path).map_err(write_error)
+    }
+
+    /// The SMPL keys in a fixed order, as numpy arrays.
+    fn smpl_arrays(&self) -> Vec<(&'static str, pdhuman_pyio::Result<NpyArray>)> {
+        let vertex_count = self.num_vertices();
+        let to_f32 = |values: &[f64]| values.iter().map(|&value| value as f32).collect();
+        let to_i64 = |triangles: &[[u32; 3]]| {
+            triangles
+                .as_flattened()
+                .iter()
+                .map(|&i| i64::from(i))
+                .collect()
+        };
+        let face_shape = [self.faces.len(), 3];
+
+        let posedirs = match &self.posedirs {
+            Some(posedirs) => to_f32(posedirs),
+            None => vec![0.0; vertex_count * 3 * NUM_POSE_BASIS],
+        };
+        let mut j_regressor = vec![0.0; NUM_BODY_JOINTS * vertex_count];
+        for (joint, row) in self.j_regressor.iter().enumerate() {
+            for &(vertex, weight) in row {
+                j_regressor[joint * vertex_count + vertex as usize] = weight as f32;
+            }
+        }
+        let mut weights = vec![0.0; vertex_count * NUM_BODY_JOINTS];
+        for vertex in 0..vertex_count {
+            for &(joint, weight) in self.skin_weights(vertex) {
+                weights[vertex * NUM_BODY_JOINTS + usize::from(joint)] = weight as f32;
+            }
+        }
+        let parent_row = self.parents.map(|parent| parent.map_or(-1, |p| p as i64));
+        let kintree = parent_row
+            .into_iter()
+            .chain(0..NUM_BODY_JOINTS as i64)
+            .collect();
+
+        let mut arrays = vec![
+            (
+                "v_template",
+                NpyArray::from_f32(&[vertex_count, 3], to_f32(self.v_template.as_flattened())),
+            ),
+            ("f", NpyArray::from_i64(&face_shape, to_i64(&self.faces))),
+            (
+                "shapedirs",
+                NpyArray::from_f32(&[vertex_count, 3, self.num_betas], to_f32(&self.shapedirs)),
+            ),
+            (
+                "posedirs",
+                NpyArray::from_f32(&[vertex_count, 3, NUM_POSE_BASIS], posedirs),
+            ),
+            (
+                "J_regressor",
+                NpyArray::from_f32(&[NUM_BODY_JOINTS, vertex_count], j_regressor),
+            ),
+            (
+                "weights",
+                NpyArray::from_f32(&[vertex_count, NUM_BODY_JOINTS], weights),
+            ),
+            (
+                "kintree_table",
+                NpyArray::from_i64(&[2, NUM_BODY_JOINTS], kintree),
+            ),
+        ];
+        if let Some(uvs) = &self.uvs {
+            arrays.push((
+                "vt",
+                NpyArray::from_f32(&[uvs.vt.len(), 2], to_f32(uvs.vt.as_flattened())),
+            ));
+            arrays.push(("ft", NpyArray::from_i64(&face_shape, to_i64(&uvs.ft))));
+        }
+        arrays.push(("gender", Ok(NpyArray::scalar_str(self.gender.as_str()))));
+        arrays
     }
 }
 
@@ -815,5 +930,84 @@ del a["gender"]
             "import ast, sys; ast.parse(sys.argv[1])",
             &[program.as_ref()],
         );
+    }
+
+    #[test]
+    fn save_npz_round_trips_and_is_deterministic() {
+        let dir = tempfile::tempdir().unwrap();
+        let parts = rounded_to_f32(busy_parts());
+        let model = BodyModel::from_parts("busy", parts.clone()).unwrap();
+        let path = dir.path().join("saved.npz");
+        model.save_npz(&path).unwrap();
+        let loaded = BodyModel::load(&path).unwrap();
+        assert_eq!(loaded.to_parts(), parts);
+
+        let again = dir.path().join("again.npz");
+        loaded.save_npz(&again).unwrap();
+        assert_eq!(
+            std::fs::read(&again).unwrap(),
+            std::fs::read(&path).unwrap()
+        );
+        assert!(!dir.path().join("saved.npz.tmp").exists());
+    }
+
+    #[test]
+    fn saved_files_have_the_smpl_keys_dtypes_and_shapes_for_numpy() {
+        let dir = tempfile::tempdir().unwrap();
+        let parts = rounded_to_f32(busy_parts());
+        let path = dir.path().join("saved.npz");
+        BodyModel::from_parts("busy", parts.clone())
+            .unwrap()
+            .save_npz(&path)
+            .unwrap();
+        // numpy checks the layout smplx reads, then re-saves the arrays itself; loading numpy's copy
+        // shows numpy read every value we wrote.
+        let resaved = dir.path().join("resaved.npz");
+        let script = r#"
+import sys
+import numpy as np
+d = np.load(sys.argv[1])
+V = 64
+expected = {
+    "v_template": ("<f4", (V, 3)), "f": ("<i8", (62, 3)), "shapedirs": ("<f4", (V, 3, 4)),
+    "posedirs": ("<f4", (V, 3, 207)), "J_regressor": ("<f4", (24, V)), "weights": ("<f4", (V, 24)),
+    "kintree_table": ("<i8", (2, 24)), "vt": ("<f4", (10, 2)), "ft": ("<i8", (62, 3)),
+    "gender": ("<U6", ()), "tex_eyes": ("|u1", (2, 3)),
+}
+assert sorted(d.files) == sorted(expected), d.files
+for key, (dtype, shape) in expected.items():
+    assert (d[key].dtype.str, d[key].shape) == (dtype, shape), (key, d[key].dtype.str, d[key].shape)
+assert str(d["gender"]) == "female"
+assert d["kintree_table"][0, 0] == -1 and list(d["kintree_table"][1]) == list(range(24))
+assert np.reshape(d["posedirs"], [-1, 207]).T.shape == (207, 3 * V)
+np.savez(sys.argv[2], **{k: d[k] for k in d.files})
+"#;
+        python(script, &[path.as_os_str(), resaved.as_os_str()]);
+        assert_eq!(BodyModel::load(&resaved).unwrap().to_parts(), parts);
+    }
+
+    #[test]
+    fn a_model_without_pose_blend_shapes_saves_zero_posedirs_and_reloads_without_them() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut parts = rounded_to_f32(busy_parts());
+        parts.posedirs = None;
+        let path = dir.path().join("open.npz");
+        BodyModel::from_parts("open", parts.clone())
+            .unwrap()
+            .save_npz(&path)
+            .unwrap();
+        let loaded = BodyModel::load(&path).unwrap();
+        assert!(!loaded.has_pose_blend_shapes());
+        assert_eq!(loaded.to_parts(), parts);
+    }
+
+    #[test]
+    fn saving_into_a_missing_directory_names_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("no/such/dir/model.npz");
+        let model = BodyModel::from_parts("busy", busy_parts()).unwrap();
+        let err = model.save_npz(&path).unwrap_err();
+        assert!(matches!(err, BodyError::Write { .. }), "{err}");
+        assert!(err.to_string().contains("model.npz"), "{err}");
     }
 }
