@@ -336,6 +336,7 @@ fn read_parts(
         &expected,
     )?;
     let j_regressor = floats(file, "J_regressor", &j_regressor)?
+        // (chunks_exact needs a nonzero size; a file without vertices fails in from_parts.)
         .chunks_exact(vertex_count.max(1))
         .map(|row| {
             (0u32..)

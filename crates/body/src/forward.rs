@@ -78,6 +78,7 @@ impl BodyModel {
         let mut displacement = [[0.0; 3]; NUM_BODY_JOINTS];
         world[0] = local[0];
         for joint in 1..NUM_BODY_JOINTS {
+            // from_parts guarantees every joint but the root a parent that precedes it.
             let parent = self.parents[joint].unwrap_or(0);
             world[joint] = mat_mul(&world[parent], &local[joint]);
             let bone = sub(rest[joint], rest[parent]);
@@ -551,5 +552,77 @@ mod tests {
             .build()
             .unwrap();
         assert_eq!(many.install(|| model.forward(&params).unwrap()), reference);
+    }
+
+    /// An independent numpy port of smplx's `lbs()` (4x4 transforms chained along the tree, then
+    /// blended), run on a saved model: our regrouped f64 pass must agree to rounding.
+    #[test]
+    fn forward_matches_a_numpy_port_of_smplx_lbs() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("busy.npz");
+        busy_model().save_npz(&path).unwrap();
+        let model = BodyModel::load(&path).unwrap();
+        let mut params = SmplParams {
+            betas: vec![1.5, -0.5, 2.0],
+            global_orient: [0.3, -1.2, 0.4],
+            transl: [0.2, -0.1, 4.0],
+            ..SmplParams::default()
+        };
+        for (j, rotation) in params.body_pose.iter_mut().enumerate() {
+            *rotation = std::array::from_fn(|k| 0.8 * noise(90_000 + 3 * j as u64 + k as u64));
+        }
+        let script = r#"
+import json, sys
+import numpy as np
+d = np.load(sys.argv[1])
+p = json.loads(sys.argv[2])
+f64 = lambda key: d[key].astype(np.float64)
+shapedirs, J_regressor, weights = f64("shapedirs"), f64("J_regressor"), f64("weights")
+posedirs = np.reshape(f64("posedirs"), [-1, 207]).T
+parents = d["kintree_table"][0].copy()
+parents[0] = -1
+betas = np.zeros(shapedirs.shape[2])
+betas[: len(p["betas"])] = p["betas"]
+v_shaped = f64("v_template") + np.einsum("l,mkl->mk", betas, shapedirs)
+J = J_regressor @ v_shaped
+def rodrigues(r):
+    angle = np.linalg.norm(r)
+    if angle == 0:
+        return np.eye(3)
+    x, y, z = r / angle
+    K = np.array([[0, -z, y], [z, 0, -x], [-y, x, 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+R = np.stack([rodrigues(np.array(r)) for r in [p["global_orient"]] + p["body_pose"]])
+v_posed = v_shaped + ((R[1:] - np.eye(3)).reshape(-1) @ posedirs).reshape(-1, 3)
+rel = J.copy()
+rel[1:] -= J[parents[1:]]
+local = np.zeros((24, 4, 4))
+local[:, :3, :3], local[:, :3, 3], local[:, 3, 3] = R, rel, 1
+chain = [local[0]]
+for i in range(1, 24):
+    chain.append(chain[parents[i]] @ local[i])
+G = np.stack(chain)
+A = G.copy()
+A[:, :3, 3] -= np.einsum("jab,jb->ja", G[:, :3, :3], J)
+T = np.einsum("vj,jab->vab", weights, A)
+verts = np.einsum("vab,vb->va", T[:, :3, :3], v_posed) + T[:, :3, 3] + p["transl"]
+print(json.dumps({"vertices": verts.tolist(), "joints": (G[:, :3, 3] + p["transl"]).tolist()}))
+"#;
+        let json = serde_json::to_string(&params).unwrap();
+        let output = crate::test_support::python(script, &[path.as_os_str(), json.as_ref()]);
+        let expected: serde_json::Value = serde_json::from_str(&output).unwrap();
+        let triples =
+            |key: &str| -> Vec<[f64; 3]> { serde_json::from_value(expected[key].clone()).unwrap() };
+        let posed = model.forward(&params).unwrap();
+        let (vertices, joints) = (triples("vertices"), triples("joints"));
+        assert_eq!(vertices.len(), posed.vertices.len());
+        for (found, expected) in posed.vertices.iter().zip(&vertices) {
+            assert_close(*found, *expected, 1e-13);
+        }
+        for (found, expected) in posed.joints.iter().zip(&joints) {
+            assert_close(*found, *expected, 1e-13);
+        }
+        // The pose really moved things, so the comparison is not trivially about the template.
+        assert!(distance(posed.vertices[40], model.v_template()[40]) > 0.1);
     }
 }
