@@ -82,9 +82,7 @@ impl BodyModel {
         model.sha256 = Some(sha256);
         Ok(model)
     }
-}
 
-impl BodyModel {
     /// Writes the model as an SMPL-format `.npz` that smplx-style readers and [`BodyModel::load`]
     /// read: float32 arrays as the SMPL files have them, int64 `f`, `ft` and `kintree_table` (root
     /// parent -1), `gender` as a string, posedirs as zeros when the model has none (smplx requires
