@@ -5,9 +5,18 @@
 //! ([`files::write_atomic`]) so an interrupted run never leaves a half-written file under its final
 //! name.
 
+pub mod appearance;
 pub mod files;
+pub mod finish;
+pub mod generate;
+pub mod humandata;
+pub mod journal;
 pub mod labels;
+pub mod layout;
+pub mod manifest;
+pub mod progress;
 pub mod protocols;
 pub mod record;
 pub mod sample;
+pub mod scene;
 pub mod seed;

@@ -103,6 +103,7 @@ pub struct AppearanceRecord {
     pub environment_rotation_deg: f64,
     pub exposure: f64,
     pub skin_tone: [f64; 3],
+    pub roughness: f64,
 }
 
 /// One sample.
@@ -132,8 +133,7 @@ pub struct SampleRecord {
     pub min_depth_m: f64,
     pub visible_vertex_fraction: f64,
     pub truncated: bool,
-    /// `None` in records-only mode.
-    pub appearance: Option<AppearanceRecord>,
+    pub appearance: AppearanceRecord,
     /// Draws rejected before this one was accepted, by reason.
     pub rejections: std::collections::BTreeMap<String, u64>,
 }

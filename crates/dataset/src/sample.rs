@@ -142,6 +142,11 @@ impl<'a> SampleStream<'a> {
         Self { model, cameras, poses, settings, rng: crate::seed::sample_rng(seed), attempts: 0, rejections: BTreeMap::new() }
     }
 
+    /// The stream itself, for draws that follow the geometry (appearance).
+    pub fn rng(&mut self) -> &mut ChaCha8Rng {
+        &mut self.rng
+    }
+
     /// Counts a rejection decided outside the stream (from the rendered image).
     pub fn reject(&mut self, reason: Rejection) {
         self.count(reason, 1);
@@ -154,7 +159,10 @@ impl<'a> SampleStream<'a> {
     }
 
     /// The next valid draw. `tau_from_vertices` applies the tau filter to `tau_vertices` (records
-    /// only); otherwise the caller applies it to the rendered image.
+    /// only); otherwise the caller applies it to the rendered image, and only the lower bound is
+    /// checked here: the image's tau never exceeds `tau_vertices` (a pixel's depth interpolates
+    /// its triangle's vertex depths, so it is at least the nearest vertex's), so a draw with
+    /// `tau_vertices < tau_min` cannot pass and need not be rendered.
     pub fn next_draw(&mut self, tau_from_vertices: bool) -> Result<Draw, DrawError> {
         loop {
             if self.attempts >= MAX_ATTEMPTS {
@@ -171,8 +179,16 @@ impl<'a> SampleStream<'a> {
     fn try_draw(&mut self, tau_from_vertices: bool) -> Result<Result<Draw, Rejection>, DrawError> {
         let s = self.settings;
         let normal = Normal::new(0.0, s.betas_std).map_err(|e| DrawError::Pose(format!("betas_std: {e}")))?;
-        let betas: Vec<f64> =
-            (0..self.model.num_betas()).map(|_| normal.sample(&mut self.rng).clamp(-s.betas_clip, s.betas_clip)).collect();
+        // A truncated normal: out-of-range coefficients are redrawn, never clamped, so no value
+        // piles up at the bound.
+        let betas: Vec<f64> = (0..self.model.num_betas())
+            .map(|_| loop {
+                let b = normal.sample(&mut self.rng);
+                if b.abs() <= s.betas_clip {
+                    break b;
+                }
+            })
+            .collect();
         let pose = self.poses.draw(&mut self.rng).map_err(DrawError::Pose)?;
         let j0 = self.model.rest_joints(&betas)?[0];
         let transl_world = [-j0[0], -j0[1], -j0[2]];
@@ -192,13 +208,18 @@ impl<'a> SampleStream<'a> {
         let joints_cam = world.joints.map(to_cam);
         let t_z = joints_cam[0][2];
         let figures = vertex_figures(&vertices_cam, &camera.intrinsics, t_z, s.near_m);
-        if figures.min_depth_m < s.near_m {
+        if figures.min_depth_m < s.near_m || joints_cam.iter().any(|j| j[2] < s.near_m) {
             return Ok(Err(Rejection::NearPlane));
         }
         if figures.visible_vertex_fraction < s.min_visible_fraction {
             return Ok(Err(Rejection::VisibleFraction));
         }
-        if tau_from_vertices && !(s.tau_min..s.tau_max).contains(&figures.tau_vertices) {
+        let tau_rejected = if tau_from_vertices {
+            !(s.tau_min..s.tau_max).contains(&figures.tau_vertices)
+        } else {
+            figures.tau_vertices < s.tau_min
+        };
+        if tau_rejected {
             return Ok(Err(Rejection::Tau));
         }
         let params_cam = camera_frame_params(&camera, &betas, &pose, transl_world, j0);

@@ -1,0 +1,502 @@
+//! `pdhuman generate`: a recipe in, a dataset directory out.
+//!
+//! Work goes in batches of [`BATCH_SIZE`] samples. Within a batch the draws (shape, pose, camera,
+//! forward pass) run in parallel, the renderer keeps two frames in flight, and the finished
+//! samples are encoded and written on a second thread while the next batch is drawn and
+//! rendered; at most one batch waits to be written, so memory stays flat however many samples a
+//! run makes. A sample's result never depends on its batch: every random number comes from the
+//! sample's own stream.
+//!
+//! Crash safety: every file is written under a temporary name and renamed; a sample's record is
+//! appended to `samples/{split}.jsonl` only after all its files are in place, so the journal
+//! lists exactly the finished samples. `--resume` keeps the records whose files still match their
+//! sha256, regenerates the rest, and rewrites the journal in index order: the final bytes equal
+//! an uninterrupted run's.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use pdhuman_body::BodyModel;
+use pdhuman_camera::{CameraSampler, CropBox, WeakPerspective};
+use pdhuman_recipe::{Recipe, RgbFormat, SplitSpec};
+use pdhuman_render::{EnvironmentLibrary, FrameInput, RenderedImages, Renderer};
+use rayon::prelude::*;
+
+use crate::appearance::{Appearance, draw_appearance};
+use crate::files::{self, FileError};
+use crate::labels;
+use crate::layout::{self, ImageKind};
+use crate::manifest::{AssetInfo, BodyInfo, DatasetManifest, GeneratorInfo, SCHEMA_VERSION, ShardInfo, SplitSummary};
+use crate::progress::{Progress, ProgressMode};
+use crate::record::{
+    AppearanceRecord, BodyRecord, CameraRecord, FileRef, SampleFiles, SampleRecord, WeakPerspectiveRecord, sample_id,
+};
+use crate::sample::{Draw, DrawError, DrawSettings, PoseSource, Rejection, SampleStream};
+use crate::seed::sample_seed;
+
+/// Samples drawn, rendered and written together.
+pub const BATCH_SIZE: usize = 32;
+
+/// What a dataset is made from.
+pub struct Inputs<'a> {
+    /// The resolved recipe, with command-line overrides (seed, counts) already applied.
+    pub recipe: &'a Recipe,
+    pub model: &'a BodyModel,
+    pub body: BodyInfo,
+    pub poses: &'a dyn PoseSource,
+    pub environments: &'a EnvironmentLibrary,
+}
+
+/// `--shard K/N`: this run makes the K-th of N contiguous index ranges of every split.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// The half-open index range of this shard in a split of `total` samples.
+    pub fn range(self, total: u64) -> [u64; 2] {
+        let bound = |k: u64| ((u128::from(total) * u128::from(k)) / u128::from(self.count)) as u64;
+        [bound(self.index), bound(self.index + 1)]
+    }
+}
+
+/// How to run.
+pub struct RunOptions {
+    pub out_dir: PathBuf,
+    /// The splits to make, in order.
+    pub splits: Vec<&'static str>,
+    pub shard: Shard,
+    pub resume: bool,
+    pub force: bool,
+    pub progress: ProgressMode,
+}
+
+/// Why a run stopped.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GenerateError {
+    #[error(
+        "{dir} is not empty and holds no pdhuman dataset; choose an empty or new directory, or pass --force to write into it anyway"
+    )]
+    NotEmpty { dir: PathBuf },
+    #[error(
+        "{dir} holds a pdhuman dataset made with a different {field}; choose another directory, or pass --force to overwrite it"
+    )]
+    DifferentDataset { dir: PathBuf, field: &'static str },
+    #[error("{dir} already holds this dataset ({state}); pass --resume to continue or verify it, or --force to regenerate it")]
+    Exists { dir: PathBuf, state: &'static str },
+    #[error("{path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error(transparent)]
+    Manifest(#[from] crate::manifest::ManifestError),
+    #[error("{split} sample {index}: {source}")]
+    Draw { split: String, index: u64, source: DrawError },
+    #[error("rendering {split} sample {index}: {source}")]
+    Render { split: String, index: u64, source: pdhuman_render::RenderError },
+    #[error("camera of {split} sample {index}: {source}")]
+    Camera { split: String, index: u64, source: pdhuman_camera::CameraError },
+    #[error("finishing the dataset: {0}")]
+    Finish(#[from] crate::finish::FinishError),
+}
+
+/// What a finished run made.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    pub manifest: DatasetManifest,
+}
+
+/// Runs the generator. With `renderer = None` only records are made (`--records-only`).
+pub fn generate(inputs: &Inputs, options: &RunOptions, mut renderer: Option<&mut Renderer>) -> Result<Summary, GenerateError> {
+    let mut manifest = initial_manifest(inputs, options, renderer.as_deref())?;
+    prepare_directory(&options.out_dir, &manifest, options)?;
+    write_manifest(&options.out_dir, &manifest)?;
+
+    let cameras = CameraSampler::new(&inputs.recipe.camera.ranges)
+        .map_err(|source| GenerateError::Camera { split: String::new(), index: 0, source })?;
+    for &split in &options.splits {
+        let summary = run_split(inputs, options, &cameras, split, renderer.as_deref_mut())?;
+        manifest.splits.insert(split.to_string(), summary);
+        write_manifest(&options.out_dir, &manifest)?;
+    }
+    crate::finish::finish_dataset(&options.out_dir, &mut manifest)?;
+    Ok(Summary { manifest })
+}
+
+fn split_spec<'r>(recipe: &'r Recipe, split: &str) -> &'r SplitSpec {
+    if split == "test" { &recipe.splits.test } else { &recipe.splits.train }
+}
+
+fn initial_manifest(inputs: &Inputs, options: &RunOptions, renderer: Option<&Renderer>) -> Result<DatasetManifest, GenerateError> {
+    let recipe = inputs.recipe;
+    let splits = options
+        .splits
+        .iter()
+        .map(|&split| {
+            let count = split_spec(recipe, split).count;
+            let summary = SplitSummary { count, range: options.shard.range(count), done: 0, rejections: BTreeMap::new() };
+            (split.to_string(), summary)
+        })
+        .collect();
+    Ok(DatasetManifest {
+        schema_version: SCHEMA_VERSION,
+        generator: GeneratorInfo::current(),
+        complete: false,
+        mode: if renderer.is_some() { "images" } else { "records-only" }.to_string(),
+        recipe: serde_json::to_value(recipe).expect("a recipe serialises to JSON"),
+        seed: recipe.seed,
+        body: inputs.body.clone(),
+        assets: inputs
+            .environments
+            .iter()
+            .map(|e| AssetInfo { kind: "environment".into(), id: e.id.clone(), sha256: e.sha256.clone() })
+            .collect(),
+        renderer: renderer.map(|r| serde_json::to_value(r.adapter()).expect("adapter info serialises")),
+        shard: (options.shard != Shard::WHOLE).then_some(ShardInfo { index: options.shard.index, count: options.shard.count }),
+        splits,
+    })
+}
+
+/// Refuses to write over something that is not this dataset, unless forced.
+fn prepare_directory(dir: &Path, manifest: &DatasetManifest, options: &RunOptions) -> Result<(), GenerateError> {
+    let io = |source| GenerateError::Io { path: dir.to_path_buf(), source };
+    if !dir.exists() {
+        return fs::create_dir_all(dir).map_err(io);
+    }
+    if options.force {
+        return Ok(());
+    }
+    let empty = fs::read_dir(dir).map_err(io)?.next().is_none();
+    if empty {
+        return Ok(());
+    }
+    let Some(existing) = DatasetManifest::read(dir)? else {
+        return Err(GenerateError::NotEmpty { dir: dir.to_path_buf() });
+    };
+    if let Some(mismatch) = existing.identity_mismatch(manifest) {
+        return Err(GenerateError::DifferentDataset { dir: dir.to_path_buf(), field: mismatch.field });
+    }
+    if existing.shard != manifest.shard || existing.splits.keys().ne(manifest.splits.keys()) {
+        return Err(GenerateError::DifferentDataset { dir: dir.to_path_buf(), field: "shard or split selection" });
+    }
+    if !options.resume {
+        let state = if existing.complete { "complete" } else { "interrupted" };
+        return Err(GenerateError::Exists { dir: dir.to_path_buf(), state });
+    }
+    Ok(())
+}
+
+fn write_manifest(dir: &Path, manifest: &DatasetManifest) -> Result<(), GenerateError> {
+    files::write_atomic(&dir.join(layout::DATASET_JSON), manifest.to_json().as_bytes())?;
+    Ok(())
+}
+
+/// A drawn sample waiting for (or back from) the renderer.
+struct Pending<'a> {
+    index: u64,
+    seed: u64,
+    stream: SampleStream<'a>,
+    draw: Draw,
+    appearance: Appearance,
+}
+
+/// A sample that passed every test, with its images.
+struct Accepted<'a> {
+    pending: Pending<'a>,
+    images: Option<RenderedImages>,
+    distortion: Vec<f32>,
+    tau: Option<f64>,
+    bbox: [f64; 4],
+}
+
+fn run_split(
+    inputs: &Inputs,
+    options: &RunOptions,
+    cameras: &CameraSampler,
+    split: &'static str,
+    mut renderer: Option<&mut Renderer>,
+) -> Result<SplitSummary, GenerateError> {
+    let recipe = inputs.recipe;
+    let spec = split_spec(recipe, split);
+    let range = options.shard.range(spec.count);
+    let settings = DrawSettings {
+        width: recipe.image.width,
+        height: recipe.image.height,
+        betas_std: recipe.body.betas_std,
+        betas_clip: recipe.body.betas_clip,
+        near_m: recipe.camera.near_m,
+        min_visible_fraction: recipe.camera.min_visible_fraction,
+        tau_min: spec.tau_min,
+        tau_max: spec.tau_max,
+    };
+    let journal_path = layout::samples_path(&options.out_dir, split);
+    let mut done = if options.resume { crate::journal::verified_records(&options.out_dir, &journal_path, range)? } else { BTreeMap::new() };
+    crate::journal::rewrite(&journal_path, done.values())?;
+    let mut journal = crate::journal::Journal::append(&journal_path)?;
+
+    let todo: Vec<u64> = (range[0]..range[1]).filter(|i| !done.contains_key(i)).collect();
+    let total = range[1] - range[0];
+    let mut progress = Progress::new(options.progress, split, total, done.len() as u64);
+    let count_rejected = |records: &BTreeMap<u64, SampleRecord>| records.values().map(|r| r.rejections.values().sum::<u64>()).sum::<u64>();
+    let mut rejected = count_rejected(&done);
+
+    std::thread::scope(|scope| -> Result<(), GenerateError> {
+        let mut writing: Option<std::thread::ScopedJoinHandle<Result<Vec<SampleRecord>, GenerateError>>> = None;
+        for batch in todo.chunks(BATCH_SIZE) {
+            let pending = draw_batch(inputs, cameras, &settings, split, batch, renderer.is_none())?;
+            let accepted = match renderer.as_deref_mut() {
+                Some(renderer) => render_batch(renderer, split, &settings, inputs.environments.len(), pending)?,
+                None => pending.into_iter().map(records_only).collect(),
+            };
+            if let Some(handle) = writing.take() {
+                let records = handle.join().expect("writer thread does not panic")?;
+                rejected += record_batch(&mut journal, &mut done, records)?;
+                progress.update(done.len() as u64, rejected);
+            }
+            let out_dir = options.out_dir.clone();
+            writing = Some(scope.spawn(move || write_batch(inputs, &out_dir, split, accepted)));
+        }
+        if let Some(handle) = writing.take() {
+            let records = handle.join().expect("writer thread does not panic")?;
+            rejected += record_batch(&mut journal, &mut done, records)?;
+            progress.update(done.len() as u64, rejected);
+        }
+        Ok(())
+    })?;
+    progress.finish();
+    drop(journal);
+    crate::journal::rewrite(&journal_path, done.values())?;
+
+    let mut rejections = BTreeMap::new();
+    for record in done.values() {
+        for (reason, n) in &record.rejections {
+            *rejections.entry(reason.clone()).or_insert(0) += n;
+        }
+    }
+    Ok(SplitSummary { count: spec.count, range, done: done.len() as u64, rejections })
+}
+
+/// Appends a finished batch to the journal; returns the number of rejected draws it carried.
+fn record_batch(
+    journal: &mut crate::journal::Journal,
+    done: &mut BTreeMap<u64, SampleRecord>,
+    records: Vec<SampleRecord>,
+) -> Result<u64, GenerateError> {
+    let mut rejected = 0;
+    for record in records {
+        journal.push(&record)?;
+        rejected += record.rejections.values().sum::<u64>();
+        done.insert(record.index, record);
+    }
+    journal.flush()?;
+    Ok(rejected)
+}
+
+fn draw_batch<'a>(
+    inputs: &'a Inputs,
+    cameras: &'a CameraSampler,
+    settings: &'a DrawSettings,
+    split: &'static str,
+    batch: &[u64],
+    records_only: bool,
+) -> Result<Vec<Pending<'a>>, GenerateError> {
+    batch
+        .par_iter()
+        .map(|&index| {
+            let seed = sample_seed(inputs.recipe.seed, split, index);
+            let mut stream = SampleStream::new(inputs.model, cameras, inputs.poses, settings, seed);
+            let draw = stream.next_draw(records_only).map_err(|source| GenerateError::Draw { split: split.into(), index, source })?;
+            let appearance = draw_appearance(stream.rng(), inputs.environments.len());
+            Ok(Pending { index, seed, stream, draw, appearance })
+        })
+        .collect()
+}
+
+fn records_only(pending: Pending) -> Accepted {
+    let bbox = pending.draw.figures.projected_bbox.unwrap_or([0.0; 4]);
+    Accepted { pending, images: None, distortion: Vec::new(), tau: None, bbox }
+}
+
+fn frame_input<'v>(pending: &Pending, vertices: &'v [[f32; 3]]) -> FrameInput<'v> {
+    let camera = &pending.draw.camera;
+    let r = camera.rotation;
+    let a = &pending.appearance;
+    FrameInput {
+        vertices_cam: vertices,
+        fx: camera.intrinsics.fx as f32,
+        fy: camera.intrinsics.fy as f32,
+        cx: camera.intrinsics.cx as f32,
+        cy: camera.intrinsics.cy as f32,
+        camera_to_world: std::array::from_fn(|i| std::array::from_fn(|j| r[j][i] as f32)),
+        environment: a.environment,
+        environment_rotation_deg: a.environment_rotation_deg as f32,
+        exposure: a.exposure as f32,
+        skin_tone: a.skin_tone.map(|c| c as f32),
+        roughness: a.roughness as f32,
+    }
+}
+
+/// Renders every sample of the batch, redrawing those whose images fail a test, until all pass.
+fn render_batch<'a>(
+    renderer: &mut Renderer,
+    split: &'static str,
+    settings: &DrawSettings,
+    environment_count: usize,
+    mut queue: Vec<Pending<'a>>,
+) -> Result<Vec<Accepted<'a>>, GenerateError> {
+    let mut accepted = Vec::with_capacity(queue.len());
+    while !queue.is_empty() {
+        let mut in_flight: BTreeMap<u64, Pending<'a>> = BTreeMap::new();
+        let mut finished = Vec::with_capacity(queue.len());
+        for pending in queue.drain(..) {
+            let render_err = |source| GenerateError::Render { split: split.into(), index: pending.index, source };
+            let vertices: Vec<[f32; 3]> = pending.draw.vertices_cam.iter().map(|p| p.map(|c| c as f32)).collect();
+            renderer.submit(&frame_input(&pending, &vertices), pending.index).map_err(render_err)?;
+            in_flight.insert(pending.index, pending);
+        }
+        while let Some((tag, images)) =
+            renderer.collect().map_err(|source| GenerateError::Render { split: split.into(), index: 0, source })?
+        {
+            let pending = in_flight.remove(&tag).expect("the renderer returns the tags it was given");
+            finished.push((pending, images));
+        }
+        for (mut pending, images) in finished {
+            let t_z = pending.draw.t_z();
+            let distortion = labels::distortion_image(&images.depth, t_z);
+            let tau = f64::from(labels::tau(&distortion));
+            let verdict = match labels::body_bbox(&images.depth, images.width) {
+                None => Err(Rejection::EmptyImage),
+                Some(_) if !(settings.tau_min..settings.tau_max).contains(&tau) => Err(Rejection::Tau),
+                Some(bbox) => Ok(bbox),
+            };
+            match verdict {
+                Ok(bbox) => accepted.push(Accepted { pending, images: Some(images), distortion, tau: Some(tau), bbox }),
+                Err(reason) => {
+                    pending.stream.reject(reason);
+                    let index = pending.index;
+                    pending.draw = pending
+                        .stream
+                        .next_draw(false)
+                        .map_err(|source| GenerateError::Draw { split: split.into(), index, source })?;
+                    pending.appearance = draw_appearance(pending.stream.rng(), environment_count);
+                    queue.push(pending);
+                }
+            }
+        }
+    }
+    accepted.sort_by_key(|a| a.pending.index);
+    Ok(accepted)
+}
+
+fn write_batch(inputs: &Inputs, out_dir: &Path, split: &'static str, batch: Vec<Accepted>) -> Result<Vec<SampleRecord>, GenerateError> {
+    batch.into_par_iter().map(|accepted| finish_sample(inputs, out_dir, split, accepted)).collect()
+}
+
+/// Labels, files and the record of one accepted sample.
+fn finish_sample(inputs: &Inputs, out_dir: &Path, split: &'static str, accepted: Accepted) -> Result<SampleRecord, GenerateError> {
+    let Accepted { pending, images, distortion, tau, bbox } = accepted;
+    let recipe = inputs.recipe;
+    let draw = &pending.draw;
+    let camera = &draw.camera;
+    let intrinsics = &camera.intrinsics;
+    let id = sample_id(pending.index);
+    let camera_err = |source| GenerateError::Camera { split: split.into(), index: pending.index, source };
+    let crop = CropBox::around_bbox(bbox, 1.0).map_err(camera_err)?;
+    let weak = WeakPerspective::new(intrinsics, draw.t_z(), crop).map_err(camera_err)?;
+    let joints2d: Vec<[f64; 2]> = draw
+        .joints_cam
+        .iter()
+        .map(|&j| intrinsics.project(j).expect("drawing rejects joints behind the near plane"))
+        .collect();
+    let joints_visible = match &images {
+        Some(images) => labels::joints_visible(&draw.joints_cam, intrinsics, &images.depth),
+        None => draw.joints_cam.iter().map(|&j| labels::in_frame(intrinsics, j).is_some()).collect(),
+    };
+    let files = match &images {
+        Some(images) => Some(write_images(out_dir, split, &id, images, &distortion, recipe)?),
+        None => None,
+    };
+    let a = &pending.appearance;
+    let environment = inputs.environments.get(a.environment).map(|e| e.id.clone()).unwrap_or_default();
+    Ok(SampleRecord {
+        id,
+        split: split.to_string(),
+        index: pending.index,
+        seed: pending.seed,
+        files,
+        image_size: [recipe.image.width, recipe.image.height],
+        camera: CameraRecord::from(camera),
+        body: BodyRecord {
+            model_sha256: inputs.body.sha256.clone(),
+            gender: gender_name(recipe),
+            betas: draw.betas.clone(),
+            global_orient: draw.params_cam.global_orient,
+            body_pose: draw.params_cam.body_pose.to_vec(),
+            transl: draw.params_cam.transl,
+            global_orient_world: draw.pose.global_orient,
+            transl_world: draw.transl_world,
+            pose_source: draw.pose.source.clone(),
+        },
+        pelvis_cam: draw.joints_cam[0],
+        t_z: draw.t_z(),
+        transl_z: draw.params_cam.transl[2],
+        joints3d_cam: draw.joints_cam.to_vec(),
+        joints2d,
+        joints_visible,
+        bbox_xywh: bbox,
+        weak_perspective: WeakPerspectiveRecord::from(&weak),
+        tau,
+        tau_vertices: draw.figures.tau_vertices,
+        min_depth_m: draw.figures.min_depth_m,
+        visible_vertex_fraction: draw.figures.visible_vertex_fraction,
+        truncated: draw.figures.visible_vertex_fraction < 1.0,
+        appearance: AppearanceRecord {
+            environment,
+            environment_rotation_deg: a.environment_rotation_deg,
+            exposure: a.exposure,
+            skin_tone: a.skin_tone,
+            roughness: a.roughness,
+        },
+        rejections: pending.stream.rejections.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+    })
+}
+
+fn gender_name(recipe: &Recipe) -> String {
+    serde_json::to_value(recipe.body.gender).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default()
+}
+
+/// Encodes the four images, writes them atomically and returns their references.
+fn write_images(
+    out_dir: &Path,
+    split: &str,
+    id: &str,
+    images: &RenderedImages,
+    distortion: &[f32],
+    recipe: &Recipe,
+) -> Result<SampleFiles, GenerateError> {
+    let (w, h) = (images.width, images.height);
+    let (rgb_bytes, rgb_ext) = match recipe.image.rgb_format {
+        RgbFormat::Png => (files::encode_rgb_png(&images.rgb, w, h)?, "png"),
+        RgbFormat::Jpeg => (files::encode_rgb_jpeg(&images.rgb, w, h, recipe.image.jpeg_quality)?, "jpg"),
+    };
+    let encoded = [
+        (ImageKind::Rgb, rgb_ext, rgb_bytes),
+        (ImageKind::Iuv, "png", files::encode_iuv_png(&images.part, &images.uv, w, h)?),
+        (ImageKind::Depth, "exr", files::encode_exr_channel(&images.depth, w, h, "Z")?),
+        (ImageKind::Distortion, "exr", files::encode_exr_channel(distortion, w, h, "Y")?),
+    ];
+    let mut refs = Vec::with_capacity(4);
+    for (kind, ext, bytes) in encoded {
+        let path = layout::image_path(split, kind, id, ext);
+        files::write_atomic(&out_dir.join(&path), &bytes)?;
+        refs.push(FileRef { path, sha256: files::sha256_hex(&bytes) });
+    }
+    let [rgb, iuv, depth, distortion] = <[FileRef; 4]>::try_from(refs).expect("four images were written");
+    Ok(SampleFiles { rgb, iuv, depth, distortion })
+}

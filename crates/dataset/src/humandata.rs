@@ -1,0 +1,106 @@
+//! MMHuman3D HumanData `.npz` files, the annotations Zolly's `HumanImageDataset` loads
+//! (contract section 6), written in Rust.
+//!
+//! `smpl` and `meta` are dicts stored the way numpy stores a dict in an npz (a pickled 0-d object
+//! array of ndarrays); everything else is a plain array. Keypoints use MMHuman3D's 190-joint
+//! `human_data` convention: the 24 SMPL joints are filled, every other joint has confidence 0 and
+//! mask 0.
+
+use std::io::Cursor;
+
+use pdhuman_pyio::{Compression, NpyArray, NpzWriter, Origin, PyIoError};
+
+use crate::record::SampleRecord;
+
+/// Joints in MMHuman3D's `human_data` convention.
+pub const HUMAN_DATA_JOINTS: usize = 190;
+
+/// Where each SMPL joint goes in `human_data`: the first 22 names coincide (pelvis ... right_wrist),
+/// and `left_hand`/`right_hand` are entries 188 and 189.
+pub const SMPL_TO_HUMAN_DATA: [usize; 24] =
+    [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 188, 189];
+
+/// The gender letters MMHuman3D's `meta['gender']` uses.
+fn gender_letter(gender: &str) -> &'static str {
+    match gender {
+        "male" => "m",
+        "female" => "f",
+        _ => "n",
+    }
+}
+
+/// The tau written as `distortion_max`: the image's, or `tau_vertices` for records without images.
+pub fn record_tau(record: &SampleRecord) -> f64 {
+    record.tau.unwrap_or(record.tau_vertices)
+}
+
+/// Encodes the HumanData npz of `records` (in the order given) in memory.
+pub fn encode_humandata(records: &[&SampleRecord]) -> Result<Vec<u8>, PyIoError> {
+    let n = records.len();
+    let f32s = |values: Vec<f64>| values.into_iter().map(|v| v as f32).collect::<Vec<f32>>();
+    let per = |f: &dyn Fn(&SampleRecord) -> Vec<f64>| f32s(records.iter().flat_map(|r| f(r)).collect());
+
+    let image_path = NpyArray::from_strings(&[n], records.iter().map(|r| rgb_path(r)).collect())?;
+    let image_size = NpyArray::from_i32(&[n, 2], records.iter().flat_map(|r| r.image_size.map(|s| s as i32)).collect())?;
+    let bbox = NpyArray::from_f32(&[n, 5], per(&|r| vec![r.bbox_xywh[0], r.bbox_xywh[1], r.bbox_xywh[2], r.bbox_xywh[3], 1.0]))?;
+    let k = NpyArray::from_f32(&[n, 3, 3], per(&|r| r.camera.k.iter().flatten().copied().collect()))?;
+    let focal = NpyArray::from_f32(&[n, 2], per(&|r| vec![r.camera.k[0][0], r.camera.k[1][1]]))?;
+    let tau = NpyArray::from_f32(&[n], per(&|r| vec![record_tau(r)]))?;
+
+    let mut kp2d = vec![0f32; n * HUMAN_DATA_JOINTS * 3];
+    let mut kp3d = vec![0f32; n * HUMAN_DATA_JOINTS * 4];
+    for (i, r) in records.iter().enumerate() {
+        let [w, h] = r.image_size.map(f64::from);
+        for (j, &target) in SMPL_TO_HUMAN_DATA.iter().enumerate() {
+            let [u, v] = r.joints2d[j];
+            let in_frame = (0.0..w).contains(&u) && (0.0..h).contains(&v);
+            let at2 = (i * HUMAN_DATA_JOINTS + target) * 3;
+            kp2d[at2..at2 + 3].copy_from_slice(&[u as f32, v as f32, f32::from(u8::from(in_frame))]);
+            let p = r.joints3d_cam[j];
+            let at3 = (i * HUMAN_DATA_JOINTS + target) * 4;
+            kp3d[at3..at3 + 4].copy_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32, 1.0]);
+        }
+    }
+    let mut mask = vec![0u8; HUMAN_DATA_JOINTS];
+    for &target in &SMPL_TO_HUMAN_DATA {
+        mask[target] = 1;
+    }
+    let kp2d = NpyArray::from_f32(&[n, HUMAN_DATA_JOINTS, 3], kp2d)?;
+    let kp3d = NpyArray::from_f32(&[n, HUMAN_DATA_JOINTS, 4], kp3d)?;
+    let mask = NpyArray::from_u8(&[HUMAN_DATA_JOINTS], mask)?;
+
+    let num_betas = records.first().map_or(10, |r| r.body.betas.len());
+    let global_orient = NpyArray::from_f32(&[n, 3], per(&|r| r.body.global_orient.to_vec()))?;
+    let body_pose = NpyArray::from_f32(&[n, 23, 3], per(&|r| r.body.body_pose.iter().flatten().copied().collect()))?;
+    let betas = NpyArray::from_f32(&[n, num_betas], per(&|r| r.body.betas.clone()))?;
+    let transl = NpyArray::from_f32(&[n, 3], per(&|r| r.body.transl.to_vec()))?;
+    let gender = NpyArray::from_strings(&[n], records.iter().map(|r| gender_letter(&r.body.gender).to_string()).collect())?;
+
+    let mut npz = NpzWriter::new(Cursor::new(Vec::new()), Compression::Deflated, Origin::file("humandata"));
+    npz.add("image_path", &image_path)?;
+    npz.add("image_size", &image_size)?;
+    npz.add("bbox_xywh", &bbox)?;
+    npz.add("K", &k)?;
+    npz.add("focal_length", &focal)?;
+    npz.add("distortion_max", &tau)?;
+    npz.add_pickled_dict(
+        "smpl",
+        &[("global_orient", &global_orient), ("body_pose", &body_pose), ("betas", &betas), ("transl", &transl)],
+    )?;
+    npz.add("keypoints2d", &kp2d)?;
+    npz.add("keypoints2d_mask", &mask)?;
+    npz.add("keypoints3d", &kp3d)?;
+    npz.add("keypoints3d_mask", &mask)?;
+    npz.add_pickled_dict("meta", &[("gender", &gender)])?;
+    npz.add("config", &NpyArray::scalar_str("pdhuman"))?;
+    npz.add("__key_strict__", &NpyArray::scalar_bool(false))?;
+    npz.add("__data_len__", &NpyArray::scalar_i64(n as i64))?;
+    npz.add("__keypoints_compressed__", &NpyArray::scalar_bool(false))?;
+    Ok(npz.finish()?.into_inner())
+}
+
+/// The image HumanData points at: the RGB file, relative to the dataset root (`""` for records
+/// without images).
+fn rgb_path(record: &SampleRecord) -> String {
+    record.files.as_ref().map(|f| f.rgb.path.clone()).unwrap_or_default()
+}

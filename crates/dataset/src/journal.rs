@@ -1,0 +1,86 @@
+//! `samples/{split}.jsonl` as a crash-safe journal.
+//!
+//! During a run, finished samples are appended (one JSON line each, flushed and synced per
+//! batch); a crash can at worst leave a truncated last line. On resume the journal is read back,
+//! records whose files no longer match their sha256 are dropped (and so regenerated), and the
+//! journal is rewritten atomically in index order, as it is once more when the split is done.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use crate::files::{self, sha256_hex};
+use crate::generate::GenerateError;
+use crate::record::SampleRecord;
+
+/// An open journal, appending.
+pub struct Journal {
+    path: PathBuf,
+    out: BufWriter<fs::File>,
+}
+
+impl Journal {
+    pub fn append(path: &Path) -> Result<Self, GenerateError> {
+        let io = |source| GenerateError::Io { path: path.to_path_buf(), source };
+        if let Some(parent) = path.parent() {
+            fs::create_dir_all(parent).map_err(io)?;
+        }
+        let file = fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
+        Ok(Self { path: path.to_path_buf(), out: BufWriter::new(file) })
+    }
+
+    pub fn push(&mut self, record: &SampleRecord) -> Result<(), GenerateError> {
+        let line = record_line(record);
+        self.out.write_all(line.as_bytes()).map_err(|source| GenerateError::Io { path: self.path.clone(), source })
+    }
+
+    /// Makes every pushed record durable.
+    pub fn flush(&mut self) -> Result<(), GenerateError> {
+        let io = |source| GenerateError::Io { path: self.path.clone(), source };
+        self.out.flush().map_err(io)?;
+        self.out.get_ref().sync_data().map_err(io)
+    }
+}
+
+/// One record as a journal line.
+pub fn record_line(record: &SampleRecord) -> String {
+    let mut line = serde_json::to_string(record).expect("records are plain data with finite numbers");
+    line.push('\n');
+    line
+}
+
+/// Rewrites the journal to hold exactly `records` (in the order given) atomically.
+pub fn rewrite<'r>(path: &Path, records: impl Iterator<Item = &'r SampleRecord>) -> Result<(), GenerateError> {
+    let text: String = records.map(record_line).collect();
+    files::write_atomic(path, text.as_bytes())?;
+    Ok(())
+}
+
+/// The records of the journal at `path` with index in `range` whose files all exist under
+/// `root` with the recorded sha256. Lines that do not parse (a line cut short by a crash) are
+/// skipped: their samples are simply made again.
+pub fn verified_records(root: &Path, path: &Path, range: [u64; 2]) -> Result<BTreeMap<u64, SampleRecord>, GenerateError> {
+    let text = match fs::read_to_string(path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
+        Err(source) => return Err(GenerateError::Io { path: path.to_path_buf(), source }),
+    };
+    let records: Vec<SampleRecord> = text.lines().filter_map(|line| serde_json::from_str(line).ok()).collect();
+    let verified: Vec<Option<SampleRecord>> = {
+        use rayon::prelude::*;
+        records
+            .into_par_iter()
+            .map(|record| {
+                let in_range = (range[0]..range[1]).contains(&record.index);
+                let intact = record.files.as_ref().is_none_or(|f| f.all().iter().all(|file| file_matches(root, &file.path, &file.sha256)));
+                (in_range && intact).then_some(record)
+            })
+            .collect()
+    };
+    Ok(verified.into_iter().flatten().map(|r| (r.index, r)).collect())
+}
+
+fn file_matches(root: &Path, relative: &str, sha256: &str) -> bool {
+    fs::read(root.join(relative)).is_ok_and(|bytes| sha256_hex(&bytes) == sha256)
+}

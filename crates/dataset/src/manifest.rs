@@ -1,0 +1,136 @@
+//! `dataset.json`: what a dataset was made from, so that anyone can tell whether two directories
+//! hold the same dataset, and whether a run can resume or shards can merge.
+//!
+//! No timestamps: the file is part of the byte-identical output.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+/// Bumped when the layout or a field's meaning changes.
+pub const SCHEMA_VERSION: u32 = 1;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GeneratorInfo {
+    pub name: String,
+    pub version: String,
+}
+
+impl GeneratorInfo {
+    pub fn current() -> Self {
+        Self { name: "pdhuman".into(), version: env!("CARGO_PKG_VERSION").into() }
+    }
+}
+
+/// The body model a dataset was posed with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BodyInfo {
+    /// `open` (built from the anny wheel) or `file` (a user's SMPL-format model).
+    pub kind: String,
+    pub file_name: String,
+    pub sha256: String,
+}
+
+/// An input file or generated asset that the images depend on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AssetInfo {
+    pub kind: String,
+    pub id: String,
+    pub sha256: String,
+}
+
+/// Which part of the index space a directory holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ShardInfo {
+    /// 0-based shard number K of `--shard K/N`.
+    pub index: u64,
+    /// N.
+    pub count: u64,
+}
+
+/// Per split: the index range this directory holds and how generation went.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SplitSummary {
+    /// The split's size in the recipe.
+    pub count: u64,
+    /// Half-open index range `[start, end)` held here (the whole split unless sharded).
+    pub range: [u64; 2],
+    /// Samples finished.
+    pub done: u64,
+    /// Rejected draws by reason, summed over the finished samples.
+    pub rejections: BTreeMap<String, u64>,
+}
+
+/// The content of `dataset.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetManifest {
+    pub schema_version: u32,
+    pub generator: GeneratorInfo,
+    /// `false` while a run is in progress or after it was interrupted.
+    pub complete: bool,
+    /// `images` or `records-only`.
+    pub mode: String,
+    /// The fully resolved recipe (defaults and command-line overrides applied).
+    pub recipe: serde_json::Value,
+    pub seed: u64,
+    pub body: BodyInfo,
+    pub assets: Vec<AssetInfo>,
+    /// The adapter that rendered the images (`None` in records-only mode).
+    pub renderer: Option<serde_json::Value>,
+    pub shard: Option<ShardInfo>,
+    pub splits: BTreeMap<String, SplitSummary>,
+}
+
+/// Why two manifests do not describe the same dataset.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Mismatch {
+    pub field: &'static str,
+}
+
+impl DatasetManifest {
+    /// The fields that make the bytes what they are: recipe, seed, body, assets, renderer, mode,
+    /// generator version. Shard layout and progress are not part of the identity.
+    pub fn identity_mismatch(&self, other: &DatasetManifest) -> Option<Mismatch> {
+        let checks: [(&'static str, bool); 8] = [
+            ("schema_version", self.schema_version == other.schema_version),
+            ("generator", self.generator == other.generator),
+            ("mode", self.mode == other.mode),
+            ("recipe", self.recipe == other.recipe),
+            ("seed", self.seed == other.seed),
+            ("body", self.body == other.body),
+            ("assets", self.assets == other.assets),
+            ("renderer", self.renderer == other.renderer),
+        ];
+        checks.into_iter().find(|(_, same)| !same).map(|(field, _)| Mismatch { field })
+    }
+
+    /// Pretty JSON with a trailing newline.
+    pub fn to_json(&self) -> String {
+        let mut text = serde_json::to_string_pretty(self).expect("manifest fields are plain data");
+        text.push('\n');
+        text
+    }
+
+    /// Reads `dataset.json` from a dataset directory; `Ok(None)` if it does not exist.
+    pub fn read(root: &Path) -> Result<Option<Self>, ManifestError> {
+        let path = root.join(crate::layout::DATASET_JSON);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(source) => return Err(ManifestError::Io { path: path.display().to_string(), source }),
+        };
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|source| ManifestError::Parse { path: path.display().to_string(), source })
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ManifestError {
+    #[error("reading {path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("{path} is not a pdhuman dataset.json: {source}")]
+    Parse { path: String, source: serde_json::Error },
+}
