@@ -116,6 +116,9 @@ pub struct Summary {
 pub fn generate(inputs: &Inputs, options: &RunOptions, mut renderer: Option<&mut Renderer>) -> Result<Summary, GenerateError> {
     let mut manifest = initial_manifest(inputs, options, renderer.as_deref())?;
     prepare_directory(&options.out_dir, &manifest, options)?;
+    if options.resume {
+        crate::journal::remove_temp_files(&options.out_dir)?;
+    }
     write_manifest(&options.out_dir, &manifest)?;
 
     let cameras = CameraSampler::new(&inputs.recipe.camera.ranges)

@@ -10,7 +10,7 @@ use std::fs;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use crate::files::{self, sha256_hex};
+use crate::files::{self, FileError, sha256_hex};
 use crate::generate::GenerateError;
 use crate::record::SampleRecord;
 
@@ -51,9 +51,26 @@ pub fn record_line(record: &SampleRecord) -> String {
 }
 
 /// Rewrites the journal to hold exactly `records` (in the order given) atomically.
-pub fn rewrite<'r>(path: &Path, records: impl Iterator<Item = &'r SampleRecord>) -> Result<(), GenerateError> {
+pub fn rewrite<'r>(path: &Path, records: impl Iterator<Item = &'r SampleRecord>) -> Result<(), FileError> {
     let text: String = records.map(record_line).collect();
-    files::write_atomic(path, text.as_bytes())?;
+    files::write_atomic(path, text.as_bytes())
+}
+
+/// Removes the temporary files an interrupted run left behind ([`files::write_atomic`] names
+/// them `.NAME.tmp`), so a resumed dataset holds exactly the files of an uninterrupted one.
+pub fn remove_temp_files(root: &Path) -> Result<(), GenerateError> {
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        let io = |source| GenerateError::Io { path: dir.clone(), source };
+        for entry in fs::read_dir(&dir).map_err(io)? {
+            let path = entry.map_err(io)?.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if files::is_temp_file(&path) {
+                fs::remove_file(&path).map_err(|source| GenerateError::Io { path: path.clone(), source })?;
+            }
+        }
+    }
     Ok(())
 }
 

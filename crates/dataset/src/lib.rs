@@ -14,6 +14,7 @@ pub mod journal;
 pub mod labels;
 pub mod layout;
 pub mod manifest;
+pub mod merge;
 pub mod progress;
 pub mod protocols;
 pub mod record;
