@@ -1,0 +1,418 @@
+//! BVH motion capture files: the HIERARCHY (ROOT / JOINT / End Site, OFFSET, CHANNELS in any
+//! order) and the MOTION table (Frames, Frame Time, one row of numbers per frame).
+//!
+//! Rotation channels compose in the order they are listed: `CHANNELS 6 Xposition Yposition
+//! Zposition Zrotation Xrotation Yrotation` means `R = Rz · Rx · Ry` acting on column vectors, and a
+//! joint's global rotation is `G = G_parent · R`. Angles are degrees. Errors give the line number.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::PoseError;
+use crate::rotation::{IDENTITY, Mat3, mul, rot_x, rot_y, rot_z};
+
+/// One value per frame that a joint reads from the MOTION table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BvhChannel {
+    Xposition,
+    Yposition,
+    Zposition,
+    Xrotation,
+    Yrotation,
+    Zrotation,
+}
+
+impl BvhChannel {
+    fn parse(token: &str) -> Option<Self> {
+        Some(match token.to_ascii_lowercase().as_str() {
+            "xposition" => Self::Xposition,
+            "yposition" => Self::Yposition,
+            "zposition" => Self::Zposition,
+            "xrotation" => Self::Xrotation,
+            "yrotation" => Self::Yrotation,
+            "zrotation" => Self::Zrotation,
+            _ => return None,
+        })
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct BvhJoint {
+    /// The name as written (e.g. `mixamorig:LeftArm`).
+    pub name: String,
+    /// Index of the parent joint; `None` for the root.
+    pub parent: Option<usize>,
+    /// Position relative to the parent in the rest pose (file units).
+    pub offset: [f64; 3],
+    pub channels: Vec<BvhChannel>,
+    /// Offset of the End Site under this joint, if any.
+    pub end_site: Option<[f64; 3]>,
+    /// Index of this joint's first channel in a frame row.
+    pub first_channel: usize,
+}
+
+/// A parsed BVH file. Joints are in file order, so every parent precedes its children.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bvh {
+    pub file: PathBuf,
+    pub joints: Vec<BvhJoint>,
+    /// Seconds per frame.
+    pub frame_time: f64,
+    /// Number of channels per frame row.
+    pub channel_count: usize,
+    /// Frame rows back to back, `channel_count` values each.
+    values: Vec<f64>,
+}
+
+impl Bvh {
+    pub fn frame_count(&self) -> usize {
+        self.values.len() / self.channel_count.max(1)
+    }
+
+    /// The values of frame `frame` (must be `< frame_count()`).
+    pub fn frame(&self, frame: usize) -> &[f64] {
+        &self.values[frame * self.channel_count..(frame + 1) * self.channel_count]
+    }
+
+    /// Index of the joint with exactly this name.
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    /// Rest-pose joint positions (all rotations zero), root at its offset.
+    pub fn rest_positions(&self) -> Vec<[f64; 3]> {
+        let mut out: Vec<[f64; 3]> = Vec::with_capacity(self.joints.len());
+        for joint in &self.joints {
+            let base = joint.parent.map_or([0.0; 3], |p| out[p]);
+            out.push([0, 1, 2].map(|i| base[i] + joint.offset[i]));
+        }
+        out
+    }
+
+    /// Global rotations of all joints at `frame`, relative to the rest pose.
+    pub fn global_rotations(&self, frame: usize) -> Vec<Mat3> {
+        let row = self.frame(frame);
+        let mut out: Vec<Mat3> = Vec::with_capacity(self.joints.len());
+        for joint in &self.joints {
+            let mut local = IDENTITY;
+            for (k, channel) in joint.channels.iter().enumerate() {
+                let angle = row[joint.first_channel + k].to_radians();
+                let step = match channel {
+                    BvhChannel::Xrotation => rot_x(angle),
+                    BvhChannel::Yrotation => rot_y(angle),
+                    BvhChannel::Zrotation => rot_z(angle),
+                    _ => continue,
+                };
+                local = mul(&local, &step);
+            }
+            out.push(match joint.parent {
+                Some(p) => mul(&out[p], &local),
+                None => local,
+            });
+        }
+        out
+    }
+}
+
+/// Reads and parses a BVH file.
+pub fn read_bvh(path: impl AsRef<Path>) -> Result<Bvh, PoseError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|source| PoseError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    parse_bvh(&text, path)
+}
+
+/// Parses BVH text; `file` names it in errors.
+pub fn parse_bvh(text: &str, file: &Path) -> Result<Bvh, PoseError> {
+    Parser::new(text, file).parse()
+}
+
+/// A whitespace token and the 1-based line it is on.
+#[derive(Clone, Copy)]
+struct Token<'a> {
+    line: usize,
+    text: &'a str,
+}
+
+struct Parser<'a> {
+    file: &'a Path,
+    lines: Vec<&'a str>,
+    tokens: Vec<Token<'a>>,
+    next: usize,
+    joints: Vec<BvhJoint>,
+    channel_count: usize,
+}
+
+impl<'a> Parser<'a> {
+    fn new(text: &'a str, file: &'a Path) -> Self {
+        let lines: Vec<&str> = text.lines().collect();
+        let tokens = lines
+            .iter()
+            .enumerate()
+            .flat_map(|(i, line)| {
+                line.split_whitespace()
+                    .map(move |text| Token { line: i + 1, text })
+            })
+            .collect();
+        Self {
+            file,
+            lines,
+            tokens,
+            next: 0,
+            joints: Vec::new(),
+            channel_count: 0,
+        }
+    }
+
+    fn error(
+        &self,
+        line: usize,
+        what: &str,
+        expected: &str,
+        found: impl Into<String>,
+    ) -> PoseError {
+        PoseError::BvhSyntax {
+            file: self.file.to_path_buf(),
+            line,
+            what: what.to_string(),
+            expected: expected.to_string(),
+            found: found.into(),
+        }
+    }
+
+    /// The line a "found end of file" error points at: one past the last line.
+    fn end_line(&self) -> usize {
+        self.lines.len() + 1
+    }
+
+    fn take(&mut self, what: &str, expected: &str) -> Result<Token<'a>, PoseError> {
+        let token = self
+            .tokens
+            .get(self.next)
+            .copied()
+            .ok_or_else(|| self.error(self.end_line(), what, expected, "end of file"))?;
+        self.next += 1;
+        Ok(token)
+    }
+
+    fn expect(&mut self, keyword: &str, what: &str) -> Result<Token<'a>, PoseError> {
+        let token = self.take(what, &format!("{keyword:?}"))?;
+        if token.text.eq_ignore_ascii_case(keyword) {
+            Ok(token)
+        } else {
+            Err(self.error(
+                token.line,
+                what,
+                &format!("{keyword:?}"),
+                format!("{:?}", token.text),
+            ))
+        }
+    }
+
+    fn number(&mut self, what: &str) -> Result<f64, PoseError> {
+        let token = self.take(what, "a number")?;
+        parse_finite(token.text)
+            .ok_or_else(|| self.error(token.line, what, "a number", format!("{:?}", token.text)))
+    }
+
+    fn offset(&mut self, joint: &str) -> Result<[f64; 3], PoseError> {
+        self.expect("OFFSET", &format!("joint {joint:?}"))?;
+        let what = format!("OFFSET of joint {joint:?}");
+        Ok([
+            self.number(&what)?,
+            self.number(&what)?,
+            self.number(&what)?,
+        ])
+    }
+
+    /// The rest of the keyword's line, which is the joint name (names may contain spaces).
+    fn name(&mut self, keyword: Token<'a>) -> Result<String, PoseError> {
+        let mut parts = Vec::new();
+        while let Some(token) = self.tokens.get(self.next) {
+            if token.line != keyword.line || token.text == "{" {
+                break;
+            }
+            parts.push(token.text);
+            self.next += 1;
+        }
+        if parts.is_empty() {
+            return Err(self.error(keyword.line, keyword.text, "a joint name", "nothing"));
+        }
+        Ok(parts.join(" "))
+    }
+
+    fn parse(mut self) -> Result<Bvh, PoseError> {
+        self.expect("HIERARCHY", "file start")?;
+        let root = self.expect("ROOT", "hierarchy")?;
+        self.joint(root, None)?;
+        self.expect("MOTION", "after the hierarchy")?;
+        let frames_token = self.expect("Frames:", "motion header")?;
+        let count_token = self.take("frame count", "a whole number")?;
+        let frames: usize = count_token.text.parse().map_err(|_| {
+            self.error(
+                count_token.line,
+                "frame count",
+                "a whole number",
+                format!("{:?}", count_token.text),
+            )
+        })?;
+        if frames == 0 {
+            return Err(self.error(frames_token.line, "frame count", "at least 1 frame", "0"));
+        }
+        self.expect("Frame", "motion header")?;
+        let time_token = self.expect("Time:", "motion header")?;
+        let frame_time = self.number("Frame Time")?;
+        if frame_time <= 0.0 {
+            return Err(self.error(
+                time_token.line,
+                "Frame Time",
+                "seconds > 0",
+                frame_time.to_string(),
+            ));
+        }
+        let values = self.frame_rows(time_token.line, frames)?;
+        Ok(Bvh {
+            file: self.file.to_path_buf(),
+            joints: self.joints,
+            frame_time,
+            channel_count: self.channel_count,
+            values,
+        })
+    }
+
+    /// Parses one ROOT or JOINT block after its keyword token.
+    fn joint(&mut self, keyword: Token<'a>, parent: Option<usize>) -> Result<(), PoseError> {
+        let name = self.name(keyword)?;
+        let block = format!("joint {name:?}");
+        self.expect("{", &block)?;
+        let offset = self.offset(&name)?;
+        let index = self.joints.len();
+        self.joints.push(BvhJoint {
+            name: name.clone(),
+            parent,
+            offset,
+            channels: Vec::new(),
+            end_site: None,
+            first_channel: self.channel_count,
+        });
+        loop {
+            let token = self.take(&block, "CHANNELS, JOINT, End Site or \"}\"")?;
+            match token.text {
+                "}" => return Ok(()),
+                t if t.eq_ignore_ascii_case("CHANNELS") => self.channels(index, token)?,
+                t if t.eq_ignore_ascii_case("JOINT") => self.joint(token, Some(index))?,
+                t if t.eq_ignore_ascii_case("End") => {
+                    self.expect("Site", &block)?;
+                    self.expect("{", &format!("End Site of {block}"))?;
+                    let site = self.offset(&format!("{name} End Site"))?;
+                    self.expect("}", &format!("End Site of {block}"))?;
+                    self.joints[index].end_site = Some(site);
+                }
+                other => {
+                    return Err(self.error(
+                        token.line,
+                        &block,
+                        "CHANNELS, JOINT, End Site or \"}\"",
+                        format!("{other:?}"),
+                    ));
+                }
+            }
+        }
+    }
+
+    fn channels(&mut self, joint: usize, keyword: Token<'a>) -> Result<(), PoseError> {
+        let what = format!("CHANNELS of joint {:?}", self.joints[joint].name);
+        if !self.joints[joint].channels.is_empty() {
+            return Err(self.error(
+                keyword.line,
+                &what,
+                "one CHANNELS line per joint",
+                "a second one",
+            ));
+        }
+        let count_token = self.take(&what, "a channel count")?;
+        let count: usize = count_token.text.parse().map_err(|_| {
+            self.error(
+                count_token.line,
+                &what,
+                "a channel count",
+                format!("{:?}", count_token.text),
+            )
+        })?;
+        let mut channels = Vec::with_capacity(count.min(6));
+        for k in 0..count {
+            let expected = format!("{count} channel names (Xposition ... Zrotation) on the line");
+            let token = match self.tokens.get(self.next) {
+                Some(token) if token.line == keyword.line => *token,
+                _ => return Err(self.error(keyword.line, &what, &expected, format!("{k}"))),
+            };
+            self.next += 1;
+            let channel = BvhChannel::parse(token.text).ok_or_else(|| {
+                self.error(token.line, &what, &expected, format!("{:?}", token.text))
+            })?;
+            channels.push(channel);
+        }
+        self.joints[joint].first_channel = self.channel_count;
+        self.joints[joint].channels = channels;
+        self.channel_count += count;
+        Ok(())
+    }
+
+    /// Reads the frame rows: every non-blank line after the Frame Time line is one frame.
+    fn frame_rows(&self, header_line: usize, frames: usize) -> Result<Vec<f64>, PoseError> {
+        let width = self.channel_count;
+        let mut values = Vec::with_capacity(frames.saturating_mul(width).min(1 << 24));
+        let mut seen = 0;
+        for (i, line) in self.lines.iter().enumerate().skip(header_line) {
+            let line_no = i + 1;
+            if line.trim().is_empty() {
+                continue;
+            }
+            if seen == frames {
+                return Err(self.error(
+                    line_no,
+                    "motion data",
+                    &format!("{frames} frame rows, as Frames: declares"),
+                    "another row",
+                ));
+            }
+            let what = format!("frame {seen}");
+            let mut count = 0;
+            for token in line.split_whitespace() {
+                let value = parse_finite(token).ok_or_else(|| {
+                    self.error(
+                        line_no,
+                        &format!("{what}, value {count}"),
+                        "a number",
+                        format!("{token:?}"),
+                    )
+                })?;
+                values.push(value);
+                count += 1;
+            }
+            if count != width {
+                return Err(self.error(
+                    line_no,
+                    &what,
+                    &format!("{width} values (one per channel)"),
+                    format!("{count} values"),
+                ));
+            }
+            seen += 1;
+        }
+        if seen < frames {
+            return Err(self.error(
+                self.lines.len(),
+                "motion data",
+                &format!("{frames} frame rows, as Frames: declares"),
+                format!("{seen} rows before the end of the file (truncated?)"),
+            ));
+        }
+        Ok(values)
+    }
+}
+
+fn parse_finite(text: &str) -> Option<f64> {
+    text.parse::<f64>().ok().filter(|v| v.is_finite())
+}

@@ -1,0 +1,39 @@
+//! Forward kinematics of the 24 joints for tests: posed joint positions from a rest skeleton, the
+//! textbook recursion `G_j = G_parent R_j`, `p_j = p_parent + G_parent (rest_j - rest_parent)`.
+
+use crate::joints::{NUM_JOINTS, PARENTS};
+use crate::library::SmplPose;
+use crate::rotation::{IDENTITY, Mat3, apply, from_axis_angle, mul, sub};
+
+/// Global rotations of all 24 joints.
+pub(crate) fn global_rotations(pose: &SmplPose) -> [Mat3; NUM_JOINTS] {
+    let mut global = [IDENTITY; NUM_JOINTS];
+    for j in 0..NUM_JOINTS {
+        let local = if j == 0 {
+            from_axis_angle(pose.global_orient)
+        } else {
+            from_axis_angle(pose.body_pose[j - 1])
+        };
+        global[j] = match PARENTS[j] {
+            Some(p) => mul(&global[p], &local),
+            None => local,
+        };
+    }
+    global
+}
+
+/// Posed joint positions, pelvis at the origin.
+pub(crate) fn posed_joints(
+    rest: &[[f64; 3]; NUM_JOINTS],
+    pose: &SmplPose,
+) -> [[f64; 3]; NUM_JOINTS] {
+    let global = global_rotations(pose);
+    let mut out = [[0.0; 3]; NUM_JOINTS];
+    for j in 1..NUM_JOINTS {
+        if let Some(p) = PARENTS[j] {
+            let bone = apply(&global[p], sub(rest[j], rest[p]));
+            out[j] = [0, 1, 2].map(|i| out[p][i] + bone[i]);
+        }
+    }
+    out
+}
