@@ -17,23 +17,24 @@ struct Frame {
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
-// Per vertex: position (camera frame, w = 1) then normal (camera frame, w = 0).
-@group(0) @binding(1) var<storage, read> vertices: array<vec4<f32>>;
-@group(0) @binding(2) var env_maps: texture_2d_array<f32>;
-@group(0) @binding(3) var env_sampler: sampler;
+@group(0) @binding(1) var env_maps: texture_2d_array<f32>;
+@group(0) @binding(2) var env_sampler: sampler;
 // 9 irradiance SH coefficients (rgb) per environment, see environment.rs::irradiance_sh.
-@group(0) @binding(4) var<storage, read> env_sh: array<vec4<f32>>;
-@group(0) @binding(5) var albedo_map: texture_2d<f32>;
-@group(0) @binding(6) var albedo_sampler: sampler;
+@group(0) @binding(3) var<storage, read> env_sh: array<vec4<f32>>;
+@group(0) @binding(4) var albedo_map: texture_2d<f32>;
+@group(0) @binding(5) var albedo_sampler: sampler;
 
 const PI: f32 = 3.14159265358979;
 // Normal-incidence Fresnel reflectance of skin (refractive index about 1.4).
 const SKIN_F0: f32 = 0.028;
 
+// One triangle corner: static part and UV, then the posed vertex (camera frame) and its smooth
+// normal, expanded per corner on the CPU each frame.
 struct Corner {
-    @location(0) vertex_id: u32,
-    @location(1) part: u32,
-    @location(2) uv: vec2<f32>,
+    @location(0) part: u32,
+    @location(1) uv: vec2<f32>,
+    @location(2) position: vec3<f32>,
+    @location(3) normal: vec3<f32>,
 }
 
 // Reversed-Z with an infinite far plane: depth = near / Z, so 1 at the near plane, 0 at infinity,
@@ -99,7 +100,7 @@ struct LabelTargets {
 
 @vertex
 fn label_vs(corner: Corner) -> LabelVarying {
-    let p = vertices[2u * corner.vertex_id].xyz;
+    let p = corner.position;
     var out: LabelVarying;
     out.clip = project(p);
     out.part = corner.part;
@@ -146,11 +147,11 @@ struct ShadeVarying {
 
 @vertex
 fn body_vs(corner: Corner) -> ShadeVarying {
-    let p = vertices[2u * corner.vertex_id].xyz;
+    let p = corner.position;
     var out: ShadeVarying;
     out.clip = project(p);
     out.uv = corner.uv;
-    out.normal_cam = vertices[2u * corner.vertex_id + 1u].xyz;
+    out.normal_cam = corner.normal;
     out.position_cam = p;
     return out;
 }

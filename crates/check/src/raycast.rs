@@ -43,7 +43,10 @@ struct Aabb {
 
 impl Aabb {
     fn empty() -> Self {
-        Aabb { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3] }
+        Aabb {
+            min: [f64::INFINITY; 3],
+            max: [f64::NEG_INFINITY; 3],
+        }
     }
 
     fn grow(&mut self, p: [f64; 3]) {
@@ -78,8 +81,16 @@ impl Aabb {
 
 #[derive(Clone, Debug)]
 enum Node {
-    Leaf { bounds: Aabb, first: usize, count: usize },
-    Inner { bounds: Aabb, left: usize, right: usize },
+    Leaf {
+        bounds: Aabb,
+        first: usize,
+        count: usize,
+    },
+    Inner {
+        bounds: Aabb,
+        left: usize,
+        right: usize,
+    },
 }
 
 impl Node {
@@ -102,8 +113,14 @@ pub struct RayCaster {
 /// Why a ray caster could not be built.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum RayCastError {
-    #[error("triangle {triangle} refers to vertex {vertex}, but the mesh has {vertex_count} vertices")]
-    VertexOutOfRange { triangle: usize, vertex: u32, vertex_count: usize },
+    #[error(
+        "triangle {triangle} refers to vertex {vertex}, but the mesh has {vertex_count} vertices"
+    )]
+    VertexOutOfRange {
+        triangle: usize,
+        vertex: u32,
+        vertex_count: usize,
+    },
     #[error("vertex {vertex} has a non-finite coordinate {value:?}")]
     NonFiniteVertex { vertex: usize, value: [f32; 3] },
 }
@@ -111,25 +128,36 @@ pub enum RayCastError {
 impl RayCaster {
     /// Builds the BVH (median split on the longest axis of the centroid bounds).
     pub fn new(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Result<Self, RayCastError> {
-        if let Some((vertex, value)) =
-            vertices.iter().enumerate().find(|(_, v)| v.iter().any(|c| !c.is_finite()))
+        if let Some((vertex, value)) = vertices
+            .iter()
+            .enumerate()
+            .find(|(_, v)| v.iter().any(|c| !c.is_finite()))
         {
-            return Err(RayCastError::NonFiniteVertex { vertex, value: *value });
+            return Err(RayCastError::NonFiniteVertex {
+                vertex,
+                value: *value,
+            });
         }
         let mut corners = Vec::with_capacity(triangles.len());
         for (t, tri) in triangles.iter().enumerate() {
             let mut c = [[0.0; 3]; 3];
             for (k, &vi) in tri.iter().enumerate() {
-                let v = vertices.get(vi as usize).ok_or(RayCastError::VertexOutOfRange {
-                    triangle: t,
-                    vertex: vi,
-                    vertex_count: vertices.len(),
-                })?;
+                let v = vertices
+                    .get(vi as usize)
+                    .ok_or(RayCastError::VertexOutOfRange {
+                        triangle: t,
+                        vertex: vi,
+                        vertex_count: vertices.len(),
+                    })?;
                 c[k] = [v[0] as f64, v[1] as f64, v[2] as f64];
             }
             corners.push(c);
         }
-        let mut caster = RayCaster { order: (0..corners.len()).collect(), corners, nodes: Vec::new() };
+        let mut caster = RayCaster {
+            order: (0..corners.len()).collect(),
+            corners,
+            nodes: Vec::new(),
+        };
         if !caster.corners.is_empty() {
             caster.build(0, caster.order.len());
         }
@@ -149,21 +177,37 @@ impl RayCaster {
         }
         let node = self.nodes.len();
         if count <= LEAF_SIZE {
-            self.nodes.push(Node::Leaf { bounds, first, count });
+            self.nodes.push(Node::Leaf {
+                bounds,
+                first,
+                count,
+            });
             return node;
         }
-        let extent: Vec<f64> = (0..3).map(|k| centroid_bounds.max[k] - centroid_bounds.min[k]).collect();
+        let extent: Vec<f64> = (0..3)
+            .map(|k| centroid_bounds.max[k] - centroid_bounds.min[k])
+            .collect();
         let axis = (0..3).fold(0, |best, k| if extent[k] > extent[best] { k } else { best });
         let corners = &self.corners;
         self.order[first..first + count].sort_by(|&a, &b| {
-            centroid(&corners[a])[axis].total_cmp(&centroid(&corners[b])[axis]).then(a.cmp(&b))
+            centroid(&corners[a])[axis]
+                .total_cmp(&centroid(&corners[b])[axis])
+                .then(a.cmp(&b))
         });
         // Placeholder replaced once both children exist (their indices are not known yet).
-        self.nodes.push(Node::Leaf { bounds, first, count });
+        self.nodes.push(Node::Leaf {
+            bounds,
+            first,
+            count,
+        });
         let half = count / 2;
         let left = self.build(first, half);
         let right = self.build(first + half, count - half);
-        self.nodes[node] = Node::Inner { bounds, left, right };
+        self.nodes[node] = Node::Inner {
+            bounds,
+            left,
+            right,
+        };
         node
     }
 
@@ -177,7 +221,11 @@ impl RayCaster {
         let mut stack = vec![0usize];
         while let Some(n) = stack.pop() {
             let t_max = best.map_or(f64::INFINITY, |b| b.2);
-            if self.nodes[n].bounds().entry(origin, inv_dir, t_max).is_none() {
+            if self.nodes[n]
+                .bounds()
+                .entry(origin, inv_dir, t_max)
+                .is_none()
+            {
                 continue;
             }
             match &self.nodes[n] {
@@ -210,7 +258,12 @@ impl RayCaster {
     pub fn cast_pixel(&self, k: &Intrinsics, i: u32, j: u32) -> Option<Hit> {
         let dir = k.ray_direction(i as f64 + 0.5, j as f64 + 0.5);
         // With dir.z = 1 the ray parameter is the camera-space z of the hit point.
-        self.cast([0.0; 3], dir).map(|(triangle, barycentric, z)| Hit { triangle, barycentric, z })
+        self.cast([0.0; 3], dir)
+            .map(|(triangle, barycentric, z)| Hit {
+                triangle,
+                barycentric,
+                z,
+            })
     }
 
     /// Number of triangles the caster was built from.
@@ -228,7 +281,11 @@ fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -263,23 +320,36 @@ fn intersect(c: &[[f64; 3]; 3], origin: [f64; 3], dir: [f64; 3]) -> Option<([f64
 mod tests {
     use super::*;
 
-    const K: Intrinsics = Intrinsics { fx: 100.0, fy: 100.0, cx: 32.0, cy: 32.0 };
+    const K: Intrinsics = Intrinsics {
+        fx: 100.0,
+        fy: 100.0,
+        cx: 32.0,
+        cy: 32.0,
+    };
 
     #[test]
     fn ray_hits_a_known_triangle_at_the_known_depth() {
         // Plane z = 2 + 0.5 x (tilted), a big triangle covering the optical axis.
         let plane_z = |x: f32| 2.0 + 0.5 * x;
-        let verts = [[-1.0, -1.0, plane_z(-1.0)], [1.0, -1.0, plane_z(1.0)], [0.0, 1.0, plane_z(0.0)]];
+        let verts = [
+            [-1.0, -1.0, plane_z(-1.0)],
+            [1.0, -1.0, plane_z(1.0)],
+            [0.0, 1.0, plane_z(0.0)],
+        ];
         let caster = RayCaster::new(&verts, &[[0, 1, 2]]).unwrap();
         // Pixel (40, 35): ray direction ((40.5-32)/100, (35.5-32)/100, 1) = (0.085, 0.035, 1).
         // Ray point (0.085 z, 0.035 z, z) on z = 2 + 0.5 x  =>  z = 2 / (1 - 0.0425).
-        let hit = caster.cast_pixel(&K, 40, 35).expect("ray hits the triangle");
+        let hit = caster
+            .cast_pixel(&K, 40, 35)
+            .expect("ray hits the triangle");
         let z = 2.0 / (1.0 - 0.5 * 0.085);
         assert!((hit.z - z).abs() < 1e-12, "{} vs {z}", hit.z);
         let p = [0.085 * z, 0.035 * z, z];
         let b = hit.barycentric;
         let recon: Vec<f64> = (0..3)
-            .map(|k| b[0] * verts[0][k] as f64 + b[1] * verts[1][k] as f64 + b[2] * verts[2][k] as f64)
+            .map(|k| {
+                b[0] * verts[0][k] as f64 + b[1] * verts[1][k] as f64 + b[2] * verts[2][k] as f64
+            })
             .collect();
         for k in 0..3 {
             assert!((recon[k] - p[k]).abs() < 1e-12);
@@ -341,8 +411,16 @@ mod tests {
         for step in 0..360 {
             let dir_angle = (step as f64).to_radians();
             for (angle, expect_hit) in [(alpha - slack, true), (alpha + 1e-3, false)] {
-                let dir = [angle.tan() * dir_angle.cos(), angle.tan() * dir_angle.sin(), 1.0];
-                assert_eq!(caster.cast([0.0; 3], dir).is_some(), expect_hit, "angle {angle} at {step} deg");
+                let dir = [
+                    angle.tan() * dir_angle.cos(),
+                    angle.tan() * dir_angle.sin(),
+                    1.0,
+                ];
+                assert_eq!(
+                    caster.cast([0.0; 3], dir).is_some(),
+                    expect_hit,
+                    "angle {angle} at {step} deg"
+                );
                 checked += 1;
             }
         }
@@ -353,13 +431,22 @@ mod tests {
     fn bad_meshes_are_reported() {
         assert_eq!(
             RayCaster::new(&[[0.0; 3]], &[[0, 0, 3]]).unwrap_err(),
-            RayCastError::VertexOutOfRange { triangle: 0, vertex: 3, vertex_count: 1 }
+            RayCastError::VertexOutOfRange {
+                triangle: 0,
+                vertex: 3,
+                vertex_count: 1
+            }
         );
         assert!(matches!(
             RayCaster::new(&[[f32::NAN, 0.0, 1.0]], &[]),
             Err(RayCastError::NonFiniteVertex { vertex: 0, .. })
         ));
-        assert_eq!(RayCaster::new(&[], &[]).unwrap().cast([0.0; 3], [0.0, 0.0, 1.0]), None);
+        assert_eq!(
+            RayCaster::new(&[], &[])
+                .unwrap()
+                .cast([0.0; 3], [0.0, 0.0, 1.0]),
+            None
+        );
     }
 
     #[test]
@@ -367,7 +454,9 @@ mod tests {
         // A pseudo-random triangle soup (fixed LCG so the test is deterministic).
         let mut state = 12345u64;
         let mut rnd = || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((state >> 33) as f64 / (1u64 << 31) as f64) as f32
         };
         let mut verts = Vec::new();
@@ -375,23 +464,37 @@ mod tests {
         for t in 0..500u32 {
             let c = [rnd() * 2.0 - 1.0, rnd() * 2.0 - 1.0, 1.0 + rnd() * 4.0];
             for _ in 0..3 {
-                verts.push([c[0] + 0.3 * (rnd() - 0.5), c[1] + 0.3 * (rnd() - 0.5), c[2] + 0.3 * (rnd() - 0.5)]);
+                verts.push([
+                    c[0] + 0.3 * (rnd() - 0.5),
+                    c[1] + 0.3 * (rnd() - 0.5),
+                    c[2] + 0.3 * (rnd() - 0.5),
+                ]);
             }
             tris.push([3 * t, 3 * t + 1, 3 * t + 2]);
         }
         let caster = RayCaster::new(&verts, &tris).unwrap();
-        let k = Intrinsics { fx: 30.0, fy: 30.0, cx: 32.0, cy: 32.0 };
+        let k = Intrinsics {
+            fx: 30.0,
+            fy: 30.0,
+            cx: 32.0,
+            cy: 32.0,
+        };
         let mut hits = 0;
         for j in 0..64 {
             for i in 0..64 {
                 let dir = k.ray_direction(i as f64 + 0.5, j as f64 + 0.5);
                 let brute = (0..caster.corners.len())
-                    .filter_map(|t| intersect(&caster.corners[t], [0.0; 3], dir).map(|(b, d)| (t, b, d)))
+                    .filter_map(|t| {
+                        intersect(&caster.corners[t], [0.0; 3], dir).map(|(b, d)| (t, b, d))
+                    })
                     .min_by(|a, b| a.2.total_cmp(&b.2).then(a.0.cmp(&b.0)));
                 assert_eq!(caster.cast([0.0; 3], dir), brute);
                 hits += brute.is_some() as usize;
             }
         }
-        assert!(hits > 300, "only {hits} hits: the soup should cover much of the image");
+        assert!(
+            hits > 300,
+            "only {hits} hits: the soup should cover much of the image"
+        );
     }
 }

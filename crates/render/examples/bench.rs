@@ -9,17 +9,36 @@ use std::time::Instant;
 use pdhuman_render::{EnvironmentLibrary, FrameInput, Renderer, SkinAlbedo};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let frames: u32 = std::env::args().nth(1).map(|a| a.parse()).transpose()?.unwrap_or(100);
+    let frames: u32 = std::env::args()
+        .nth(1)
+        .map(|a| a.parse())
+        .transpose()?
+        .unwrap_or(100);
     let scene = scene::body_sized_scene();
     let library = EnvironmentLibrary::procedural();
     let started = Instant::now();
     let mut renderer = Renderer::new(512, 512, &scene.topology, &SkinAlbedo::default(), &library)?;
     println!("adapter: {:?}", renderer.adapter());
-    println!("set-up (device, pipelines, {} environments): {:.2} s", library.len(), started.elapsed().as_secs_f64());
-    println!("mesh: {} vertices, {} triangles", scene.topology.vertex_count, scene.topology.triangles.len());
+    println!(
+        "set-up (device, pipelines, {} environments): {:.2} s",
+        library.len(),
+        started.elapsed().as_secs_f64()
+    );
+    println!(
+        "mesh: {} vertices, {} triangles",
+        scene.topology.vertex_count,
+        scene.topology.triangles.len()
+    );
     // Each frame moves the mesh a little so nothing can be cached between frames.
-    let posed: Vec<Vec<[f32; 3]>> =
-        (0..4).map(|k| scene.vertices.iter().map(|v| [v[0] + 0.01 * k as f32, v[1], v[2]]).collect()).collect();
+    let posed: Vec<Vec<[f32; 3]>> = (0..4)
+        .map(|k| {
+            scene
+                .vertices
+                .iter()
+                .map(|v| [v[0] + 0.01 * k as f32, v[1], v[2]])
+                .collect()
+        })
+        .collect();
     let frame = |i: u32| FrameInput {
         vertices_cam: &posed[i as usize % posed.len()],
         fx: 443.0,
@@ -37,10 +56,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let timed = |label: &str, run: &mut dyn FnMut() -> Result<(), pdhuman_render::RenderError>| {
         let t = Instant::now();
-        run().map(|()| println!("{label}: {:.1} frames/s", frames as f64 / t.elapsed().as_secs_f64()))
+        run().map(|()| {
+            println!(
+                "{label}: {:.1} frames/s",
+                frames as f64 / t.elapsed().as_secs_f64()
+            )
+        })
     };
-    timed("render only (no readback)", &mut || (0..frames).try_for_each(|i| renderer.draw(&frame(i))))?;
-    timed("render + readback, one at a time", &mut || (0..frames).try_for_each(|i| renderer.render(&frame(i)).map(drop)))?;
+    timed("render only (no readback)", &mut || {
+        (0..frames).try_for_each(|i| renderer.draw(&frame(i)))
+    })?;
+    timed("render + readback, one at a time", &mut || {
+        (0..frames).try_for_each(|i| renderer.render(&frame(i)).map(drop))
+    })?;
     timed("render + readback, 2 frames in flight", &mut || {
         for i in 0..frames {
             renderer.submit(&frame(i), i as u64)?;

@@ -35,7 +35,9 @@ impl Gpu {
             power_preference: wgpu::PowerPreference::HighPerformance,
             ..Default::default()
         }))
-        .map_err(|e| RenderError::NoVulkanAdapter { reason: e.to_string() })?;
+        .map_err(|e| RenderError::NoVulkanAdapter {
+            reason: e.to_string(),
+        })?;
         let info = adapter.get_info();
         if info.backend != wgpu::Backend::Vulkan {
             return Err(RenderError::NoVulkanAdapter {
@@ -58,16 +60,26 @@ impl Gpu {
             memory_hints: wgpu::MemoryHints::Performance,
             trace: wgpu::Trace::Off,
         }))
-        .map_err(|e| RenderError::Device { adapter: summary.name.clone(), message: e.to_string() })?;
+        .map_err(|e| RenderError::Device {
+            adapter: summary.name.clone(),
+            message: e.to_string(),
+        })?;
 
         let uncaptured = Arc::new(Mutex::new(None));
         let sink = Arc::clone(&uncaptured);
-        device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| record(&sink, error.to_string())));
+        device.on_uncaptured_error(Arc::new(move |error: wgpu::Error| {
+            record(&sink, error.to_string())
+        }));
         let sink = Arc::clone(&uncaptured);
         device.set_device_lost_callback(move |reason, message| {
             record(&sink, format!("device lost ({reason:?}): {message}"))
         });
-        Ok(Gpu { device, queue, adapter: summary, uncaptured })
+        Ok(Gpu {
+            device,
+            queue,
+            adapter: summary,
+            uncaptured,
+        })
     }
 
     /// Runs `work` inside validation and out-of-memory error scopes and reports what they caught,
@@ -79,14 +91,21 @@ impl Gpu {
         let validation = pollster::block_on(validation.pop());
         let out_of_memory = pollster::block_on(out_of_memory.pop());
         if let Some(error) = validation.or(out_of_memory) {
-            return Err(RenderError::Gpu { stage, message: error.to_string() });
+            return Err(RenderError::Gpu {
+                stage,
+                message: error.to_string(),
+            });
         }
         self.check_uncaptured(stage)?;
         result
     }
 
     pub fn check_uncaptured(&self, stage: &'static str) -> Result<()> {
-        let taken = self.uncaptured.lock().map(|mut e| e.take()).unwrap_or_else(|p| p.into_inner().take());
+        let taken = self
+            .uncaptured
+            .lock()
+            .map(|mut e| e.take())
+            .unwrap_or_else(|p| p.into_inner().take());
         match taken {
             Some(message) => Err(RenderError::Gpu { stage, message }),
             None => Ok(()),

@@ -13,6 +13,9 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
+/// Radiance seen along a world direction, as the procedural maps define it.
+type RadianceFn = fn([f32; 3]) -> [f32; 3];
+
 /// Linear-radiance equirectangular map; texel (col, row) covers longitude and latitude cells of
 /// equal angle, row 0 at the zenith.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,23 +46,44 @@ pub struct EnvironmentLibrary {
 #[derive(Debug, thiserror::Error)]
 pub enum EnvironmentError {
     #[error("environment folder {path}: cannot be read: {source}")]
-    Folder { path: PathBuf, source: std::io::Error },
+    Folder {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("environment folder {path}: expected at least one .exr or .hdr file, found none")]
     EmptyFolder { path: PathBuf },
-    #[error("environment file {path}: unsupported type; expected a .exr or .hdr equirectangular map")]
+    #[error(
+        "environment file {path}: unsupported type; expected a .exr or .hdr equirectangular map"
+    )]
     Unsupported { path: PathBuf },
     #[error("environment file {path}: cannot be read: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("environment file {path}: not a valid {format} image: {message}")]
-    Decode { path: PathBuf, format: &'static str, message: String },
+    Decode {
+        path: PathBuf,
+        format: &'static str,
+        message: String,
+    },
     #[error(
         "environment file {path}: expected a 2:1 equirectangular map, found {width}x{height} texels"
     )]
-    NotEquirectangular { path: PathBuf, width: usize, height: usize },
+    NotEquirectangular {
+        path: PathBuf,
+        width: usize,
+        height: usize,
+    },
     #[error(
         "environment file {path}: texel ({col}, {row}) has radiance {value:?}; expected finite values >= 0"
     )]
-    BadRadiance { path: PathBuf, col: usize, row: usize, value: [f32; 3] },
+    BadRadiance {
+        path: PathBuf,
+        col: usize,
+        row: usize,
+        value: [f32; 3],
+    },
 }
 
 impl EnvironmentLibrary {
@@ -67,8 +91,11 @@ impl EnvironmentLibrary {
     /// room interior with ceiling lights and a window. Generated on the CPU, identical every run.
     pub fn procedural() -> Self {
         const SIZE: (usize, usize) = (1024, 512);
-        let makers: [(&str, fn([f32; 3]) -> [f32; 3]); 3] =
-            [("clear-sky", clear_sky), ("overcast", overcast), ("interior-room", interior_room)];
+        let makers: [(&str, RadianceFn); 3] = [
+            ("clear-sky", clear_sky),
+            ("overcast", overcast),
+            ("interior-room", interior_room),
+        ];
         let environments = makers
             .iter()
             .map(|(name, radiance)| {
@@ -93,7 +120,10 @@ impl EnvironmentLibrary {
     /// sub-folders are skipped). Any other file, or a file that does not decode to a finite,
     /// non-negative 2:1 map, is an error naming it, so a generator fails before writing samples.
     pub fn from_folder(folder: &Path) -> Result<Self, EnvironmentError> {
-        let folder_error = |source| EnvironmentError::Folder { path: folder.to_path_buf(), source };
+        let folder_error = |source| EnvironmentError::Folder {
+            path: folder.to_path_buf(),
+            source,
+        };
         let mut paths = Vec::new();
         for entry in std::fs::read_dir(folder).map_err(folder_error)? {
             let entry = entry.map_err(folder_error)?;
@@ -105,9 +135,14 @@ impl EnvironmentLibrary {
         }
         paths.sort();
         if paths.is_empty() {
-            return Err(EnvironmentError::EmptyFolder { path: folder.to_path_buf() });
+            return Err(EnvironmentError::EmptyFolder {
+                path: folder.to_path_buf(),
+            });
         }
-        let environments = paths.iter().map(|p| load_file(p)).collect::<Result<_, _>>()?;
+        let environments = paths
+            .iter()
+            .map(|p| load_file(p))
+            .collect::<Result<_, _>>()?;
         Ok(EnvironmentLibrary { environments })
     }
 
@@ -129,16 +164,27 @@ impl EnvironmentLibrary {
 }
 
 fn load_file(path: &Path) -> Result<Environment, EnvironmentError> {
-    let extension = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let extension = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
     let format = match extension.as_deref() {
         Some("exr") => "OpenEXR",
         Some("hdr") => "Radiance HDR",
-        _ => return Err(EnvironmentError::Unsupported { path: path.to_path_buf() }),
+        _ => {
+            return Err(EnvironmentError::Unsupported {
+                path: path.to_path_buf(),
+            });
+        }
     };
-    let bytes = std::fs::read(path)
-        .map_err(|source| EnvironmentError::Read { path: path.to_path_buf(), source })?;
-    let decode_error =
-        |message: String| EnvironmentError::Decode { path: path.to_path_buf(), format, message };
+    let bytes = std::fs::read(path).map_err(|source| EnvironmentError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let decode_error = |message: String| EnvironmentError::Decode {
+        path: path.to_path_buf(),
+        format,
+        message,
+    };
     let map = if format == "OpenEXR" {
         decode_exr(&bytes).map_err(|e| decode_error(e.to_string()))?
     } else {
@@ -158,7 +204,11 @@ fn load_file(path: &Path) -> Result<Environment, EnvironmentError> {
             height: map.height,
         });
     }
-    if let Some(i) = map.texels.iter().position(|t| t.iter().any(|c| !c.is_finite() || *c < 0.0)) {
+    if let Some(i) = map
+        .texels
+        .iter()
+        .position(|t| t.iter().any(|c| !c.is_finite() || *c < 0.0))
+    {
         return Err(EnvironmentError::BadRadiance {
             path: path.to_path_buf(),
             col: i % map.width,
@@ -166,7 +216,10 @@ fn load_file(path: &Path) -> Result<Environment, EnvironmentError> {
             value: map.texels[i],
         });
     }
-    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let file_name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     Ok(Environment {
         id: format!("file/{file_name}"),
         sha256: hex::encode(Sha256::digest(&bytes)),
@@ -199,7 +252,11 @@ fn decode_exr(bytes: &[u8]) -> Result<EnvironmentMap, exr::error::Error> {
 pub(crate) fn texel_direction(col: usize, row: usize, width: usize, height: usize) -> [f32; 3] {
     let theta = PI * (row as f32 + 0.5) / height as f32;
     let phi = TAU * ((col as f32 + 0.5) / width as f32 - 0.5);
-    [theta.sin() * phi.sin(), theta.cos(), -theta.sin() * phi.cos()]
+    [
+        theta.sin() * phi.sin(),
+        theta.cos(),
+        -theta.sin() * phi.cos(),
+    ]
 }
 
 impl EnvironmentMap {
@@ -210,7 +267,11 @@ impl EnvironmentMap {
                 texels.push(radiance(texel_direction(col, row, width, height)));
             }
         }
-        EnvironmentMap { width, height, texels }
+        EnvironmentMap {
+            width,
+            height,
+            texels,
+        }
     }
 
     /// Halves both dimensions by averaging 2x2 blocks (odd sizes round down, minimum 1).
@@ -231,7 +292,11 @@ impl EnvironmentMap {
                 texels.push(sum.map(|s| s / n));
             }
         }
-        EnvironmentMap { width: w, height: h, texels }
+        EnvironmentMap {
+            width: w,
+            height: h,
+            texels,
+        }
     }
 
     /// This map at `width` x `height`: box-halved while at least twice as large (so fine detail is
@@ -247,7 +312,8 @@ impl EnvironmentMap {
         let (sw, sh) = (source.width, source.height);
         let mut texels = Vec::with_capacity(width * height);
         for row in 0..height {
-            let y = ((row as f32 + 0.5) * sh as f32 / height as f32 - 0.5).clamp(0.0, (sh - 1) as f32);
+            let y =
+                ((row as f32 + 0.5) * sh as f32 / height as f32 - 0.5).clamp(0.0, (sh - 1) as f32);
             let (y0, fy) = (y.floor() as usize, y.fract());
             let y1 = (y0 + 1).min(sh - 1);
             for col in 0..width {
@@ -259,11 +325,16 @@ impl EnvironmentMap {
                 let at = |c: usize, r: usize| source.texels[r * sw + c];
                 let (a, b, c, d) = (at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1));
                 texels.push([0, 1, 2].map(|k| {
-                    (a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy) + (c[k] * (1.0 - fx) + d[k] * fx) * fy
+                    (a[k] * (1.0 - fx) + b[k] * fx) * (1.0 - fy)
+                        + (c[k] * (1.0 - fx) + d[k] * fx) * fy
                 }));
             }
         }
-        EnvironmentMap { width, height, texels }
+        EnvironmentMap {
+            width,
+            height,
+            texels,
+        }
     }
 
     /// The full mip chain, level 0 = this map. Rough reflections sample coarser levels: a 2x2 box
@@ -301,7 +372,17 @@ impl EnvironmentMap {
             }
         }
         let pi = std::f64::consts::PI;
-        let band_factor = [pi, 2.0 * pi / 3.0, 2.0 * pi / 3.0, 2.0 * pi / 3.0, pi / 4.0, pi / 4.0, pi / 4.0, pi / 4.0, pi / 4.0];
+        let band_factor = [
+            pi,
+            2.0 * pi / 3.0,
+            2.0 * pi / 3.0,
+            2.0 * pi / 3.0,
+            pi / 4.0,
+            pi / 4.0,
+            pi / 4.0,
+            pi / 4.0,
+            pi / 4.0,
+        ];
         let mut out = [[0.0f32; 3]; 9];
         for i in 0..9 {
             for k in 0..3 {
@@ -320,7 +401,7 @@ const SH_CONSTANTS: [f64; 9] = [
     0.488_602_511_902_919_9,
     1.092_548_430_592_079_2,
     1.092_548_430_592_079_2,
-    0.315_391_565_252_520_0,
+    0.315_391_565_252_52,
     1.092_548_430_592_079_2,
     0.546_274_215_296_039_6,
 ];
@@ -330,7 +411,17 @@ const SH_CONSTANTS: [f64; 9] = [
 /// reconstruction is rotation invariant.
 fn sh_basis(d: [f64; 3]) -> [f64; 9] {
     let [x, y, z] = d;
-    let p = [1.0, y, z, x, x * y, y * z, 3.0 * z * z - 1.0, x * z, x * x - y * y];
+    let p = [
+        1.0,
+        y,
+        z,
+        x,
+        x * y,
+        y * z,
+        3.0 * z * z - 1.0,
+        x * z,
+        x * x - y * y,
+    ];
     let mut out = [0.0; 9];
     for i in 0..9 {
         out[i] = p[i] * SH_CONSTANTS[i];
@@ -380,7 +471,11 @@ fn paving(d: [f32; 3], light: [f32; 3]) -> [f32; 3] {
     let t = 1.6 / (-d[1]).max(1e-3);
     let (x, z) = (d[0] * t, d[2] * t);
     let joint = |c: f32| (c - c.round()).abs() < 0.03;
-    let stone = if joint(x) || joint(z) { 0.35 } else { 0.8 + 0.4 * value_noise([x * 3.0, 0.0, z * 3.0]) };
+    let stone = if joint(x) || joint(z) {
+        0.35
+    } else {
+        0.8 + 0.4 * value_noise([x * 3.0, 0.0, z * 3.0])
+    };
     // Far away the pattern would alias; fade to its mean with distance.
     let fade = (t / 40.0).min(1.0);
     let albedo = scale([0.32, 0.29, 0.25], stone * (1.0 - fade) + 0.78 * fade);
@@ -398,9 +493,14 @@ fn clear_sky(d: [f32; 3]) -> [f32; 3] {
         return [1500.0, 1400.0, 1250.0];
     }
     let elevation = d[1].clamp(0.0, 1.0);
-    let sky = scale(mix([0.85, 0.92, 1.05], [0.18, 0.38, 0.95], elevation.powf(0.6)), 0.4);
+    let sky = scale(
+        mix([0.85, 0.92, 1.05], [0.18, 0.38, 0.95], elevation.powf(0.6)),
+        0.4,
+    );
     let glow = 0.3 * cos_sun.max(0.0).powi(16);
-    let cloud = (value_noise([d[0] * 6.0, d[1] * 12.0, d[2] * 6.0]) - 0.55).max(0.0) * 2.5 * elevation.sqrt();
+    let cloud = (value_noise([d[0] * 6.0, d[1] * 12.0, d[2] * 6.0]) - 0.55).max(0.0)
+        * 2.5
+        * elevation.sqrt();
     [0, 1, 2].map(|k| sky[k] * (1.0 - cloud) + cloud * 0.6 + glow)
 }
 
@@ -420,17 +520,27 @@ fn interior_room(d: [f32; 3]) -> [f32; 3] {
     let eye = [0.0f32, 1.6, 0.0];
     let half = [3.0f32, 0.0, 2.5];
     let (floor, ceiling) = (0.0f32, 3.0f32);
-    let t_plane = |k: usize, target: f32| if d[k].abs() < 1e-6 { f32::INFINITY } else { (target - eye[k]) / d[k] };
+    let t_plane = |k: usize, target: f32| {
+        if d[k].abs() < 1e-6 {
+            f32::INFINITY
+        } else {
+            (target - eye[k]) / d[k]
+        }
+    };
     let candidates = [
         (t_plane(0, half[0].copysign(d[0])), 0usize),
         (t_plane(1, if d[1] > 0.0 { ceiling } else { floor }), 1),
         (t_plane(2, half[2].copysign(d[2])), 2),
     ];
-    let (t, axis) = candidates
-        .iter()
-        .copied()
-        .filter(|(t, _)| *t > 0.0)
-        .fold((f32::INFINITY, 0), |best, c| if c.0 < best.0 { c } else { best });
+    let (t, axis) =
+        candidates
+            .iter()
+            .copied()
+            .filter(|(t, _)| *t > 0.0)
+            .fold(
+                (f32::INFINITY, 0),
+                |best, c| if c.0 < best.0 { c } else { best },
+            );
     let p = [0, 1, 2].map(|k| eye[k] + d[k] * t);
     let ambient = 0.3;
     match axis {
@@ -439,16 +549,28 @@ fn interior_room(d: [f32; 3]) -> [f32; 3] {
             let plank = (p[2] / 0.2).floor();
             let tone = 0.75 + 0.5 * value_noise([plank * 7.3, 0.0, 0.0]);
             let grain = 0.85 + 0.3 * value_noise([p[0] * 2.0, plank, p[2] * 40.0]);
-            let joint = if (p[2] / 0.2).fract() < 0.04 { 0.5 } else { 1.0 };
+            let joint = if (p[2] / 0.2).fract() < 0.04 {
+                0.5
+            } else {
+                1.0
+            };
             scale([0.42, 0.27, 0.15], ambient * tone * grain * joint)
         }
         1 => {
             let panel = |cx: f32| (p[0] - cx).abs() < 0.6 && p[2].abs() < 0.35;
-            if panel(-1.4) || panel(1.4) { [12.0, 11.5, 10.0] } else { scale([0.8, 0.8, 0.78], 0.35) }
+            if panel(-1.4) || panel(1.4) {
+                [12.0, 11.5, 10.0]
+            } else {
+                scale([0.8, 0.8, 0.78], 0.35)
+            }
         }
         2 if d[2] < 0.0 && p[0].abs() < 1.2 && (0.9..2.3).contains(&p[1]) => {
             let bar = p[0].abs() < 0.03 || (p[1] - 1.6).abs() < 0.03;
-            if bar { [0.15, 0.15, 0.15] } else { mix([2.5, 2.7, 3.2], [1.2, 1.7, 3.0], (p[1] - 0.9) / 1.4) }
+            if bar {
+                [0.15, 0.15, 0.15]
+            } else {
+                mix([2.5, 2.7, 3.2], [1.2, 1.7, 3.0], (p[1] - 0.9) / 1.4)
+            }
         }
         _ => {
             let wall = match (axis, p[axis] > 0.0) {
@@ -478,7 +600,11 @@ mod tests {
     use super::*;
 
     fn constant_map(value: [f32; 3], width: usize) -> EnvironmentMap {
-        EnvironmentMap { width, height: width / 2, texels: vec![value; width * width / 2] }
+        EnvironmentMap {
+            width,
+            height: width / 2,
+            texels: vec![value; width * width / 2],
+        }
     }
 
     /// Evaluates the shader's reconstruction E(n) = sum c_i p_i(n) on the CPU.
@@ -497,19 +623,33 @@ mod tests {
     fn texel_directions_follow_the_documented_convention() {
         let (w, h) = (1024, 512);
         let centre = texel_direction(w / 2, h / 2, w, h);
-        assert!(centre[2] < -0.999, "centre column looks along -Z: {centre:?}");
+        assert!(
+            centre[2] < -0.999,
+            "centre column looks along -Z: {centre:?}"
+        );
         let quarter = texel_direction(3 * w / 4, h / 2, w, h);
         assert!(quarter[0] > 0.999, "u = 0.75 looks along +X: {quarter:?}");
-        assert!(texel_direction(0, 0, w, h)[1] > 0.999, "top row is the zenith");
+        assert!(
+            texel_direction(0, 0, w, h)[1] > 0.999,
+            "top row is the zenith"
+        );
     }
 
     #[test]
     fn constant_sky_gives_pi_times_radiance_everywhere() {
         let sh = constant_map([1.0, 2.0, 0.5], 256).irradiance_sh();
-        for n in [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.6, -0.8, 0.0], [0.0, 0.0, -1.0]] {
+        for n in [
+            [0.0, 1.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.6, -0.8, 0.0],
+            [0.0, 0.0, -1.0],
+        ] {
             let e = irradiance(&sh, n);
             for (k, l) in [1.0, 2.0, 0.5].iter().enumerate() {
-                assert!((e[k] - std::f64::consts::PI * l).abs() < 1e-3 * l, "{e:?} at {n:?}");
+                assert!(
+                    (e[k] - std::f64::consts::PI * l).abs() < 1e-3 * l,
+                    "{e:?} at {n:?}"
+                );
             }
         }
     }
@@ -520,10 +660,18 @@ mod tests {
     fn linear_sky_gives_the_closed_form_irradiance() {
         let map = EnvironmentMap::from_fn(512, 256, |d| [1.0 + d[1]; 3]);
         let sh = map.irradiance_sh();
-        for n in [[0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.8, 0.6, 0.0], [0.0, 0.0, 1.0]] {
+        for n in [
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.8, 0.6, 0.0],
+            [0.0, 0.0, 1.0],
+        ] {
             let expected = std::f64::consts::PI + 2.0 * std::f64::consts::PI / 3.0 * n[1];
             let e = irradiance(&sh, n)[0];
-            assert!((e - expected).abs() < 2e-3, "E({n:?}) = {e}, expected {expected}");
+            assert!(
+                (e - expected).abs() < 2e-3,
+                "E({n:?}) = {e}, expected {expected}"
+            );
         }
     }
 
@@ -533,7 +681,9 @@ mod tests {
         let chain = map.mip_chain();
         assert_eq!(chain.len(), 11);
         assert_eq!((chain[10].width, chain[10].height), (1, 1));
-        let mean = |m: &EnvironmentMap| m.texels.iter().map(|t| t[1] as f64).sum::<f64>() / m.texels.len() as f64;
+        let mean = |m: &EnvironmentMap| {
+            m.texels.iter().map(|t| t[1] as f64).sum::<f64>() / m.texels.len() as f64
+        };
         // Level 9 is 2x1: each texel averages 512x512 texels, exactly the full mean in total.
         assert!((mean(&chain[9]) - mean(&map)).abs() < 1e-3 * mean(&map));
         assert!((chain[10].texels[0][1] as f64 - mean(&map)).abs() < 1e-3 * mean(&map));
@@ -555,11 +705,25 @@ mod tests {
         let b = EnvironmentLibrary::procedural();
         assert_eq!(a, b);
         let ids: Vec<_> = a.iter().map(|e| e.id.as_str()).collect();
-        assert_eq!(ids, ["procedural/clear-sky-v1", "procedural/overcast-v1", "procedural/interior-room-v1"]);
+        assert_eq!(
+            ids,
+            [
+                "procedural/clear-sky-v1",
+                "procedural/overcast-v1",
+                "procedural/interior-room-v1"
+            ]
+        );
         let hashes: std::collections::BTreeSet<_> = a.iter().map(|e| e.sha256.clone()).collect();
         assert_eq!(hashes.len(), 3);
         for env in a.iter() {
-            assert!(env.map.texels.iter().all(|t| t.iter().all(|c| c.is_finite() && *c >= 0.0)), "{}", env.id);
+            assert!(
+                env.map
+                    .texels
+                    .iter()
+                    .all(|t| t.iter().all(|c| c.is_finite() && *c >= 0.0)),
+                "{}",
+                env.id
+            );
         }
         // The sun makes the clear sky far brighter above than below; the room's lights are HDR.
         let max = |e: &Environment| e.map.texels.iter().map(|t| t[0]).fold(0.0, f32::max);
@@ -568,7 +732,8 @@ mod tests {
     }
 
     fn write_exr(path: &Path, width: usize, height: usize, value: f32) {
-        exr::prelude::write_rgb_file(path, width, height, |_, _| (value, value * 0.5, 0.0)).unwrap();
+        exr::prelude::write_rgb_file(path, width, height, |_, _| (value, value * 0.5, 0.0))
+            .unwrap();
     }
 
     #[test]
@@ -576,7 +741,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         write_exr(&dir.path().join("b_sky.exr"), 64, 32, 2.0);
         let hdr = image::Rgb32FImage::from_pixel(32, 16, image::Rgb([0.5, 1.5, 3.0]));
-        image::DynamicImage::ImageRgb32F(hdr).save(dir.path().join("a_room.hdr")).unwrap();
+        image::DynamicImage::ImageRgb32F(hdr)
+            .save(dir.path().join("a_room.hdr"))
+            .unwrap();
         std::fs::write(dir.path().join(".DS_Store"), b"junk").unwrap();
         let library = EnvironmentLibrary::from_folder(dir.path()).unwrap();
         let ids: Vec<_> = library.iter().map(|e| e.id.as_str()).collect();
@@ -603,7 +770,16 @@ mod tests {
 
         std::fs::write(dir.path().join("broken.exr"), b"not an exr").unwrap();
         let err = EnvironmentLibrary::from_folder(dir.path()).unwrap_err();
-        assert!(matches!(err, EnvironmentError::Decode { format: "OpenEXR", .. }), "{err}");
+        assert!(
+            matches!(
+                err,
+                EnvironmentError::Decode {
+                    format: "OpenEXR",
+                    ..
+                }
+            ),
+            "{err}"
+        );
         assert!(err.to_string().contains("broken.exr"), "{err}");
         std::fs::remove_file(dir.path().join("broken.exr")).unwrap();
 
@@ -615,11 +791,24 @@ mod tests {
 
         write_exr(&dir.path().join("square.exr"), 32, 32, 1.0);
         let err = EnvironmentLibrary::from_folder(dir.path()).unwrap_err();
-        assert!(matches!(err, EnvironmentError::NotEquirectangular { width: 32, height: 32, .. }), "{err}");
+        assert!(
+            matches!(
+                err,
+                EnvironmentError::NotEquirectangular {
+                    width: 32,
+                    height: 32,
+                    ..
+                }
+            ),
+            "{err}"
+        );
         std::fs::remove_file(dir.path().join("square.exr")).unwrap();
 
         write_exr(&dir.path().join("negative.exr"), 32, 16, -1.0);
         let err = EnvironmentLibrary::from_folder(dir.path()).unwrap_err();
-        assert!(matches!(err, EnvironmentError::BadRadiance { col: 0, row: 0, .. }), "{err}");
+        assert!(
+            matches!(err, EnvironmentError::BadRadiance { col: 0, row: 0, .. }),
+            "{err}"
+        );
     }
 }

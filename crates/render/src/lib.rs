@@ -111,22 +111,40 @@ pub struct RenderedImages {
 /// Everything that can go wrong while setting up or rendering.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
-    #[error("no Vulkan adapter found: install mesa-vulkan-drivers (lavapipe) or your GPU's Vulkan driver ({reason})")]
+    #[error(
+        "no Vulkan adapter found: install mesa-vulkan-drivers (lavapipe) or your GPU's Vulkan driver ({reason})"
+    )]
     NoVulkanAdapter { reason: String },
     #[error("cannot open a device on {adapter}: {message}")]
     Device { adapter: String, message: String },
     #[error("mesh topology: {field}: expected {expected}, found {found}")]
-    InvalidMesh { field: &'static str, expected: String, found: String },
+    InvalidMesh {
+        field: &'static str,
+        expected: String,
+        found: String,
+    },
     #[error("skin albedo mask {mask:?}: {field}: expected {expected}, found {found}")]
-    InvalidMask { mask: String, field: &'static str, expected: String, found: String },
+    InvalidMask {
+        mask: String,
+        field: &'static str,
+        expected: String,
+        found: String,
+    },
     #[error("frame input: {field}: expected {expected}, found {found}")]
-    InvalidFrame { field: &'static str, expected: String, found: String },
+    InvalidFrame {
+        field: &'static str,
+        expected: String,
+        found: String,
+    },
     #[error("renderer size: expected width and height in 1..={max}, found {width}x{height}")]
     InvalidSize { width: u32, height: u32, max: u32 },
     #[error("environment library: expected 1..={max} environments, found {found}")]
     EnvironmentCount { found: usize, max: u32 },
     #[error("wgpu {stage}: {message}")]
-    Gpu { stage: &'static str, message: String },
+    Gpu {
+        stage: &'static str,
+        message: String,
+    },
     #[error("GPU did not finish frame {stage} within {seconds} s")]
     Timeout { stage: &'static str, seconds: u64 },
 }

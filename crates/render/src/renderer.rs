@@ -46,13 +46,25 @@ struct FrameUniforms {
     env_index: [u32; 4],
 }
 
-/// Static attributes of one triangle corner, pulled by the vertex shaders.
+/// Static attributes of one triangle corner (vertex buffer 0).
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct Corner {
-    vertex_id: u32,
     part: u32,
     uv: [f32; 2],
+}
+
+/// Per-frame attributes of one triangle corner (vertex buffer 1), camera frame.
+///
+/// Drawing 3F corners non-indexed gives flat parts and per-corner UVs for free. The posed
+/// vertices are expanded per corner on the CPU rather than pulled from a storage buffer in the
+/// vertex shader: llvmpipe runs vertex shaders on one thread and storage-buffer loads there
+/// made a 27k-triangle draw about 10x slower than plain vertex attributes.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct PosedCorner {
+    position: [f32; 3],
+    normal: [f32; 3],
 }
 
 /// A render target that is read back, with its padded row pitch.
@@ -86,7 +98,7 @@ pub struct Renderer {
     coarsest_mip: f32,
     corners: wgpu::Buffer,
     corner_count: u32,
-    vertices: wgpu::Buffer,
+    posed_corners: wgpu::Buffer,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     label_pipeline: wgpu::RenderPipeline,
@@ -100,8 +112,9 @@ pub struct Renderer {
     staging: Vec<StagingSet>,
     in_flight: VecDeque<InFlight>,
     ready: VecDeque<(u64, RenderedImages)>,
-    /// Positions and normals interleaved, reused every frame.
-    vertex_scratch: Vec<[f32; 4]>,
+    /// Per-vertex normals and the expanded corners, reused every frame.
+    normal_scratch: Vec<[f32; 3]>,
+    corner_scratch: Vec<PosedCorner>,
 }
 
 impl Renderer {
@@ -121,29 +134,37 @@ impl Renderer {
         if width == 0 || height == 0 || width > max || height > max {
             return Err(RenderError::InvalidSize { width, height, max });
         }
-        if environments.is_empty() || environments.len() > limits.max_texture_array_layers as usize {
+        if environments.is_empty() || environments.len() > limits.max_texture_array_layers as usize
+        {
             return Err(RenderError::EnvironmentCount {
                 found: environments.len(),
                 max: limits.max_texture_array_layers,
             });
         }
-        let renderer = gpu.scoped("renderer set-up", || {
-            Self::create(&gpu, width, height, mesh, environments, (albedo_width, albedo_height, &albedo))
+        let (parts, resources) = gpu.scoped("renderer set-up", || {
+            Ok(Self::create(
+                &gpu,
+                width,
+                height,
+                mesh,
+                environments,
+                (albedo_width, albedo_height, &albedo),
+            ))
         })?;
-        let (parts, corner_count, coarsest_mip, resources) = renderer;
         Ok(Renderer {
             width,
             height,
             triangles: mesh.triangles.clone(),
             vertex_count: mesh.vertex_count,
             environment_count: environments.len(),
-            coarsest_mip,
-            corner_count,
-            vertex_scratch: vec![[0.0; 4]; 2 * mesh.vertex_count],
+            coarsest_mip: parts.coarsest_mip,
+            corner_count: parts.corner_count,
+            normal_scratch: vec![[0.0; 3]; mesh.vertex_count],
+            corner_scratch: vec![PosedCorner::zeroed(); parts.corner_count as usize],
             in_flight: VecDeque::new(),
             ready: VecDeque::new(),
             corners: parts.corners,
-            vertices: parts.vertices,
+            posed_corners: parts.posed_corners,
             uniforms: parts.uniforms,
             bind_group: parts.bind_group,
             label_pipeline: resources.label_pipeline,
@@ -165,15 +186,18 @@ impl Renderer {
         mesh: &MeshTopology,
         environments: &EnvironmentLibrary,
         albedo: (u32, u32, &[u8]),
-    ) -> Result<(Buffers, u32, f32, Resources)> {
+    ) -> (Buffers, Resources) {
         let device = &gpu.device;
         let corners: Vec<Corner> = mesh
             .triangles
             .iter()
             .zip(&mesh.corner_uvs)
             .zip(&mesh.triangle_parts)
-            .flat_map(|((tri, uvs), &part)| {
-                (0..3).map(move |k| Corner { vertex_id: tri[k], part: part as u32, uv: uvs[k] })
+            .flat_map(|((_, uvs), &part)| {
+                uvs.map(|uv| Corner {
+                    part: part as u32,
+                    uv,
+                })
             })
             .collect();
         let corner_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -181,10 +205,10 @@ impl Renderer {
             contents: bytemuck::cast_slice(&corners),
             usage: wgpu::BufferUsages::VERTEX,
         });
-        let vertices = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("posed vertices"),
-            size: (2 * mesh.vertex_count * size_of::<[f32; 4]>()) as u64,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        let posed_corners = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("posed corners"),
+            size: (corners.len() * size_of::<PosedCorner>()) as u64,
+            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
         let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
@@ -214,7 +238,12 @@ impl Renderer {
         });
 
         let visibility = wgpu::ShaderStages::VERTEX_FRAGMENT;
-        let entry = |binding, ty| wgpu::BindGroupLayoutEntry { binding, visibility, ty, count: None };
+        let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility,
+            ty,
+            count: None,
+        };
         let storage = wgpu::BindingType::Buffer {
             ty: wgpu::BufferBindingType::Storage { read_only: true },
             has_dynamic_offset: false,
@@ -237,30 +266,53 @@ impl Renderer {
                         min_binding_size: None,
                     },
                 ),
-                entry(1, storage),
-                entry(2, float_texture(wgpu::TextureViewDimension::D2Array)),
-                entry(3, sampler),
-                entry(4, storage),
-                entry(5, float_texture(wgpu::TextureViewDimension::D2)),
-                entry(6, sampler),
+                entry(1, float_texture(wgpu::TextureViewDimension::D2Array)),
+                entry(2, sampler),
+                entry(3, storage),
+                entry(4, float_texture(wgpu::TextureViewDimension::D2)),
+                entry(5, sampler),
             ],
         });
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("frame bindings"),
             layout: &layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: vertices.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::TextureView(&env_view) },
-                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::Sampler(&env_sampler) },
-                wgpu::BindGroupEntry { binding: 4, resource: env_sh.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::TextureView(&albedo_view) },
-                wgpu::BindGroupEntry { binding: 6, resource: wgpu::BindingResource::Sampler(&albedo_sampler) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: uniforms.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&env_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::Sampler(&env_sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: env_sh.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(&albedo_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: wgpu::BindingResource::Sampler(&albedo_sampler),
+                },
             ],
         });
         let resources = Resources::new(device, &layout, width, height);
-        let buffers = Buffers { corners: corner_buffer, vertices, uniforms, bind_group };
-        Ok((buffers, corners.len() as u32, (mip_count - 1) as f32, resources))
+        let buffers = Buffers {
+            corners: corner_buffer,
+            corner_count: corners.len() as u32,
+            posed_corners,
+            uniforms,
+            bind_group,
+            coarsest_mip: (mip_count - 1) as f32,
+        };
+        (buffers, resources)
     }
 
     /// The adapter in use, for `dataset.json`.
@@ -321,7 +373,9 @@ impl Renderer {
         if self.in_flight.len() >= FRAMES_IN_FLIGHT {
             match self.finish_oldest()? {
                 (Some(tag), images) => self.ready.push_back((tag, images)),
-                (None, _) => unreachable!("render() always finishes its own frame before returning"),
+                (None, _) => {
+                    unreachable!("render() always finishes its own frame before returning")
+                }
             }
         }
         let slot = (0..FRAMES_IN_FLIGHT)
@@ -343,7 +397,12 @@ impl Renderer {
             }
             Ok((submission, mapped))
         })?;
-        self.in_flight.push_back(InFlight { slot, tag, submission, mapped });
+        self.in_flight.push_back(InFlight {
+            slot,
+            tag,
+            submission,
+            mapped,
+        });
         Ok(())
     }
 
@@ -354,34 +413,50 @@ impl Renderer {
         });
         match poll {
             Ok(_) => self.gpu.check_uncaptured(stage),
-            Err(wgpu::PollError::Timeout) => Err(RenderError::Timeout { stage, seconds: POLL_TIMEOUT.as_secs() }),
-            Err(e) => Err(RenderError::Gpu { stage, message: e.to_string() }),
+            Err(wgpu::PollError::Timeout) => Err(RenderError::Timeout {
+                stage,
+                seconds: POLL_TIMEOUT.as_secs(),
+            }),
+            Err(e) => Err(RenderError::Gpu {
+                stage,
+                message: e.to_string(),
+            }),
         }
     }
 
     fn finish_oldest(&mut self) -> Result<(Option<u64>, RenderedImages)> {
         let Some(frame) = self.in_flight.pop_front() else {
-            return Err(RenderError::Gpu { stage: "readback", message: "no frame is in flight".into() });
+            return Err(RenderError::Gpu {
+                stage: "readback",
+                message: "no frame is in flight".into(),
+            });
         };
         self.wait(frame.submission, "readback")?;
         let buffers = &self.staging[frame.slot].buffers;
         for _ in buffers {
             match frame.mapped.try_recv() {
                 Ok(Ok(())) => {}
-                Ok(Err(e)) => return Err(RenderError::Gpu { stage: "readback", message: e.to_string() }),
+                Ok(Err(e)) => {
+                    return Err(RenderError::Gpu {
+                        stage: "readback",
+                        message: e.to_string(),
+                    });
+                }
                 Err(_) => {
                     return Err(RenderError::Gpu {
                         stage: "readback",
-                        message: "a staging buffer was not mapped after its submission finished".into(),
+                        message: "a staging buffer was not mapped after its submission finished"
+                            .into(),
                     });
                 }
             }
         }
         let mut planes = Vec::with_capacity(buffers.len());
         for (buffer, readable) in buffers.iter().zip(&self.readables) {
-            let mapped = buffer
-                .get_mapped_range(..)
-                .map_err(|e| RenderError::Gpu { stage: "readback", message: e.to_string() })?;
+            let mapped = buffer.get_mapped_range(..).map_err(|e| RenderError::Gpu {
+                stage: "readback",
+                message: e.to_string(),
+            })?;
             let row = (self.width * readable.bytes_per_pixel) as usize;
             let mut plane = Vec::with_capacity(row * self.height as usize);
             for y in 0..self.height as usize {
@@ -397,9 +472,15 @@ impl Renderer {
         let images = RenderedImages {
             width: self.width,
             height: self.height,
-            rgb: rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect(),
+            rgb: rgba
+                .chunks_exact(4)
+                .flat_map(|p| [p[0], p[1], p[2]])
+                .collect(),
             part,
-            uv: uv.chunks_exact(8).map(|c| [f32_at(c, 0), f32_at(c, 4)]).collect(),
+            uv: uv
+                .chunks_exact(8)
+                .map(|c| [f32_at(c, 0), f32_at(c, 4)])
+                .collect(),
             depth: depth.chunks_exact(4).map(|c| f32_at(c, 0)).collect(),
         };
         Ok((frame.tag, images))
@@ -408,30 +489,65 @@ impl Renderer {
     /// Validates the frame, computes its normals into the scratch buffer and its uniforms.
     fn prepare_frame(&mut self, frame: &FrameInput) -> Result<FrameUniforms> {
         validate_frame(frame, self.vertex_count, self.environment_count)?;
-        vertex_normals(frame.vertices_cam, &self.triangles, &mut self.vertex_scratch);
+        vertex_normals(
+            frame.vertices_cam,
+            &self.triangles,
+            &mut self.normal_scratch,
+        );
+        let corners = self.triangles.iter().flatten().map(|&v| PosedCorner {
+            position: frame.vertices_cam[v as usize],
+            normal: self.normal_scratch[v as usize],
+        });
+        for (slot, corner) in self.corner_scratch.iter_mut().zip(corners) {
+            *slot = corner;
+        }
         let r = frame.camera_to_world;
         let rotation = frame.environment_rotation_deg.to_radians();
         Ok(FrameUniforms {
             intrinsics: [frame.fx, frame.fy, frame.cx, frame.cy],
-            viewport: [self.width as f32, self.height as f32, NEAR_PLANE_M, frame.exposure],
+            viewport: [
+                self.width as f32,
+                self.height as f32,
+                NEAR_PLANE_M,
+                frame.exposure,
+            ],
             cam_to_world: [0, 1, 2].map(|i| [r[i][0], r[i][1], r[i][2], 0.0]),
-            skin_tone: [frame.skin_tone[0], frame.skin_tone[1], frame.skin_tone[2], 1.0],
-            env: [rotation.cos(), rotation.sin(), self.coarsest_mip, frame.roughness],
+            skin_tone: [
+                frame.skin_tone[0],
+                frame.skin_tone[1],
+                frame.skin_tone[2],
+                1.0,
+            ],
+            env: [
+                rotation.cos(),
+                rotation.sin(),
+                self.coarsest_mip,
+                frame.roughness,
+            ],
             env_index: [frame.environment as u32, 0, 0, 0],
         })
     }
 
     /// Queues the upload of the prepared vertices and uniforms ahead of the next submission.
     fn write_frame(&self, uniforms: &FrameUniforms) {
-        self.gpu.queue.write_buffer(&self.vertices, 0, bytemuck::cast_slice(&self.vertex_scratch));
-        self.gpu.queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(uniforms));
+        self.gpu.queue.write_buffer(
+            &self.posed_corners,
+            0,
+            bytemuck::cast_slice(&self.corner_scratch),
+        );
+        self.gpu
+            .queue
+            .write_buffer(&self.uniforms, 0, bytemuck::bytes_of(uniforms));
     }
 
     /// Records both passes and, with a staging slot, the copies of every readable target.
     fn encode(&self, readback_slot: Option<usize>) -> wgpu::CommandEncoder {
-        let mut encoder = self.gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("frame"),
-        });
+        let mut encoder = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            });
         let [rgb, part, uv, z] = &self.readables;
         let view = |r: &Readable| r.texture.create_view(&Default::default());
         let (rgb_view, part_view, uv_view, z_view) = (view(rgb), view(part), view(uv), view(z));
@@ -440,14 +556,20 @@ impl Renderer {
                 view,
                 depth_slice: None,
                 resolve_target: None,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
             })
         };
         let depth = |view| {
             Some(wgpu::RenderPassDepthStencilAttachment {
                 view,
                 // Reversed-Z: 0 is infinitely far.
-                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Discard }),
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(0.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
                 stencil_ops: None,
             })
         };
@@ -463,6 +585,7 @@ impl Renderer {
             pass.set_pipeline(&self.label_pipeline);
             pass.set_bind_group(0, &self.bind_group, &[]);
             pass.set_vertex_buffer(0, self.corners.slice(..));
+            pass.set_vertex_buffer(1, self.posed_corners.slice(..));
             pass.draw(0..self.corner_count, 0..1);
         }
         {
@@ -488,6 +611,7 @@ impl Renderer {
             pass.draw(0..3, 0..1);
             pass.set_pipeline(&self.body_pipeline);
             pass.set_vertex_buffer(0, self.corners.slice(..));
+            pass.set_vertex_buffer(1, self.posed_corners.slice(..));
             pass.draw(0..self.corner_count, 0..1);
         }
         if let Some(slot) = readback_slot {
@@ -511,14 +635,23 @@ impl Renderer {
 }
 
 fn f32_at(bytes: &[u8], offset: usize) -> f32 {
-    f32::from_le_bytes([bytes[offset], bytes[offset + 1], bytes[offset + 2], bytes[offset + 3]])
+    f32::from_le_bytes([
+        bytes[offset],
+        bytes[offset + 1],
+        bytes[offset + 2],
+        bytes[offset + 3],
+    ])
 }
 
+/// Buffers and bindings created once, and the figures derived from them.
 struct Buffers {
     corners: wgpu::Buffer,
-    vertices: wgpu::Buffer,
+    corner_count: u32,
+    posed_corners: wgpu::Buffer,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
+    /// Index of the environment maps' 1x1 mip level.
+    coarsest_mip: f32,
 }
 
 /// Pipelines, targets and staging buffers that depend on the image size.
@@ -547,7 +680,12 @@ impl Resources {
         let corner_layout = wgpu::VertexBufferLayout {
             array_stride: size_of::<Corner>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Uint32, 1 => Uint32, 2 => Float32x2],
+            attributes: &wgpu::vertex_attr_array![0 => Uint32, 1 => Float32x2],
+        };
+        let posed_layout = wgpu::VertexBufferLayout {
+            array_stride: size_of::<PosedCorner>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32x3],
         };
         let depth_state = |write, compare| wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
@@ -556,8 +694,20 @@ impl Resources {
             stencil: Default::default(),
             bias: Default::default(),
         };
-        let target = |format| Some(wgpu::ColorTargetState { format, blend: None, write_mask: wgpu::ColorWrites::ALL });
-        let pipeline = |label, vs, fs, buffers: &[Option<wgpu::VertexBufferLayout>], targets: &[Option<wgpu::ColorTargetState>], depth, samples| {
+        let target = |format| {
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })
+        };
+        let pipeline = |label,
+                        vs,
+                        fs,
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        targets: &[Option<wgpu::ColorTargetState>],
+                        depth,
+                        samples| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&pipeline_layout),
@@ -568,9 +718,15 @@ impl Resources {
                     buffers,
                 },
                 // No culling: the ray-cast ground truth is two-sided and winding is not trusted.
-                primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: None,
+                    ..Default::default()
+                },
                 depth_stencil: Some(depth),
-                multisample: wgpu::MultisampleState { count: samples, ..Default::default() },
+                multisample: wgpu::MultisampleState {
+                    count: samples,
+                    ..Default::default()
+                },
                 fragment: Some(wgpu::FragmentState {
                     module: &module,
                     entry_point: Some(fs),
@@ -581,7 +737,7 @@ impl Resources {
                 cache: None,
             })
         };
-        let corners = [Some(corner_layout)];
+        let corners = [Some(corner_layout), Some(posed_layout)];
         let label_pipeline = pipeline(
             "labels",
             "label_vs",
@@ -613,7 +769,11 @@ impl Resources {
         let texture = |label, format, samples, usage| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
-                size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
                 mip_level_count: 1,
                 sample_count: samples,
                 dimension: wgpu::TextureDimension::D2,
@@ -628,7 +788,8 @@ impl Resources {
             Readable {
                 texture: texture(label, format, 1, readable_usage),
                 bytes_per_pixel,
-                padded_bytes_per_row: (width * bytes_per_pixel).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT),
+                padded_bytes_per_row: (width * bytes_per_pixel)
+                    .next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT),
             }
         };
         let readables = [
@@ -669,7 +830,10 @@ impl Resources {
 
 /// Uploads every environment (resampled to one size, full mip chain) as one texture array, and
 /// their irradiance SH as one storage buffer. Returns the view, the buffer and the mip count.
-fn upload_environments(gpu: &Gpu, environments: &EnvironmentLibrary) -> (wgpu::TextureView, wgpu::Buffer, u32) {
+fn upload_environments(
+    gpu: &Gpu,
+    environments: &EnvironmentLibrary,
+) -> (wgpu::TextureView, wgpu::Buffer, u32) {
     let (width, height) = ENVIRONMENT_SIZE;
     let mut sh = Vec::with_capacity(9 * environments.len());
     let mut layers = Vec::with_capacity(environments.len());
@@ -681,7 +845,11 @@ fn upload_environments(gpu: &Gpu, environments: &EnvironmentLibrary) -> (wgpu::T
     let mip_count = layers[0].len() as u32;
     let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
         label: Some("environments"),
-        size: wgpu::Extent3d { width: width as u32, height: height as u32, depth_or_array_layers: layers.len() as u32 },
+        size: wgpu::Extent3d {
+            width: width as u32,
+            height: height as u32,
+            depth_or_array_layers: layers.len() as u32,
+        },
         mip_level_count: mip_count,
         sample_count: 1,
         dimension: wgpu::TextureDimension::D2,
@@ -702,7 +870,11 @@ fn upload_environments(gpu: &Gpu, environments: &EnvironmentLibrary) -> (wgpu::T
                 wgpu::TexelCopyTextureInfo {
                     texture: &texture,
                     mip_level: level as u32,
-                    origin: wgpu::Origin3d { x: 0, y: 0, z: layer as u32 },
+                    origin: wgpu::Origin3d {
+                        x: 0,
+                        y: 0,
+                        z: layer as u32,
+                    },
                     aspect: wgpu::TextureAspect::All,
                 },
                 bytemuck::cast_slice(&texels),
@@ -711,7 +883,11 @@ fn upload_environments(gpu: &Gpu, environments: &EnvironmentLibrary) -> (wgpu::T
                     bytes_per_row: Some(map.width as u32 * 8),
                     rows_per_image: Some(map.height as u32),
                 },
-                wgpu::Extent3d { width: map.width as u32, height: map.height as u32, depth_or_array_layers: 1 },
+                wgpu::Extent3d {
+                    width: map.width as u32,
+                    height: map.height as u32,
+                    depth_or_array_layers: 1,
+                },
             );
         }
     }
@@ -719,11 +895,13 @@ fn upload_environments(gpu: &Gpu, environments: &EnvironmentLibrary) -> (wgpu::T
         dimension: Some(wgpu::TextureViewDimension::D2Array),
         ..Default::default()
     });
-    let sh_buffer = gpu.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("environment irradiance SH"),
-        contents: bytemuck::cast_slice(&sh),
-        usage: wgpu::BufferUsages::STORAGE,
-    });
+    let sh_buffer = gpu
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("environment irradiance SH"),
+            contents: bytemuck::cast_slice(&sh),
+            usage: wgpu::BufferUsages::STORAGE,
+        });
     (view, sh_buffer, mip_count)
 }
 
@@ -732,7 +910,11 @@ fn upload_albedo(gpu: &Gpu, (width, height, rgba): (u32, u32, &[u8])) -> wgpu::T
         &gpu.queue,
         &wgpu::TextureDescriptor {
             label: Some("skin albedo"),
-            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -759,14 +941,26 @@ fn bake_albedo(skin: &SkinAlbedo) -> Result<(u32, u32, Vec<u8>)> {
             found,
         };
         if mask.width == 0 || mask.height == 0 {
-            return Err(invalid("size", "non-zero width and height", format!("{}x{}", mask.width, mask.height)));
+            return Err(invalid(
+                "size",
+                "non-zero width and height",
+                format!("{}x{}", mask.width, mask.height),
+            ));
         }
         let expected_len = mask.width as usize * mask.height as usize;
         if mask.coverage.len() != expected_len {
-            return Err(invalid("coverage", &format!("{expected_len} bytes (width * height)"), mask.coverage.len().to_string()));
+            return Err(invalid(
+                "coverage",
+                &format!("{expected_len} bytes (width * height)"),
+                mask.coverage.len().to_string(),
+            ));
         }
         if mask.tint.iter().any(|c| !(0.0..=1.0).contains(c)) {
-            return Err(invalid("tint", "components in [0, 1]", format!("{:?}", mask.tint)));
+            return Err(invalid(
+                "tint",
+                "components in [0, 1]",
+                format!("{:?}", mask.tint),
+            ));
         }
     }
     let width = skin.masks.iter().map(|m| m.width).max().unwrap_or(1);
@@ -790,67 +984,133 @@ fn bake_albedo(skin: &SkinAlbedo) -> Result<(u32, u32, Vec<u8>)> {
     Ok((width, height, rgba))
 }
 
-/// Area-weighted smooth normals in the camera frame, interleaved after each position. Summed
-/// in triangle order, so the result does not depend on threads or hashing.
-fn vertex_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]], out: &mut [[f32; 4]]) {
-    let mut normals = vec![[0.0f32; 3]; positions.len()];
+/// Area-weighted smooth normals in the camera frame. Summed in triangle order, so the result
+/// does not depend on threads or hashing. An unused or degenerate vertex faces the camera.
+fn vertex_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]], normals: &mut [[f32; 3]]) {
+    normals.fill([0.0; 3]);
     for tri in triangles {
         let [a, b, c] = tri.map(|i| positions[i as usize]);
         let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
-        let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+        let n = [
+            e1[1] * e2[2] - e1[2] * e2[1],
+            e1[2] * e2[0] - e1[0] * e2[2],
+            e1[0] * e2[1] - e1[1] * e2[0],
+        ];
         for &i in tri {
             for k in 0..3 {
                 normals[i as usize][k] += n[k];
             }
         }
     }
-    for (i, (p, n)) in positions.iter().zip(&normals).enumerate() {
+    for n in normals.iter_mut() {
         let length = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        // An unused or degenerate vertex gets a normal facing the camera.
-        let n = if length > 0.0 { n.map(|c| c / length) } else { [0.0, 0.0, -1.0] };
-        out[2 * i] = [p[0], p[1], p[2], 1.0];
-        out[2 * i + 1] = [n[0], n[1], n[2], 0.0];
+        *n = if length > 0.0 {
+            n.map(|c| c / length)
+        } else {
+            [0.0, 0.0, -1.0]
+        };
     }
 }
 
 fn validate_mesh(mesh: &MeshTopology) -> Result<()> {
-    let invalid = |field, expected: String, found: String| Err(RenderError::InvalidMesh { field, expected, found });
+    let invalid = |field, expected: String, found: String| {
+        Err(RenderError::InvalidMesh {
+            field,
+            expected,
+            found,
+        })
+    };
     if mesh.triangles.is_empty() {
         return invalid("triangles", "at least one triangle".into(), "none".into());
     }
-    if let Some((t, tri)) = mesh.triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&v| v as usize >= mesh.vertex_count)) {
-        return invalid("triangles", format!("vertex indices < vertex_count {}", mesh.vertex_count), format!("triangle {t} = {tri:?}"));
+    if let Some((t, tri)) = mesh
+        .triangles
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.iter().any(|&v| v as usize >= mesh.vertex_count))
+    {
+        return invalid(
+            "triangles",
+            format!("vertex indices < vertex_count {}", mesh.vertex_count),
+            format!("triangle {t} = {tri:?}"),
+        );
     }
     if mesh.corner_uvs.len() != mesh.triangles.len() {
-        return invalid("corner_uvs", format!("{} entries (one per triangle)", mesh.triangles.len()), mesh.corner_uvs.len().to_string());
+        return invalid(
+            "corner_uvs",
+            format!("{} entries (one per triangle)", mesh.triangles.len()),
+            mesh.corner_uvs.len().to_string(),
+        );
     }
-    if let Some(t) = mesh.corner_uvs.iter().position(|c| c.iter().flatten().any(|x| !x.is_finite())) {
-        return invalid("corner_uvs", "finite U and V".into(), format!("triangle {t} = {:?}", mesh.corner_uvs[t]));
+    if let Some(t) = mesh
+        .corner_uvs
+        .iter()
+        .position(|c| c.iter().flatten().any(|x| !x.is_finite()))
+    {
+        return invalid(
+            "corner_uvs",
+            "finite U and V".into(),
+            format!("triangle {t} = {:?}", mesh.corner_uvs[t]),
+        );
     }
     if mesh.triangle_parts.len() != mesh.triangles.len() {
-        return invalid("triangle_parts", format!("{} entries (one per triangle)", mesh.triangles.len()), mesh.triangle_parts.len().to_string());
+        return invalid(
+            "triangle_parts",
+            format!("{} entries (one per triangle)", mesh.triangles.len()),
+            mesh.triangle_parts.len().to_string(),
+        );
     }
-    if let Some(t) = mesh.triangle_parts.iter().position(|p| !(1..=24).contains(p)) {
-        return invalid("triangle_parts", "part indices in 1..=24".into(), format!("triangle {t} = {}", mesh.triangle_parts[t]));
+    if let Some(t) = mesh
+        .triangle_parts
+        .iter()
+        .position(|p| !(1..=24).contains(p))
+    {
+        return invalid(
+            "triangle_parts",
+            "part indices in 1..=24".into(),
+            format!("triangle {t} = {}", mesh.triangle_parts[t]),
+        );
     }
     Ok(())
 }
 
 fn validate_frame(frame: &FrameInput, vertex_count: usize, environment_count: usize) -> Result<()> {
-    let invalid = |field, expected: &str, found: String| Err(RenderError::InvalidFrame { field, expected: expected.into(), found });
+    let invalid = |field, expected: &str, found: String| {
+        Err(RenderError::InvalidFrame {
+            field,
+            expected: expected.into(),
+            found,
+        })
+    };
     if frame.vertices_cam.len() != vertex_count {
-        return invalid("vertices_cam", &format!("{vertex_count} vertices (the topology's vertex_count)"), frame.vertices_cam.len().to_string());
+        return invalid(
+            "vertices_cam",
+            &format!("{vertex_count} vertices (the topology's vertex_count)"),
+            frame.vertices_cam.len().to_string(),
+        );
     }
-    if let Some(i) = frame.vertices_cam.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
-        return invalid("vertices_cam", "finite coordinates", format!("vertex {i} = {:?}", frame.vertices_cam[i]));
+    if let Some(i) = frame
+        .vertices_cam
+        .iter()
+        .position(|v| v.iter().any(|c| !c.is_finite()))
+    {
+        return invalid(
+            "vertices_cam",
+            "finite coordinates",
+            format!("vertex {i} = {:?}", frame.vertices_cam[i]),
+        );
     }
     for (field, value) in [("fx", frame.fx), ("fy", frame.fy)] {
         if !(value.is_finite() && value > 0.0) {
             return invalid(field, "a finite focal length > 0 pixels", value.to_string());
         }
     }
-    for (field, value) in [("cx", frame.cx), ("cy", frame.cy), ("environment_rotation_deg", frame.environment_rotation_deg)] {
+    for (field, value) in [
+        ("cx", frame.cx),
+        ("cy", frame.cy),
+        ("environment_rotation_deg", frame.environment_rotation_deg),
+    ] {
         if !value.is_finite() {
             return invalid(field, "a finite number", value.to_string());
         }
@@ -863,19 +1123,39 @@ fn validate_frame(frame: &FrameInput, vertex_count: usize, environment_count: us
         })
     });
     if !orthonormal {
-        return invalid("camera_to_world", "a rotation matrix (orthonormal)", format!("{r:?}"));
+        return invalid(
+            "camera_to_world",
+            "a rotation matrix (orthonormal)",
+            format!("{r:?}"),
+        );
     }
     if frame.environment >= environment_count {
-        return invalid("environment", &format!("an index < {environment_count} (the library's size)"), frame.environment.to_string());
+        return invalid(
+            "environment",
+            &format!("an index < {environment_count} (the library's size)"),
+            frame.environment.to_string(),
+        );
     }
     if !(frame.exposure.is_finite() && frame.exposure > 0.0) {
-        return invalid("exposure", "a finite factor > 0", frame.exposure.to_string());
+        return invalid(
+            "exposure",
+            "a finite factor > 0",
+            frame.exposure.to_string(),
+        );
     }
     if frame.skin_tone.iter().any(|c| !(0.0..=1.0).contains(c)) {
-        return invalid("skin_tone", "linear RGB components in [0, 1]", format!("{:?}", frame.skin_tone));
+        return invalid(
+            "skin_tone",
+            "linear RGB components in [0, 1]",
+            format!("{:?}", frame.skin_tone),
+        );
     }
     if !(0.0..=1.0).contains(&frame.roughness) {
-        return invalid("roughness", "a value in [0, 1]", frame.roughness.to_string());
+        return invalid(
+            "roughness",
+            "a value in [0, 1]",
+            frame.roughness.to_string(),
+        );
     }
     Ok(())
 }
@@ -887,41 +1167,91 @@ mod tests {
 
     #[test]
     fn albedo_without_masks_is_one_white_texel() {
-        assert_eq!(bake_albedo(&SkinAlbedo::default()).unwrap(), (1, 1, vec![255, 255, 255, 255]));
+        assert_eq!(
+            bake_albedo(&SkinAlbedo::default()).unwrap(),
+            (1, 1, vec![255, 255, 255, 255])
+        );
     }
 
     #[test]
     fn albedo_masks_multiply_their_tints_by_coverage() {
-        let lips = AlbedoMask { name: "lips".into(), width: 2, height: 1, coverage: vec![255, 0], tint: [0.5, 0.2, 0.2] };
+        let lips = AlbedoMask {
+            name: "lips".into(),
+            width: 2,
+            height: 1,
+            coverage: vec![255, 0],
+            tint: [0.5, 0.2, 0.2],
+        };
         // Half coverage everywhere at a coarser resolution: factor lerp(1, 0.6, 0.5) = 0.8.
-        let face = AlbedoMask { name: "face".into(), width: 1, height: 1, coverage: vec![128], tint: [0.6, 0.6, 0.6] };
-        let (w, h, rgba) = bake_albedo(&SkinAlbedo { masks: vec![lips, face] }).unwrap();
+        let face = AlbedoMask {
+            name: "face".into(),
+            width: 1,
+            height: 1,
+            coverage: vec![128],
+            tint: [0.6, 0.6, 0.6],
+        };
+        let (w, h, rgba) = bake_albedo(&SkinAlbedo {
+            masks: vec![lips, face],
+        })
+        .unwrap();
         assert_eq!((w, h), (2, 1));
         let half = 1.0 - 0.4 * 128.0 / 255.0;
         let expect = |f: f32| (f * 255.0).round() as u8;
-        assert_eq!(&rgba[0..4], &[expect(0.5 * half), expect(0.2 * half), expect(0.2 * half), 255]);
-        assert_eq!(&rgba[4..8], &[expect(half), expect(half), expect(half), 255]);
+        assert_eq!(
+            &rgba[0..4],
+            &[
+                expect(0.5 * half),
+                expect(0.2 * half),
+                expect(0.2 * half),
+                255
+            ]
+        );
+        assert_eq!(
+            &rgba[4..8],
+            &[expect(half), expect(half), expect(half), 255]
+        );
     }
 
     #[test]
     fn bad_masks_name_the_mask_and_field() {
-        let mask = AlbedoMask { name: "nails".into(), width: 2, height: 2, coverage: vec![0; 3], tint: [1.0; 3] };
-        let err = bake_albedo(&SkinAlbedo { masks: vec![mask] }).unwrap_err().to_string();
-        assert!(err.contains("nails") && err.contains("coverage") && err.contains("4 bytes"), "{err}");
+        let mask = AlbedoMask {
+            name: "nails".into(),
+            width: 2,
+            height: 2,
+            coverage: vec![0; 3],
+            tint: [1.0; 3],
+        };
+        let err = bake_albedo(&SkinAlbedo { masks: vec![mask] })
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("nails") && err.contains("coverage") && err.contains("4 bytes"),
+            "{err}"
+        );
     }
 
     #[test]
     fn normals_of_a_tetrahedron_corner_are_the_normalised_area_weighted_sum() {
         // Two triangles sharing vertex 0: one in the z = 1 plane (normal +z, area 0.5), one in
         // the x = 0 plane (normal along +x, area 1).
-        let positions = [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0], [0.0, 0.0, 3.0], [0.0, 1.0, 1.0]];
+        let positions = [
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [0.0, 1.0, 1.0],
+            [0.0, 0.0, 3.0],
+            [0.0, 1.0, 1.0],
+        ];
         let triangles = [[0, 1, 2], [0, 4, 3]];
-        let mut out = vec![[0.0; 4]; 10];
-        vertex_normals(&positions, &triangles, &mut out);
-        let s = (0.5f32 * 0.5 + 1.0).sqrt() * 2.0;
-        let n0 = out[1];
-        assert!((n0[0] - 2.0 / s).abs() < 1e-6 && (n0[2] - 1.0 / s).abs() < 1e-6 && n0[1].abs() < 1e-6, "{n0:?}");
-        assert_eq!(out[0], [0.0, 0.0, 1.0, 1.0]);
+        // Stale contents must be overwritten, not accumulated into.
+        let mut normals = vec![[9.0; 3]; 5];
+        vertex_normals(&positions, &triangles, &mut normals);
+        let s = 5.0f32.sqrt();
+        let n0 = normals[0];
+        assert!(
+            (n0[0] - 2.0 / s).abs() < 1e-6 && (n0[2] - 1.0 / s).abs() < 1e-6 && n0[1].abs() < 1e-6,
+            "{n0:?}"
+        );
+        assert_eq!(normals[1], [0.0, 0.0, 1.0]);
     }
 
     #[test]
@@ -933,9 +1263,19 @@ mod tests {
             triangle_parts: vec![25],
         };
         let err = validate_mesh(&mesh).unwrap_err().to_string();
-        assert!(err.contains("triangle_parts") && err.contains("25"), "{err}");
-        let mesh = MeshTopology { triangles: vec![[0, 1, 3]], triangle_parts: vec![1], ..mesh };
+        assert!(
+            err.contains("triangle_parts") && err.contains("25"),
+            "{err}"
+        );
+        let mesh = MeshTopology {
+            triangles: vec![[0, 1, 3]],
+            triangle_parts: vec![1],
+            ..mesh
+        };
         let err = validate_mesh(&mesh).unwrap_err().to_string();
-        assert!(err.contains("vertex_count 3") && err.contains("[0, 1, 3]"), "{err}");
+        assert!(
+            err.contains("vertex_count 3") && err.contains("[0, 1, 3]"),
+            "{err}"
+        );
     }
 }

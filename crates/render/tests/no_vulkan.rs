@@ -18,9 +18,21 @@ fn missing_vulkan_driver_gives_the_install_hint() {
         corner_uvs: vec![[[0.0; 2]; 3]],
         triangle_parts: vec![1],
     };
-    let result = Renderer::new(16, 16, &mesh, &SkinAlbedo::default(), &EnvironmentLibrary::procedural());
+    let result = Renderer::new(
+        16,
+        16,
+        &mesh,
+        &SkinAlbedo::default(),
+        &EnvironmentLibrary::procedural(),
+    );
     let Err(err @ RenderError::NoVulkanAdapter { .. }) = result else {
-        panic!("expected NoVulkanAdapter, got {:?}", result.map(|r| r.adapter().clone()));
+        panic!(
+            "expected NoVulkanAdapter, got {:?}",
+            result.map(|r| r.adapter().clone())
+        );
     };
-    assert!(err.to_string().contains("install mesa-vulkan-drivers"), "{err}");
+    assert!(
+        err.to_string().contains("install mesa-vulkan-drivers"),
+        "{err}"
+    );
 }

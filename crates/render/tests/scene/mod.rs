@@ -32,7 +32,10 @@ impl Scene {
 
     /// The object a triangle belongs to.
     pub fn object_of(&self, triangle: usize) -> usize {
-        self.objects.iter().position(|r| r.contains(&triangle)).expect("triangle in some object")
+        self.objects
+            .iter()
+            .position(|r| r.contains(&triangle))
+            .expect("triangle in some object")
     }
 
     fn push_vertex(&mut self, p: [f32; 3]) -> u32 {
@@ -57,7 +60,15 @@ impl Scene {
 
     /// A UV sphere: U = longitude / 2pi, V = 1 - colatitude / pi (a seam column of duplicated
     /// vertices so U reaches 1). Part = `first_part` + latitude band (`bands` bands).
-    pub fn add_sphere(&mut self, center: [f32; 3], radius: f32, rings: u32, segments: u32, first_part: u8, bands: u32) {
+    pub fn add_sphere(
+        &mut self,
+        center: [f32; 3],
+        radius: f32,
+        rings: u32,
+        segments: u32,
+        first_part: u8,
+        bands: u32,
+    ) {
         let start = self.begin();
         let base = self.vertices.len() as u32;
         for a in 0..=rings {
@@ -76,8 +87,16 @@ impl Scene {
         for a in 0..rings {
             let part = first_part + (a * bands / rings) as u8;
             for b in 0..segments {
-                self.push_triangle([index(a, b), index(a + 1, b), index(a + 1, b + 1)], [uv(a, b), uv(a + 1, b), uv(a + 1, b + 1)], part);
-                self.push_triangle([index(a, b), index(a + 1, b + 1), index(a, b + 1)], [uv(a, b), uv(a + 1, b + 1), uv(a, b + 1)], part);
+                self.push_triangle(
+                    [index(a, b), index(a + 1, b), index(a + 1, b + 1)],
+                    [uv(a, b), uv(a + 1, b), uv(a + 1, b + 1)],
+                    part,
+                );
+                self.push_triangle(
+                    [index(a, b), index(a + 1, b + 1), index(a, b + 1)],
+                    [uv(a, b), uv(a + 1, b + 1), uv(a, b + 1)],
+                    part,
+                );
             }
         }
         self.end(start);
@@ -90,41 +109,86 @@ impl Scene {
         let base = self.vertices.len() as u32;
         for i in 0..8u32 {
             let sign = |bit: u32| if i & bit != 0 { 1.0 } else { -1.0 };
-            self.push_vertex([center[0] + sign(1) * half[0], center[1] + sign(2) * half[1], center[2] + sign(4) * half[2]]);
+            self.push_vertex([
+                center[0] + sign(1) * half[0],
+                center[1] + sign(2) * half[1],
+                center[2] + sign(4) * half[2],
+            ]);
         }
-        let faces = [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
+        let faces = [
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+        ];
         let square = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
         for (f, q) in faces.iter().enumerate() {
             let v = q.map(|k| base + k);
-            self.push_triangle([v[0], v[1], v[2]], [square[0], square[1], square[2]], part + f as u8);
-            self.push_triangle([v[0], v[2], v[3]], [square[0], square[2], square[3]], part + f as u8);
+            self.push_triangle(
+                [v[0], v[1], v[2]],
+                [square[0], square[1], square[2]],
+                part + f as u8,
+            );
+            self.push_triangle(
+                [v[0], v[2], v[3]],
+                [square[0], square[2], square[3]],
+                part + f as u8,
+            );
         }
         self.end(start);
     }
 
     /// A vertical (camera y) capped cylinder: side part `part`, caps `part + 1`.
-    pub fn add_cylinder(&mut self, center: [f32; 3], radius: f32, half_height: f32, segments: u32, part: u8) {
+    pub fn add_cylinder(
+        &mut self,
+        center: [f32; 3],
+        radius: f32,
+        half_height: f32,
+        segments: u32,
+        part: u8,
+    ) {
         let start = self.begin();
         let base = self.vertices.len() as u32;
         for b in 0..=segments {
             let phi = TAU * b as f32 / segments as f32;
             for y in [-half_height, half_height] {
-                self.push_vertex([center[0] + radius * phi.cos(), center[1] + y, center[2] + radius * phi.sin()]);
+                self.push_vertex([
+                    center[0] + radius * phi.cos(),
+                    center[1] + y,
+                    center[2] + radius * phi.sin(),
+                ]);
             }
         }
-        let caps = [self.push_vertex([center[0], center[1] - half_height, center[2]]), self.push_vertex([center[0], center[1] + half_height, center[2]])];
+        let caps = [
+            self.push_vertex([center[0], center[1] - half_height, center[2]]),
+            self.push_vertex([center[0], center[1] + half_height, center[2]]),
+        ];
         let index = |b: u32, top: u32| base + 2 * b + top;
         let u = |b: u32| b as f32 / segments as f32;
         for b in 0..segments {
-            self.push_triangle([index(b, 0), index(b + 1, 0), index(b + 1, 1)], [[u(b), 0.0], [u(b + 1), 0.0], [u(b + 1), 1.0]], part);
-            self.push_triangle([index(b, 0), index(b + 1, 1), index(b, 1)], [[u(b), 0.0], [u(b + 1), 1.0], [u(b), 1.0]], part);
+            self.push_triangle(
+                [index(b, 0), index(b + 1, 0), index(b + 1, 1)],
+                [[u(b), 0.0], [u(b + 1), 0.0], [u(b + 1), 1.0]],
+                part,
+            );
+            self.push_triangle(
+                [index(b, 0), index(b + 1, 1), index(b, 1)],
+                [[u(b), 0.0], [u(b + 1), 1.0], [u(b), 1.0]],
+                part,
+            );
             for (top, cap) in caps.iter().enumerate() {
                 let top = top as u32;
                 let rim = |k: u32| {
                     let phi = TAU * k as f32 / segments as f32;
                     [0.5 + 0.5 * phi.cos(), 0.5 + 0.5 * phi.sin()]
                 };
-                self.push_triangle([*cap, index(b, top), index(b + 1, top)], [[0.5, 0.5], rim(b), rim(b + 1)], part + 1);
+                self.push_triangle(
+                    [*cap, index(b, top), index(b + 1, top)],
+                    [[0.5, 0.5], rim(b), rim(b + 1)],
+                    part + 1,
+                );
             }
         }
         self.end(start);
