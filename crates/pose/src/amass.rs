@@ -183,3 +183,144 @@ fn finite_values(
     }
     Ok(values)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::write_npz;
+
+    /// Python helpers: quaternion product and rotation vector, independent of the crate's code.
+    const QUAT: &str = "
+def qmul(a, b):
+    w1, x1, y1, z1 = a; w2, x2, y2, z2 = b
+    return (w1*w2-x1*x2-y1*y2-z1*z2, w1*x2+x1*w2+y1*z2-z1*y2, w1*y2-x1*z2+y1*w2+z1*x2, w1*z2+x1*y2-y1*x2+z1*w2)
+def q(axis, deg):
+    h = radians(deg) / 2
+    return (cos(h),) + tuple(sin(h) * a for a in axis)
+def rotvec(qq):
+    w, v = qq[0], np.array(qq[1:])
+    s = np.linalg.norm(v)
+    return v / s * 2 * atan2(s, w) if s > 1e-12 else v * 0
+";
+
+    #[test]
+    fn smplh_file_converts_z_up_orientation_and_keeps_body_joints() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("walk_poses.npz");
+        write_npz(
+            &path,
+            &format!(
+                "{QUAT}
+T = 5
+poses = np.zeros((T, 156))
+# Frame t: standing in AMASS (+90 deg about X puts SMPL's +Y onto Z-up), turned 30*t deg about up.
+for t in range(T):
+    poses[t, :3] = rotvec(qmul(q((0, 0, 1), 30 * t), q((1, 0, 0), 90)))
+poses[:, 3:66] = np.arange(63) * 0.01
+poses[:, 66:] = 7.0
+d = dict(poses=poses, trans=np.tile([1.0, 2.0, 3.0], (T, 1)), betas=np.arange(16.0),
+         mocap_framerate=np.array(120.0), gender=np.array('neutral'))"
+            ),
+        );
+        let motion = load_amass(&path, 2).unwrap();
+        assert_eq!(
+            motion.frames.iter().map(|f| f.frame).collect::<Vec<_>>(),
+            [0, 2, 4]
+        );
+        assert_eq!(motion.framerate, Some(120.0));
+        assert_eq!(motion.betas.len(), 16);
+        // AMASS +Y becomes SMPL -Z and +Z becomes +Y: (1, 2, 3) -> (1, 3, -2).
+        assert_eq!(motion.trans.as_ref().unwrap()[1], [1.0, 3.0, -2.0]);
+        for f in &motion.frames {
+            // Standing upright, turned 30*t degrees about SMPL's up axis (+Y).
+            let expected_y = (30.0 * f.frame as f64).to_radians();
+            let g = f.pose.global_orient;
+            assert!(g[0].abs() < 1e-9 && g[2].abs() < 1e-9, "{g:?}");
+            assert!((g[1] - expected_y).abs() < 1e-9, "{g:?} vs {expected_y}");
+            for slot in 0..21 {
+                for k in 0..3 {
+                    assert!(
+                        (f.pose.body_pose[slot][k] - (3 * slot + k) as f64 * 0.01).abs() < 1e-12
+                    );
+                }
+            }
+            // SMPL-H hand columns are not SMPL's hand joints: those stay at zero.
+            assert_eq!(f.pose.body_pose[21], [0.0; 3]);
+            assert_eq!(f.pose.body_pose[22], [0.0; 3]);
+        }
+    }
+
+    #[test]
+    fn smpl_72_file_keeps_all_23_body_joints() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("smpl.npz");
+        write_npz(
+            &path,
+            "poses = np.zeros((2, 72), dtype=np.float32); poses[:, 3:] = 0.5\nd = dict(poses=poses)",
+        );
+        let motion = load_amass(&path, 1).unwrap();
+        assert_eq!(motion.frames.len(), 2);
+        assert_eq!(motion.frames[1].pose.body_pose[22], [0.5; 3]);
+        // Zero AMASS orientation (lying along Z-up's Y axis) becomes -90 deg about X in Y-up.
+        let g = motion.frames[0].pose.global_orient;
+        assert!(
+            (g[0] + std::f64::consts::FRAC_PI_2).abs() < 1e-12 && g[1] == 0.0,
+            "{g:?}"
+        );
+        assert!(motion.trans.is_none() && motion.framerate.is_none());
+    }
+
+    #[test]
+    fn malformed_files_name_the_file_and_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let cases = [
+            (
+                "shape.npz",
+                "d = dict(poses=np.zeros((4, 70)))",
+                vec!["shape.npz", "\"poses\"", "(T, 156)", "[4, 70]"],
+            ),
+            (
+                "nan.npz",
+                "p = np.zeros((4, 156)); p[3, 10] = np.nan\nd = dict(poses=p)",
+                vec!["nan.npz", "\"poses\"", "finite", "row 3, column 10"],
+            ),
+            (
+                "empty.npz",
+                "d = dict(poses=np.zeros((0, 156)))",
+                vec!["empty.npz", "\"poses\"", "0 frames"],
+            ),
+            (
+                "nokey.npz",
+                "d = dict(trans=np.zeros((4, 3)))",
+                vec!["nokey.npz", "\"poses\"", "trans"],
+            ),
+            (
+                "trans.npz",
+                "d = dict(poses=np.zeros((4, 156)), trans=np.zeros((3, 3)))",
+                vec!["trans.npz", "\"trans\"", "(4, 3)", "[3, 3]"],
+            ),
+            (
+                "rate.npz",
+                "d = dict(poses=np.zeros((4, 156)), mocap_framerate=np.array(-1.0))",
+                vec!["rate.npz", "mocap_framerate", "positive"],
+            ),
+        ];
+        for (name, arrays, needles) in cases {
+            let path = dir.path().join(name);
+            write_npz(&path, arrays);
+            let message = load_amass(&path, 1).unwrap_err().to_string();
+            for needle in needles {
+                assert!(
+                    message.contains(needle),
+                    "{name}: {message:?} lacks {needle:?}"
+                );
+            }
+        }
+        let path = dir.path().join("shape.npz");
+        let message = load_amass(&path, 0).unwrap_err().to_string();
+        assert!(
+            message.contains("shape.npz") && message.contains("frame stride"),
+            "{message}"
+        );
+    }
+}

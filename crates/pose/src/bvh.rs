@@ -181,9 +181,9 @@ impl<'a> Parser<'a> {
         }
     }
 
-    /// The line a "found end of file" error points at: one past the last line.
+    /// The line a "found end of file" error points at: the file's last line.
     fn end_line(&self) -> usize {
-        self.lines.len() + 1
+        self.lines.len().max(1)
     }
 
     fn take(&mut self, what: &str, expected: &str) -> Result<Token<'a>, PoseError> {
@@ -246,7 +246,10 @@ impl<'a> Parser<'a> {
         self.expect("HIERARCHY", "file start")?;
         let root = self.expect("ROOT", "hierarchy")?;
         self.joint(root, None)?;
-        self.expect("MOTION", "after the hierarchy")?;
+        let motion = self.expect("MOTION", "after the hierarchy")?;
+        if self.channel_count == 0 {
+            return Err(self.error(motion.line, "hierarchy", "at least one channel", "none"));
+        }
         let frames_token = self.expect("Frames:", "motion header")?;
         let count_token = self.take("frame count", "a whole number")?;
         let frames: usize = count_token.text.parse().map_err(|_| {
@@ -403,7 +406,7 @@ impl<'a> Parser<'a> {
         }
         if seen < frames {
             return Err(self.error(
-                self.lines.len(),
+                self.end_line(),
                 "motion data",
                 &format!("{frames} frame rows, as Frames: declares"),
                 format!("{seen} rows before the end of the file (truncated?)"),
@@ -415,4 +418,146 @@ impl<'a> Parser<'a> {
 
 fn parse_finite(text: &str) -> Option<f64> {
     text.parse::<f64>().ok().filter(|v| v.is_finite())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rotation::apply;
+
+    const SMALL: &str = "HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Arm
+  {
+    OFFSET 1 0 0
+    CHANNELS 3 Yrotation Xrotation Zrotation
+    End Site
+    {
+      OFFSET 2 0 0
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.0333333
+0 0 0 0 0 0 0 0 0
+1 2 3 90 0 0 0 90 0
+";
+
+    fn parse(text: &str) -> Result<Bvh, PoseError> {
+        parse_bvh(text, Path::new("clip.bvh"))
+    }
+
+    #[test]
+    fn parses_hierarchy_channels_and_frames() {
+        let bvh = parse(SMALL).unwrap();
+        assert_eq!(bvh.joints.len(), 2);
+        assert_eq!(bvh.joints[1].name, "Arm");
+        assert_eq!(bvh.joints[1].parent, Some(0));
+        assert_eq!(bvh.joints[1].first_channel, 6);
+        assert_eq!(bvh.joints[1].end_site, Some([2.0, 0.0, 0.0]));
+        assert_eq!(bvh.channel_count, 9);
+        assert_eq!(bvh.frame_count(), 2);
+        assert_eq!(bvh.frame(1)[..3], [1.0, 2.0, 3.0]);
+        assert!((bvh.frame_time - 0.0333333).abs() < 1e-12);
+        assert_eq!(bvh.rest_positions()[1], [1.0, 0.0, 0.0]);
+        // Frame 1: root Zrotation 90 turns +X to +Y; the arm's own Xrotation 90 turns about the
+        // root-rotated X axis (now +Y), so the end site stays along +Y.
+        let g = bvh.global_rotations(1);
+        let arm_dir = apply(&g[1], [1.0, 0.0, 0.0]);
+        assert!((arm_dir[1] - 1.0).abs() < 1e-12, "{arm_dir:?}");
+        let up = apply(&g[1], [0.0, 0.0, 1.0]);
+        // Z rotated by X(90) -> -Y in the arm frame, then by the root's Z(90) -> +X.
+        assert!((up[0] - 1.0).abs() < 1e-12, "{up:?}");
+    }
+
+    #[test]
+    fn channel_order_sets_the_composition_order() {
+        // Same angles, different order: "Yrotation Xrotation" = Ry·Rx, "Xrotation Yrotation" = Rx·Ry.
+        let text = |order: &str| {
+            SMALL
+                .replace("Yrotation Xrotation Zrotation", order)
+                .replace("1 2 3 90 0 0 0 90 0", "0 0 0 0 0 0 90 90 0")
+        };
+        let a = parse(&text("Yrotation Xrotation Zrotation"))
+            .unwrap()
+            .global_rotations(1)[1];
+        let b = parse(&text("Xrotation Yrotation Zrotation"))
+            .unwrap()
+            .global_rotations(1)[1];
+        let expect_a = mul(&rot_y(90f64.to_radians()), &rot_x(90f64.to_radians()));
+        let expect_b = mul(&rot_x(90f64.to_radians()), &rot_y(90f64.to_radians()));
+        crate::rotation::tests::assert_mat_close(&a, &expect_a, 1e-12);
+        crate::rotation::tests::assert_mat_close(&b, &expect_b, 1e-12);
+    }
+
+    #[test]
+    fn malformed_files_give_the_line_and_what_was_found() {
+        let cases: Vec<(String, Vec<&str>)> = vec![
+            // Truncated: Frames says 2, one row present.
+            (
+                SMALL.replace("1 2 3 90 0 0 0 90 0\n", ""),
+                vec!["clip.bvh:19", "2 frame rows", "1 rows before the end"],
+            ),
+            // A row with 8 of 9 values.
+            (
+                SMALL.replace("1 2 3 90 0 0 0 90 0", "1 2 3 90 0 0 0 90"),
+                vec!["clip.bvh:20", "frame 1", "9 values", "found 8 values"],
+            ),
+            (
+                SMALL.replace("1 2 3 90 0 0 0 90 0", "1 2 3 90 zero 0 0 90 0"),
+                vec!["clip.bvh:20", "frame 1, value 4", "a number", "\"zero\""],
+            ),
+            (
+                SMALL.replace("1 2 3 90 0 0 0 90 0", "1 2 3 90 nan 0 0 90 0"),
+                vec!["clip.bvh:20", "\"nan\""],
+            ),
+            // Hierarchy cut off in the middle.
+            (
+                SMALL[..SMALL.find("End Site").unwrap()].to_string(),
+                vec!["clip.bvh:10", "end of file"],
+            ),
+            (
+                SMALL.replace("CHANNELS 3 Yrotation", "CHANNELS 3 Wrotation"),
+                vec!["clip.bvh:9", "\"Wrotation\""],
+            ),
+            (
+                SMALL.replace(
+                    "CHANNELS 3 Yrotation Xrotation Zrotation",
+                    "CHANNELS 3 Yrotation Xrotation",
+                ),
+                vec!["clip.bvh:9", "3 channel names", "found 2"],
+            ),
+            (
+                SMALL.replace("OFFSET 1 0 0", "OFFSET 1 0 x"),
+                vec!["clip.bvh:8", "OFFSET of joint \"Arm\"", "\"x\""],
+            ),
+            (
+                SMALL.replace("Frames: 2", "Frames: 0"),
+                vec!["clip.bvh:17", "at least 1 frame"],
+            ),
+            (
+                format!("{SMALL}0 0 0 0 0 0 0 0 0\n"),
+                vec!["clip.bvh:21", "2 frame rows", "another row"],
+            ),
+        ];
+        for (text, needles) in cases {
+            let message = parse(&text).unwrap_err().to_string();
+            for needle in needles {
+                assert!(message.contains(needle), "{message:?} lacks {needle:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn read_bvh_names_a_missing_file() {
+        let message = read_bvh("/nonexistent/walk.bvh").unwrap_err().to_string();
+        assert!(
+            message.contains("/nonexistent/walk.bvh") && message.contains("cannot read"),
+            "{message}"
+        );
+    }
 }

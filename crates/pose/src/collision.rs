@@ -247,3 +247,90 @@ fn segment_distance((p0, p1): ([f64; 3], [f64; 3]), (q0, q1): ([f64; 3], [f64; 3
     let cq = [0, 1, 2].map(|i| q0[i] + d2[i] * t);
     crate::rotation::norm(sub(cp, cq))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::joints::NOMINAL_REST_JOINTS;
+    use crate::library::library_pose;
+    use crate::test_support::posed_joints;
+
+    #[test]
+    fn t_pose_and_a_walking_pose_are_clean() {
+        assert!(self_intersections(&NOMINAL_REST_JOINTS, ADULT_HEIGHT_M, 0.02).is_empty());
+        let walk = library_pose("walk_contact_left").unwrap().euler().to_smpl();
+        let joints = posed_joints(&NOMINAL_REST_JOINTS, &walk);
+        assert!(!intersects_itself(&joints, ADULT_HEIGHT_M, 0.02));
+    }
+
+    #[test]
+    fn a_forearm_through_the_torso_is_flagged() {
+        // Built by hand: the left elbow in front of the chest, the wrist behind the back, the forearm
+        // through (0, 0.381, -0.0285), the midpoint of the chest axis spine2 -> neck.
+        let mut joints = NOMINAL_REST_JOINTS;
+        joints[18] = [0.05, 0.381, 0.2415];
+        joints[20] = [-0.05, 0.381, -0.2985];
+        joints[22] = [-0.07, 0.381, -0.38];
+        let hits = self_intersections(&joints, ADULT_HEIGHT_M, 0.02);
+        let chest = hits
+            .iter()
+            .find(|h| (h.a, h.b) == (Capsule::Chest, Capsule::LeftForearm))
+            .unwrap_or_else(|| panic!("no chest/forearm hit in {hits:?}"));
+        // The forearm axis crosses the chest axis: depth = sum of radii.
+        assert!((chest.depth_m - (0.12 + 0.038)).abs() < 1e-9, "{chest:?}");
+        assert!(intersects_itself(&joints, ADULT_HEIGHT_M, 0.02));
+    }
+
+    #[test]
+    fn adjacent_and_normal_contacts_do_not_count_and_height_scales_radii() {
+        // Upper arm hanging against the chest is a normal contact.
+        let mut joints = NOMINAL_REST_JOINTS;
+        joints[18] = [0.17, 0.20, -0.045];
+        joints[20] = [0.30, 0.00, -0.045];
+        joints[22] = [0.33, -0.07, -0.045];
+        assert!(self_intersections(&joints, ADULT_HEIGHT_M, 0.02).is_empty());
+        // Two feet 0.07 m apart (axes): radii 0.04 + 0.04 overlap by 0.01, under the tolerance for an
+        // adult, over it for a body twice as tall.
+        let mut joints = NOMINAL_REST_JOINTS;
+        joints[7] = [0.035, -0.844, -0.053];
+        joints[10] = [0.035, -0.903, 0.077];
+        joints[8] = [-0.035, -0.844, -0.053];
+        joints[11] = [-0.035, -0.903, 0.077];
+        let hits = self_intersections(&joints, ADULT_HEIGHT_M, 0.02);
+        assert!(
+            hits.iter()
+                .all(|h| (h.a, h.b) != (Capsule::LeftFoot, Capsule::RightFoot))
+        );
+        let tall = self_intersections(&joints, 2.0 * ADULT_HEIGHT_M, 0.02);
+        let feet = tall
+            .iter()
+            .find(|h| (h.a, h.b) == (Capsule::LeftFoot, Capsule::RightFoot))
+            .unwrap_or_else(|| panic!("{tall:?}"));
+        assert!((feet.depth_m - (0.16 - 0.07)).abs() < 1e-9, "{feet:?}");
+    }
+
+    #[test]
+    fn segment_distance_matches_closed_forms() {
+        let d = |p: [[f64; 3]; 2], q: [[f64; 3]; 2]| segment_distance((p[0], p[1]), (q[0], q[1]));
+        // Skew perpendicular lines one unit apart.
+        assert!(
+            (d(
+                [[0., 0., 0.], [1., 0., 0.]],
+                [[0.5, -1., 1.], [0.5, 1., 1.]]
+            ) - 1.0)
+                .abs()
+                < 1e-12
+        );
+        // Parallel, overlapping.
+        assert!(
+            (d([[0., 0., 0.], [2., 0., 0.]], [[1., 3., 0.], [3., 3., 0.]]) - 3.0).abs() < 1e-12
+        );
+        // Endpoint to endpoint.
+        let e = d([[0., 0., 0.], [1., 0., 0.]], [[2., 1., 0.], [3., 1., 0.]]);
+        assert!((e - 2f64.sqrt()).abs() < 1e-12);
+        // Degenerate segment (a point) against a segment.
+        assert!(
+            (d([[0., 1., 0.], [0., 1., 0.]], [[-1., 0., 0.], [1., 0., 0.]]) - 1.0).abs() < 1e-12
+        );
+    }
+}

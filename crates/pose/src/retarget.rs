@@ -385,3 +385,479 @@ fn list(names: &[&str]) -> String {
     }
     out
 }
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::bvh::parse_bvh;
+    use crate::rotation::{from_axis_angle, rot_x, rot_y, rot_z};
+    use crate::test_support::posed_joints;
+    use std::path::Path;
+
+    /// A test skeleton: (name, parent index, rest position in file coordinates, end-site offset).
+    pub(crate) struct TestJoint {
+        name: String,
+        parent: Option<usize>,
+        position: [f64; 3],
+        end_site: Option<[f64; 3]>,
+    }
+
+    const ROOT_CHANNELS: &str = "Xposition Yposition Zposition Zrotation Xrotation Yrotation";
+    const CHANNELS: &str = "Zrotation Xrotation Yrotation";
+
+    /// Writes BVH text; `frames` hold (joint name, [z, x, y] degrees) rotations, all else zero.
+    pub(crate) fn write_bvh(joints: &[TestJoint], frames: &[Vec<(&str, [f64; 3])>]) -> String {
+        fn block(
+            joints: &[TestJoint],
+            j: usize,
+            depth: usize,
+            out: &mut String,
+            order: &mut Vec<usize>,
+        ) {
+            order.push(j);
+            let pad = "  ".repeat(depth);
+            let joint = &joints[j];
+            let base = joint.parent.map_or([0.0; 3], |p| joints[p].position);
+            let off = sub(joint.position, base);
+            let (keyword, channels) = match joint.parent {
+                None => ("ROOT", format!("CHANNELS 6 {ROOT_CHANNELS}")),
+                Some(_) => ("JOINT", format!("CHANNELS 3 {CHANNELS}")),
+            };
+            out.push_str(&format!("{pad}{keyword} {}\n{pad}{{\n", joint.name));
+            out.push_str(&format!(
+                "{pad}  OFFSET {} {} {}\n{pad}  {channels}\n",
+                off[0], off[1], off[2]
+            ));
+            for (c, child) in joints.iter().enumerate() {
+                if child.parent == Some(j) {
+                    block(joints, c, depth + 1, out, order);
+                }
+            }
+            if let Some(e) = joint.end_site {
+                out.push_str(&format!(
+                    "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET {} {} {}\n{pad}  }}\n",
+                    e[0], e[1], e[2]
+                ));
+            }
+            out.push_str(&format!("{pad}}}\n"));
+        }
+        let mut out = String::from("HIERARCHY\n");
+        // Frame values follow the file's (depth-first) joint order.
+        let mut order = Vec::new();
+        block(joints, 0, 0, &mut out, &mut order);
+        out.push_str(&format!(
+            "MOTION\nFrames: {}\nFrame Time: 0.033333\n",
+            frames.len()
+        ));
+        for frame in frames {
+            let mut row = vec![0.0; 3];
+            for joint in order.iter().map(|&j| &joints[j]) {
+                let angles = frame
+                    .iter()
+                    .find(|(n, _)| *n == joint.name)
+                    .map_or([0.0; 3], |(_, a)| *a);
+                row.extend(angles);
+            }
+            let text: Vec<String> = row.iter().map(|v| v.to_string()).collect();
+            out.push_str(&text.join(" "));
+            out.push('\n');
+        }
+        out
+    }
+
+    /// Rest positions (file coordinates) of the test skeleton, by FK of the test's own joint list:
+    /// `P_j = P_parent + G_parent (rest_j - rest_parent)`, `G_j = G_parent Rz Rx Ry`.
+    fn bvh_fk(joints: &[TestJoint], frame: &[(&str, [f64; 3])]) -> Vec<[f64; 3]> {
+        let mut global = vec![IDENTITY; joints.len()];
+        let mut pos = vec![[0.0; 3]; joints.len()];
+        for (j, joint) in joints.iter().enumerate() {
+            let [z, x, y] = frame
+                .iter()
+                .find(|(n, _)| *n == joint.name)
+                .map_or([0.0; 3], |(_, a)| *a);
+            let local = mul(
+                &rot_z(z.to_radians()),
+                &mul(&rot_x(x.to_radians()), &rot_y(y.to_radians())),
+            );
+            match joint.parent {
+                Some(p) => {
+                    let bone = apply(&global[p], sub(joint.position, joints[p].position));
+                    pos[j] = [0, 1, 2].map(|i| pos[p][i] + bone[i]);
+                    global[j] = mul(&global[p], &local);
+                }
+                None => {
+                    pos[j] = joint.position;
+                    global[j] = local;
+                }
+            }
+        }
+        pos
+    }
+
+    /// A CMU-style skeleton on the nominal SMPL rest joints (so its rest pose is SMPL's T-pose),
+    /// with CMU's extra joints: LHipJoint/RHipJoint at the pelvis, Neck1 between neck and head,
+    /// thumbs on a side branch of the hands.
+    pub(crate) fn cmu_skeleton() -> Vec<TestJoint> {
+        let n = NOMINAL_REST_JOINTS;
+        let mut joints: Vec<TestJoint> = Vec::new();
+        let add = |name: &str,
+                   parent: Option<&str>,
+                   position: [f64; 3],
+                   end: Option<[f64; 3]>,
+                   all: &mut Vec<TestJoint>| {
+            let parent = parent.map(|p| all.iter().position(|j| j.name == p).unwrap());
+            all.push(TestJoint {
+                name: name.into(),
+                parent,
+                position,
+                end_site: end,
+            });
+        };
+        let j = &mut joints;
+        add("Hips", None, n[0], None, j);
+        for (side, s, sign) in [("Left", "L", 1.0), ("Right", "R", -1.0)] {
+            let i = |left: usize, right: usize| if sign > 0.0 { n[left] } else { n[right] };
+            add(&format!("{s}HipJoint"), Some("Hips"), n[0], None, j);
+            add(
+                &format!("{side}UpLeg"),
+                Some(&format!("{s}HipJoint")),
+                i(1, 2),
+                None,
+                j,
+            );
+            add(
+                &format!("{side}Leg"),
+                Some(&format!("{side}UpLeg")),
+                i(4, 5),
+                None,
+                j,
+            );
+            add(
+                &format!("{side}Foot"),
+                Some(&format!("{side}Leg")),
+                i(7, 8),
+                None,
+                j,
+            );
+            add(
+                &format!("{side}ToeBase"),
+                Some(&format!("{side}Foot")),
+                i(10, 11),
+                Some([0.0, 0.0, 0.05]),
+                j,
+            );
+        }
+        add("LowerBack", Some("Hips"), n[3], None, j);
+        add("Spine", Some("LowerBack"), n[6], None, j);
+        add("Spine1", Some("Spine"), n[9], None, j);
+        add("Neck", Some("Spine1"), n[12], None, j);
+        let neck1 = [0, 1, 2].map(|k| n[12][k] + 0.4 * (n[15][k] - n[12][k]));
+        add("Neck1", Some("Neck"), neck1, None, j);
+        add("Head", Some("Neck1"), n[15], Some([0.0, 0.1, 0.0]), j);
+        for (side, s, sign) in [("Left", "L", 1.0), ("Right", "R", -1.0)] {
+            let i = |left: usize, right: usize| if sign > 0.0 { n[left] } else { n[right] };
+            add(
+                &format!("{side}Shoulder"),
+                Some("Spine1"),
+                i(13, 14),
+                None,
+                j,
+            );
+            add(
+                &format!("{side}Arm"),
+                Some(&format!("{side}Shoulder")),
+                i(16, 17),
+                None,
+                j,
+            );
+            add(
+                &format!("{side}ForeArm"),
+                Some(&format!("{side}Arm")),
+                i(18, 19),
+                None,
+                j,
+            );
+            add(
+                &format!("{side}Hand"),
+                Some(&format!("{side}ForeArm")),
+                i(20, 21),
+                None,
+                j,
+            );
+            add(
+                &format!("{side}FingerBase"),
+                Some(&format!("{side}Hand")),
+                i(22, 23),
+                Some([0.05 * sign, 0.0, 0.0]),
+                j,
+            );
+            let wrist = i(20, 21);
+            add(
+                &format!("{s}Thumb"),
+                Some(&format!("{side}Hand")),
+                [wrist[0] + 0.02 * sign, wrist[1], wrist[2] + 0.03],
+                Some([0.0, 0.0, 0.03]),
+                j,
+            );
+        }
+        joints
+    }
+
+    fn retarget_text(
+        text: &str,
+        name: &str,
+        skeleton: BvhSkeleton,
+    ) -> Result<RetargetedMotion, PoseError> {
+        retarget_bvh(&parse_bvh(text, Path::new(name))?, skeleton, 1)
+    }
+
+    /// SMPL bone s -> c directions (posed nominal skeleton) against the BVH segments that carry
+    /// them, the latter turned into SMPL coordinates by `to_smpl`.
+    fn assert_bones_follow(
+        joints: &[TestJoint],
+        frame: &[(&str, [f64; 3])],
+        pose: &SmplPose,
+        map: &[Option<&str>; NUM_JOINTS],
+        to_smpl: &Mat3,
+    ) {
+        let smpl = posed_joints(&NOMINAL_REST_JOINTS, pose);
+        let bvh = bvh_fk(joints, frame);
+        let index = |name: &str| joints.iter().position(|j| j.name.ends_with(name)).unwrap();
+        for s in 0..NUM_JOINTS {
+            let (Some(c), Some(_)) = (DIRECTION_CHILD[s], map[s]) else {
+                continue;
+            };
+            let Some(child_name) = map[c] else { continue };
+            let child = index(child_name);
+            let carrier = joints[child].parent.unwrap();
+            let want = normalized(apply(to_smpl, sub(bvh[child], bvh[carrier]))).unwrap();
+            let got = normalized(sub(smpl[c], smpl[s])).unwrap();
+            let angle = dot(want, got).clamp(-1.0, 1.0).acos().to_degrees();
+            assert!(
+                angle < 1e-4,
+                "bone {} -> {}: {angle} degrees off",
+                JOINT_NAMES_FOR_TEST[s],
+                JOINT_NAMES_FOR_TEST[c]
+            );
+        }
+    }
+    use crate::joints::JOINT_NAMES as JOINT_NAMES_FOR_TEST;
+
+    #[test]
+    fn cmu_forearm_rotation_becomes_the_smpl_elbow_rotation() {
+        let joints = cmu_skeleton();
+        let text = write_bvh(&joints, &[vec![], vec![("LeftForeArm", [0.0, 0.0, -90.0])]]);
+        let motion = retarget_text(&text, "cmu.bvh", BvhSkeleton::Auto).unwrap();
+        assert_eq!(motion.skeleton, BvhSkeleton::Cmu);
+        assert_eq!(motion.frames.len(), 2);
+        // Rest pose = SMPL's T-pose, so frame 0 is the zero pose.
+        let rest = motion.frames[0].pose;
+        assert!(
+            rest.global_orient
+                .iter()
+                .chain(rest.body_pose.iter().flatten())
+                .all(|v| v.abs() < 1e-9),
+            "{rest:?}"
+        );
+        // Frame 1: Yrotation -90 at LeftForeArm = SMPL left elbow [0, -pi/2, 0], nothing else.
+        let bent = motion.frames[1].pose;
+        for (slot, r) in bent.body_pose.iter().enumerate() {
+            let expected = if slot + 1 == SmplJoint::LeftElbow.index() {
+                [0.0, -std::f64::consts::FRAC_PI_2, 0.0]
+            } else {
+                [0.0; 3]
+            };
+            assert!(
+                (0..3).all(|k| (r[k] - expected[k]).abs() < 1e-9),
+                "slot {slot}: {r:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn cmu_bones_follow_the_motion_including_unmapped_joints() {
+        let joints = cmu_skeleton();
+        let frame = vec![
+            ("Hips", [10.0, 20.0, 30.0]),
+            ("LHipJoint", [5.0, 0.0, 0.0]),
+            ("LeftUpLeg", [0.0, -40.0, 10.0]),
+            ("RightLeg", [0.0, 60.0, 0.0]),
+            ("LowerBack", [0.0, 15.0, 5.0]),
+            ("Neck1", [10.0, 20.0, 0.0]),
+            ("LeftArm", [-60.0, 0.0, -30.0]),
+            ("RightForeArm", [0.0, 10.0, 80.0]),
+            ("LeftFoot", [0.0, 20.0, 0.0]),
+        ];
+        let text = write_bvh(&joints, std::slice::from_ref(&frame));
+        let motion = retarget_text(&text, "cmu.bvh", BvhSkeleton::Cmu).unwrap();
+        assert_bones_follow(
+            &joints,
+            &frame,
+            &motion.frames[0].pose,
+            &BvhSkeleton::Cmu.names(),
+            &IDENTITY,
+        );
+    }
+
+    /// A Mixamo-style skeleton in centimetres, arms hanging down at rest, facing +X instead of +Z.
+    fn mixamo_skeleton(facing: &Mat3) -> Vec<TestJoint> {
+        let n = NOMINAL_REST_JOINTS;
+        let mut joints: Vec<TestJoint> = Vec::new();
+        let place = |p: [f64; 3]| apply(facing, p).map(|v| v * 100.0);
+        let mut add = |name: &str, parent: Option<&str>, p: [f64; 3], end: Option<[f64; 3]>| {
+            let parent = parent.map(|q| {
+                joints
+                    .iter()
+                    .position(|j| j.name == format!("mixamorig:{q}"))
+                    .unwrap()
+            });
+            joints.push(TestJoint {
+                name: format!("mixamorig:{name}"),
+                parent,
+                position: place(p),
+                end_site: end.map(place),
+            });
+        };
+        add("Hips", None, n[0], None);
+        add("Spine", Some("Hips"), n[3], None);
+        add("Spine1", Some("Spine"), n[6], None);
+        add("Spine2", Some("Spine1"), n[9], None);
+        add("Neck", Some("Spine2"), n[12], None);
+        add("Head", Some("Neck"), n[15], Some([0.0, 0.1, 0.0]));
+        for (side, sign) in [("Left", 1.0), ("Right", -1.0)] {
+            let i = |left: usize, right: usize| if sign > 0.0 { n[left] } else { n[right] };
+            add(&format!("{side}UpLeg"), Some("Hips"), i(1, 2), None);
+            add(
+                &format!("{side}Leg"),
+                Some(&format!("{side}UpLeg")),
+                i(4, 5),
+                None,
+            );
+            add(
+                &format!("{side}Foot"),
+                Some(&format!("{side}Leg")),
+                i(7, 8),
+                None,
+            );
+            add(
+                &format!("{side}ToeBase"),
+                Some(&format!("{side}Foot")),
+                i(10, 11),
+                Some([0.0, 0.0, 0.05]),
+            );
+            let shoulder = i(16, 17);
+            add(&format!("{side}Shoulder"), Some("Spine2"), i(13, 14), None);
+            add(
+                &format!("{side}Arm"),
+                Some(&format!("{side}Shoulder")),
+                shoulder,
+                None,
+            );
+            let down = |d: f64| [shoulder[0], shoulder[1] - d, shoulder[2]];
+            add(
+                &format!("{side}ForeArm"),
+                Some(&format!("{side}Arm")),
+                down(0.256),
+                None,
+            );
+            add(
+                &format!("{side}Hand"),
+                Some(&format!("{side}ForeArm")),
+                down(0.51),
+                None,
+            );
+            add(
+                &format!("{side}HandIndex1"),
+                Some(&format!("{side}Hand")),
+                down(0.6),
+                Some([0.0, -0.03, 0.0]),
+            );
+        }
+        joints
+    }
+
+    #[test]
+    fn mixamo_arms_down_rest_facing_x_is_corrected() {
+        let facing = rot_y(90f64.to_radians());
+        let joints = mixamo_skeleton(&facing);
+        let frame = vec![
+            ("mixamorig:Hips", [0.0, 0.0, 45.0]),
+            ("mixamorig:Spine1", [10.0, 5.0, 0.0]),
+            ("mixamorig:LeftArm", [30.0, -20.0, 10.0]),
+            ("mixamorig:LeftForeArm", [0.0, 70.0, 0.0]),
+            ("mixamorig:RightUpLeg", [0.0, -50.0, 0.0]),
+            ("mixamorig:RightLeg", [0.0, 70.0, 0.0]),
+            ("mixamorig:Neck", [0.0, 0.0, 30.0]),
+        ];
+        let text = write_bvh(&joints, &[vec![], frame.clone()]);
+        let motion = retarget_text(&text, "mixamo.bvh", BvhSkeleton::Auto).unwrap();
+        assert_eq!(motion.skeleton, BvhSkeleton::Mixamo);
+        let rest = motion.frames[0].pose;
+        // The rest facing is absorbed by the alignment: the body faces +Z, upright.
+        assert!(
+            rest.global_orient.iter().all(|v| v.abs() < 1e-9),
+            "{:?}",
+            rest.global_orient
+        );
+        // Arms down at rest: the SMPL upper arms point straight down.
+        let smpl = posed_joints(&NOMINAL_REST_JOINTS, &rest);
+        let upper = normalized(sub(smpl[18], smpl[16])).unwrap();
+        assert!((upper[1] + 1.0).abs() < 1e-9, "{upper:?}");
+        // SMPL's left_hand (22) is not in the Mixamo map and stays at zero.
+        assert_eq!(motion.frames[1].pose.body_pose[21], [0.0; 3]);
+        let to_smpl = transpose(&facing);
+        let map = BvhSkeleton::Mixamo.names();
+        assert_bones_follow(&joints, &[], &rest, &map, &to_smpl);
+        assert_bones_follow(&joints, &frame, &motion.frames[1].pose, &map, &to_smpl);
+        // The retargeted global orientation is the Hips rotation seen from SMPL's frame.
+        let expected = mul(&to_smpl, &mul(&rot_y(45f64.to_radians()), &facing));
+        crate::rotation::tests::assert_mat_close(
+            &from_axis_angle(motion.frames[1].pose.global_orient),
+            &expected,
+            1e-9,
+        );
+    }
+
+    #[test]
+    fn skeleton_problems_are_reported_by_name() {
+        let text = write_bvh(&cmu_skeleton(), &[vec![]]);
+        let no_forearm = text.replace("JOINT LeftForeArm", "JOINT LeftLowerArm");
+        let message = retarget_text(&no_forearm, "cmu.bvh", BvhSkeleton::Cmu)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("cmu.bvh")
+                && message.contains("\"LeftForeArm\"")
+                && message.contains("left_elbow"),
+            "{message}"
+        );
+        let message = retarget_text(&text, "cmu.bvh", BvhSkeleton::Mixamo)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("mixamo") && message.contains("missing joint"),
+            "{message}"
+        );
+        let unknown = text
+            .replace("LowerBack", "Back0")
+            .replace("JOINT Spine1", "JOINT Chest");
+        let message = retarget_text(&unknown, "odd.bvh", BvhSkeleton::Auto)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            message.contains("odd.bvh") && message.contains("cannot tell the skeleton"),
+            "{message}"
+        );
+        let message = retarget_bvh(
+            &parse_bvh(&text, Path::new("cmu.bvh")).unwrap(),
+            BvhSkeleton::Cmu,
+            0,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            message.contains("cmu.bvh") && message.contains("frame stride"),
+            "{message}"
+        );
+    }
+}

@@ -328,3 +328,249 @@ fn file_name(path: &Path) -> String {
         |n| n.to_string_lossy().into_owned(),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::limits::tests::rotation_within_limits;
+    use crate::rotation::from_axis_angle;
+
+    #[test]
+    fn sampling_is_deterministic_for_a_seed_and_differs_across_seeds() {
+        let sampling = PoseSampling::default();
+        let draw = |seed| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            (0..20)
+                .map(|_| sample_library_pose(&mut rng, &sampling))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(draw(7), draw(7));
+        assert_ne!(draw(7), draw(8));
+    }
+
+    #[test]
+    fn the_source_string_reproduces_the_pose() {
+        let sampling = PoseSampling::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let drawn = sample_library_pose(&mut rng, &sampling);
+        let (name, k) = drawn
+            .source
+            .strip_prefix("library:")
+            .and_then(|s| s.split_once('#'))
+            .unwrap();
+        let pose = crate::library::library_pose(name).unwrap();
+        assert_eq!(
+            perturbed_library_pose(pose, k.parse().unwrap(), &sampling),
+            drawn
+        );
+    }
+
+    #[test]
+    fn two_thousand_draws_use_every_pose_and_stay_inside_the_limits() {
+        // A large deviation makes clamping happen often, so the limits are really exercised.
+        let sampling = PoseSampling {
+            perturbation_std_deg: 25.0,
+            ..PoseSampling::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut used = std::collections::BTreeSet::new();
+        for _ in 0..2000 {
+            let pose = sample_library_pose(&mut rng, &sampling);
+            let name = pose
+                .source
+                .strip_prefix("library:")
+                .unwrap()
+                .split('#')
+                .next()
+                .unwrap();
+            used.insert(name.to_string());
+            for (slot, rotation) in pose.body_pose.iter().enumerate() {
+                let joint = body_joint(slot);
+                assert!(
+                    rotation_within_limits(joint, &from_axis_angle(*rotation), 1e-6),
+                    "{}: {} = {rotation:?} outside its limits",
+                    pose.source,
+                    joint.name()
+                );
+            }
+        }
+        assert_eq!(used.len(), library().len());
+    }
+
+    #[test]
+    fn perturbation_scale_follows_the_settings() {
+        let pose = crate::library::library_pose("stand_relaxed").unwrap();
+        let base = pose.euler();
+        let spread = |sampling: &PoseSampling, slot: usize| {
+            let deltas: Vec<f64> = (0..400u32)
+                .map(|k| {
+                    perturbed_euler(pose, k, sampling).body_deg[slot][1] - base.body_deg[slot][1]
+                })
+                .collect();
+            (deltas.iter().map(|d| d * d).sum::<f64>() / deltas.len() as f64).sqrt()
+        };
+        let mut sampling = PoseSampling::default();
+        sampling.joint_std_deg.insert(SmplJoint::Neck, 2.0);
+        // Neck y has range +-60 around 0, so no clamping: the RMS is the std (8 by default, 2 here).
+        let neck = SmplJoint::Neck.index() - 1;
+        let spine = SmplJoint::Spine3.index() - 1;
+        assert!(
+            (spread(&sampling, neck) - 2.0).abs() < 0.3,
+            "{}",
+            spread(&sampling, neck)
+        );
+        assert!(
+            (spread(&sampling, spine) - 8.0).abs() < 1.0,
+            "{}",
+            spread(&sampling, spine)
+        );
+        let zero = PoseSampling {
+            perturbation_std_deg: 0.0,
+            global_orient_std_deg: 0.0,
+            ..PoseSampling::default()
+        };
+        assert_eq!(perturbed_euler(pose, 5, &zero), base);
+    }
+
+    #[test]
+    fn settings_parse_from_toml_with_defaults_and_reject_bad_values() {
+        let parsed: PoseSampling = toml::from_str(
+            r#"
+            perturbation_std_deg = 5.0
+            joint_std_deg = { left_wrist = 15.0 }
+            [[sources]]
+            kind = "library"
+            weight = 2.0
+            [[sources]]
+            kind = "bvh"
+            files = ["walk.bvh"]
+            skeleton = "cmu"
+            "#,
+        )
+        .unwrap();
+        assert_eq!(parsed.joint_std_deg[&SmplJoint::LeftWrist], 15.0);
+        assert_eq!(parsed.global_orient_std_deg, 3.0);
+        assert_eq!(
+            parsed.sources[1],
+            PoseSource::Bvh {
+                weight: 1.0,
+                files: vec!["walk.bvh".into()],
+                stride: 10,
+                skeleton: BvhSkeleton::Cmu
+            }
+        );
+        parsed.validate().unwrap();
+        let empty: PoseSampling = toml::from_str("").unwrap();
+        assert_eq!(empty, PoseSampling::default());
+
+        let unknown = toml::from_str::<PoseSampling>("joint_std_deg = { left_tail = 1.0 }");
+        assert!(unknown.unwrap_err().to_string().contains("left_tail"));
+        let bad = PoseSampling {
+            sources: vec![PoseSource::Amass {
+                weight: 1.0,
+                files: vec!["a.npz".into()],
+                stride: 0,
+            }],
+            ..PoseSampling::default()
+        };
+        let message = bad.validate().unwrap_err().to_string();
+        assert!(
+            message.contains("sources[0].stride") && message.contains("found 0"),
+            "{message}"
+        );
+        let mut bad = PoseSampling::default();
+        bad.joint_std_deg.insert(SmplJoint::Pelvis, 1.0);
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("global_orient_std_deg")
+        );
+    }
+}
+
+#[cfg(test)]
+mod sampler_tests {
+    use super::*;
+    use crate::retarget::tests::{cmu_skeleton, write_bvh};
+    use crate::test_support::write_npz;
+
+    #[test]
+    fn sampler_mixes_sources_by_weight_and_names_each_frame() {
+        let dir = tempfile::tempdir().unwrap();
+        write_npz(
+            &dir.path().join("jog.npz"),
+            "d = dict(poses=np.zeros((30, 156)))",
+        );
+        let bvh = write_bvh(&cmu_skeleton(), &vec![vec![]; 4]);
+        std::fs::write(dir.path().join("wave.bvh"), bvh).unwrap();
+        let sampling: PoseSampling = toml::from_str(
+            r#"
+            [[sources]]
+            kind = "library"
+            weight = 2.0
+            [[sources]]
+            kind = "amass"
+            files = ["jog.npz"]
+            stride = 10
+            [[sources]]
+            kind = "bvh"
+            files = ["wave.bvh"]
+            stride = 1
+            weight = 1.0
+            [[sources]]
+            kind = "library"
+            weight = 0.0
+            "#,
+        )
+        .unwrap();
+        let sampler = PoseSampler::load(&sampling, dir.path()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let draws: Vec<SampledPose> = (0..4000).map(|_| sampler.sample(&mut rng)).collect();
+        let count = |prefix: &str| {
+            draws
+                .iter()
+                .filter(|d| d.source.starts_with(prefix))
+                .count()
+        };
+        // Expected shares 1/2, 1/4, 1/4; binomial std at n = 4000 is under 32.
+        assert!(
+            (count("library:") as i64 - 2000).abs() < 130,
+            "{}",
+            count("library:")
+        );
+        assert!(
+            (count("amass:jog.npz#") as i64 - 1000).abs() < 130,
+            "{}",
+            count("amass:")
+        );
+        assert!(
+            (count("bvh:wave.bvh#") as i64 - 1000).abs() < 130,
+            "{}",
+            count("bvh:")
+        );
+        let amass_frames: std::collections::BTreeSet<_> = draws
+            .iter()
+            .filter_map(|d| d.source.strip_prefix("amass:jog.npz#"))
+            .collect();
+        assert_eq!(
+            amass_frames.into_iter().collect::<Vec<_>>(),
+            ["0", "10", "20"]
+        );
+        let mut again = ChaCha8Rng::seed_from_u64(5);
+        assert_eq!(sampler.sample(&mut again), draws[0]);
+
+        let missing = PoseSampling {
+            sources: vec![PoseSource::Amass {
+                weight: 1.0,
+                files: vec!["absent.npz".into()],
+                stride: 1,
+            }],
+            ..PoseSampling::default()
+        };
+        let message = PoseSampler::load(&missing, dir.path())
+            .unwrap_err()
+            .to_string();
+        assert!(message.contains("absent.npz"), "{message}");
+    }
+}

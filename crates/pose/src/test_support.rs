@@ -1,6 +1,9 @@
 //! Forward kinematics of the 24 joints for tests: posed joint positions from a rest skeleton, the
 //! textbook recursion `G_j = G_parent R_j`, `p_j = p_parent + G_parent (rest_j - rest_parent)`.
 
+use std::path::Path;
+use std::process::Command;
+
 use crate::joints::{NUM_JOINTS, PARENTS};
 use crate::library::SmplPose;
 use crate::rotation::{IDENTITY, Mat3, apply, from_axis_angle, mul, sub};
@@ -36,4 +39,23 @@ pub(crate) fn posed_joints(
         }
     }
     out
+}
+
+/// Runs python3 with numpy: `arrays` is Python code defining a dict `d` of arrays; it is saved
+/// with `np.savez`, the way AMASS files are written.
+pub(crate) fn write_npz(path: &Path, arrays: &str) {
+    let script = format!(
+        "import numpy as np\nfrom math import *\n{arrays}\nnp.savez({:?}, **d)\n",
+        path.display().to_string()
+    );
+    let out = Command::new("python3")
+        .arg("-c")
+        .arg(&script)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
