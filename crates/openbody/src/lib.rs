@@ -6,16 +6,30 @@
 //! `docs/OPEN_BODY.md`.
 
 mod anny;
+mod build;
+mod cache;
 mod cached;
+mod calibration;
+mod convert;
 mod error;
 mod obj;
+mod pca;
 mod phenotype;
+mod regressor;
 mod rig;
 mod shapes;
+mod textures;
 mod topology;
 mod wheel;
 
 pub use anny::{AnnyModel, PosedBody, RestBody, nearest_rotation};
+pub use build::{
+    BuildReport, HELD_OUT_SAMPLES, NUM_BETAS, OpenBody, SEED, TRAINING_SAMPLES, YEARS,
+    build_open_body, template_joints,
+};
+pub use cache::{OPEN_BODY_FILE, default_cache_dir, ensure_open_body, resolve_wheel};
+pub use calibration::Calibration;
+pub use convert::{JOINT_BONES, smpl_segment, to_smpl, tpose_deltas};
 pub use error::OpenBodyError;
 pub use phenotype::Phenotype;
 pub use topology::Topology;

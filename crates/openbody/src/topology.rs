@@ -62,6 +62,8 @@ pub struct Topology {
     pub uv_triangles: Vec<[u32; 3]>,
     /// All of the OBJ's `vt` (u, v), v = 0 at the bottom of the image.
     pub uvs: Vec<[f64; 2]>,
+    /// Per mesh vertex, whether it is on the skin (the `body` group) rather than an eye or the tongue.
+    pub skin: Vec<bool>,
 }
 
 /// What is wrong with the base mesh for the default topology.
@@ -75,6 +77,7 @@ pub struct TopologyError {
 pub fn build_topology(obj: &BaseObj) -> Result<Topology, TopologyError> {
     let mut faces = Vec::new();
     let mut uv_faces = Vec::new();
+    let mut skin_face_count = 0;
     for name in KEPT_GROUPS {
         let group = obj.groups.get(name).ok_or_else(|| TopologyError {
             what: "OBJ group",
@@ -83,7 +86,12 @@ pub fn build_topology(obj: &BaseObj) -> Result<Topology, TopologyError> {
         })?;
         faces.extend_from_slice(&group.faces);
         uv_faces.extend_from_slice(&group.uv_faces);
+        if name == "body" {
+            skin_face_count = faces.len();
+        }
     }
+    let on_skin: std::collections::BTreeSet<u32> =
+        faces[..skin_face_count].iter().flatten().copied().collect();
 
     // Nudity edit: drop the faces touching the discarded vertices, remember their corner UVs for the caps.
     let discarded = |v: &u32| NUDITY_DISCARD.iter().any(|range| range.contains(v));
@@ -125,6 +133,7 @@ pub fn build_topology(obj: &BaseObj) -> Result<Topology, TopologyError> {
         .iter()
         .map(|&b| to_world(obj.positions[b as usize]))
         .collect();
+    let skin = used.iter().map(|b| on_skin.contains(b)).collect();
     let remap = |face: &[u32; 4]| face.map(|v| base_to_mesh[v as usize].unwrap_or(u32::MAX));
 
     let mut triangles = Vec::with_capacity(2 * kept_faces.len());
@@ -147,6 +156,7 @@ pub fn build_topology(obj: &BaseObj) -> Result<Topology, TopologyError> {
         triangles,
         uv_triangles,
         uvs: obj.uvs.clone(),
+        skin,
     })
 }
 
