@@ -73,11 +73,6 @@ impl Bvh {
         &self.values[frame * self.channel_count..(frame + 1) * self.channel_count]
     }
 
-    /// Index of the joint with exactly this name.
-    pub fn joint_index(&self, name: &str) -> Option<usize> {
-        self.joints.iter().position(|j| j.name == name)
-    }
-
     /// Rest-pose joint positions (all rotations zero), root at its offset.
     pub fn rest_positions(&self) -> Vec<[f64; 3]> {
         let mut out: Vec<[f64; 3]> = Vec::with_capacity(self.joints.len());
