@@ -5,7 +5,7 @@ use std::io::Cursor;
 use std::path::Path;
 
 use nalgebra::Matrix4;
-use pdhuman_body::{BodyModel, BodyModelParts, Gender, NUM_BODY_JOINTS, SMPL_PARENTS, Uvs};
+use pdhuman_body::{BodyModel, BodyModelParts, Gender, SMPL_PARENTS, Uvs};
 use pdhuman_pyio::{Compression, NpyArray, NpzReader, NpzWriter, Origin};
 use rand::SeedableRng;
 use rayon::prelude::*;
@@ -225,7 +225,7 @@ impl OpenBody {
     pub fn save_npz(&self, path: &Path) -> Result<(), OpenBodyError> {
         let write_error = |source| OpenBodyError::Write {
             path: path.to_path_buf(),
-            source,
+            source: Box::new(source),
         };
         let staging = with_suffix(path, ".body.tmp");
         self.to_body_model()?.save_npz(&staging)?;
@@ -282,9 +282,4 @@ fn with_suffix(path: &Path, suffix: &str) -> std::path::PathBuf {
     let mut name = path.as_os_str().to_owned();
     name.push(suffix);
     name.into()
-}
-
-/// The SMPL joints of the template as the model's regressor gives them.
-pub fn template_joints(parts: &BodyModelParts) -> [[f64; 3]; NUM_BODY_JOINTS] {
-    std::array::from_fn(|j| crate::regressor::regress(&parts.j_regressor[j], &parts.v_template))
 }

@@ -32,10 +32,10 @@ impl CachedRig {
         let bytes = wheel.read_data(MEMBER)?;
         let member = format!("anny/data/{MEMBER}");
         let origin = Origin::member(wheel.path(), member.clone());
-        let torch_error = |source| OpenBodyError::Torch {
+        let torch_error = |source: pdhuman_pyio::PyIoError| OpenBodyError::Torch {
             path: wheel.path().to_path_buf(),
             member: member.clone(),
-            source,
+            source: Box::new(source),
         };
         let root = load_torch_from_bytes(&bytes, &origin).map_err(torch_error)?;
         let get = |key: &str| root.require(key).map_err(|e| torch_error(e.at(&origin)));

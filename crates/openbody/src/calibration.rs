@@ -120,7 +120,7 @@ fn load_tables(wheel: &Wheel, name: &str) -> Result<(AgeMapping, Tables), OpenBo
     let torch_error = |source: pdhuman_pyio::PyIoError| OpenBodyError::Torch {
         path: wheel.path().to_path_buf(),
         member: member.clone(),
-        source: source.at(&origin),
+        source: Box::new(source.at(&origin)),
     };
     let root = load_torch_from_bytes(&wheel.read_data(name)?, &origin).map_err(torch_error)?;
     let vector = |dict: &PyValue, key: &str| -> Result<Vec<f64>, OpenBodyError> {
@@ -169,7 +169,11 @@ fn check_pairs(
     anchors: &[f64],
     values: &[f64],
 ) -> Result<(), OpenBodyError> {
-    if anchors.len() != values.len() || anchors.windows(2).any(|w| !(w[0] < w[1])) {
+    if anchors.len() != values.len()
+        || anchors
+            .windows(2)
+            .any(|w| w[0] >= w[1] || w[0].is_nan() || w[1].is_nan())
+    {
         return Err(wheel.content_error(
             name,
             key,

@@ -47,7 +47,7 @@ pub enum OpenBodyError {
         path: PathBuf,
         member: String,
         #[source]
-        source: pdhuman_pyio::PyIoError,
+        source: Box<pdhuman_pyio::PyIoError>,
     },
     /// A JPEG texture inside the wheel could not be decoded.
     #[error("{} [{member}]: cannot decode the image: {source}", path.display())]
@@ -79,12 +79,18 @@ pub enum OpenBodyError {
     Download { cache_dir: PathBuf, detail: String },
     /// The built model was rejected by the body crate (a bug in the conversion).
     #[error("the converted open body is not a valid SMPL-format model: {0}")]
-    Body(#[from] pdhuman_body::BodyError),
+    Body(Box<pdhuman_body::BodyError>),
     /// Writing the `.npz` failed.
     #[error("{}: cannot write the open body: {source}", path.display())]
     Write {
         path: PathBuf,
         #[source]
-        source: pdhuman_pyio::PyIoError,
+        source: Box<pdhuman_pyio::PyIoError>,
     },
+}
+
+impl From<pdhuman_body::BodyError> for OpenBodyError {
+    fn from(error: pdhuman_body::BodyError) -> Self {
+        Self::Body(Box::new(error))
+    }
 }

@@ -25,7 +25,7 @@ mod wheel;
 pub use anny::{AnnyModel, PosedBody, RestBody, nearest_rotation};
 pub use build::{
     BuildReport, HELD_OUT_SAMPLES, NUM_BETAS, OpenBody, SEED, TRAINING_SAMPLES, YEARS,
-    build_open_body, template_joints,
+    build_open_body,
 };
 pub use cache::{OPEN_BODY_FILE, default_cache_dir, ensure_open_body, resolve_wheel};
 pub use calibration::Calibration;

@@ -70,7 +70,7 @@ pub fn principal_components(
     let mut explained = Vec::with_capacity(count);
     for &k in order.iter().take(count) {
         let lambda = eigen.eigenvalues[k];
-        if !(lambda > 0.0) {
+        if lambda.is_nan() || lambda <= 0.0 {
             return Err(OpenBodyError::Numerical {
                 what: "shape PCA".into(),
                 detail: format!("component variance {lambda}"),

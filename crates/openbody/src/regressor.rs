@@ -104,10 +104,18 @@ pub fn solve(
                 .solve(&(&constraint_target - &constraints * &uniform), 1e-12)
                 .map_err(fail)?;
             let particular = &uniform + correction;
-            let basis = constraint_svd
+            // Project out only the constraint directions that are really there (rank may be below 4).
+            let largest = constraint_svd.singular_values.max();
+            let v_t = constraint_svd
                 .v_t
+                .as_ref()
                 .ok_or_else(|| fail("constraint SVD has no V"))?;
-            let null_projector = DMatrix::identity(n, n) - basis.transpose() * &basis;
+            let mut null_projector = DMatrix::identity(n, n);
+            for (row, &sigma) in v_t.row_iter().zip(constraint_svd.singular_values.iter()) {
+                if sigma > 1e-12 * largest {
+                    null_projector -= row.transpose() * row;
+                }
+            }
 
             let rows = 3 * training.len();
             let mut design = DMatrix::zeros(rows, n);
@@ -174,7 +182,7 @@ mod tests {
                 .map(|v| {
                     [
                         (t * 0.37 + v as f64).sin(),
-                        (t * 0.11 * v as f64).cos(),
+                        (t * 0.11 * v as f64 + v as f64).cos(),
                         t * 0.05 + v as f64 * 0.2,
                     ]
                 })
@@ -192,11 +200,11 @@ mod tests {
                 joints: j,
             })
             .collect();
-        let mut supports = vec![vec![0u32]; NUM_BODY_JOINTS];
-        supports[0] = (0..6).collect();
+        let supports: Vec<Vec<u32>> = vec![(0..6).collect(); NUM_BODY_JOINTS];
         let regressor = solve(&supports, &samples[0], &samples[1..]).unwrap();
         let sum: f64 = regressor[0].iter().map(|(_, w)| w).sum();
         assert!((sum - 1.0).abs() < 1e-12, "weights sum to {sum}");
-        assert!(max_error(&regressor[..1], &samples) < 1e-9);
+        let error = max_error(&regressor[..1], &samples);
+        assert!(error < 1e-9, "error {error}, weights {:?}", regressor[0]);
     }
 }

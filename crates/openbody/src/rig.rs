@@ -202,7 +202,7 @@ pub fn reduce_rig(
     for &base in base_vertex_indices {
         let row = &dense[base as usize * kept.len()..][..kept.len()];
         let total: f64 = row.iter().sum();
-        if !(total > 0.0) {
+        if total.is_nan() || total <= 0.0 {
             return Err(rig_error(
                 "skinning weights",
                 format!("a positive total at base vertex {base}"),

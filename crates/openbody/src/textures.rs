@@ -51,7 +51,11 @@ pub fn load_textures(wheel: &Wheel) -> Result<Vec<(String, Mask)>, OpenBodyError
 
 /// Averages `factor x factor` blocks (rounded to nearest); `None` unless both sides are multiples of `size`.
 fn box_downsample(pixels: &[u8], width: usize, height: usize, size: usize) -> Option<Mask> {
-    if width % size != 0 || height % size != 0 || width / size != height / size || width == 0 {
+    if width == 0
+        || !width.is_multiple_of(size)
+        || !height.is_multiple_of(size)
+        || width / size != height / size
+    {
         return None;
     }
     let factor = width / size;

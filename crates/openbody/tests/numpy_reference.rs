@@ -42,14 +42,16 @@ struct Fixture {
     model: AnnyModel,
     cases: Vec<Case>,
     reference: std::sync::Mutex<NpzReader>,
+    report: serde_json::Value,
     _dir: tempfile::TempDir,
 }
 
-/// Two phenotypes drawn from a seeded generator, plus the mean adult of the open body.
-fn phenotypes() -> [(&'static str, Phenotype); 3] {
+/// The open body's template phenotype, Anny's neutral body and two phenotypes from a seeded generator.
+fn phenotypes(template: Phenotype) -> [(&'static str, Phenotype); 4] {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let mut draw = || Phenotype::from_array(std::array::from_fn(|_| rng.random::<f64>()));
     [
+        ("template", template),
         ("neutral", Phenotype::NEUTRAL),
         ("random_a", draw()),
         ("random_b", draw()),
@@ -83,20 +85,31 @@ fn fixture() -> &'static Fixture {
         let wheel_path = wheel_path();
         let wheel = Wheel::open(&wheel_path).unwrap();
         let model = AnnyModel::load(&wheel, 0.0, 1.0, &mut |_| {}).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let body = pdhuman_openbody::build_open_body(&wheel_path, &mut |_| {}).unwrap();
+        let model_path = dir.path().join(pdhuman_openbody::OPEN_BODY_FILE);
+        body.save_npz(&model_path).unwrap();
         let mut cases = Vec::new();
-        for (name, phenotype) in phenotypes() {
+        let t_posed = ["template_t", "neutral_t", "random_a_t", "random_b_t"];
+        for ((name, phenotype), t_name) in phenotypes(body.phenotype).into_iter().zip(t_posed) {
             cases.push(Case {
                 name,
                 phenotype,
                 pose: None,
             });
+            cases.push(Case {
+                name: t_name,
+                phenotype,
+                pose: Some(body.tpose_deltas.clone()),
+            });
         }
+        let random_a = phenotypes(body.phenotype)[2].1;
+        let pose = Some(random_pose(model.bone_count()));
         cases.push(Case {
             name: "random_a_posed",
-            phenotype: phenotypes()[1].1,
-            pose: Some(random_pose(model.bone_count())),
+            phenotype: random_a,
+            pose,
         });
-        let dir = tempfile::tempdir().unwrap();
         let json_cases: Vec<serde_json::Value> = cases
             .iter()
             .map(|case| {
@@ -134,14 +147,21 @@ fn fixture() -> &'static Fixture {
             .arg(&cases_path)
             .arg("--out")
             .arg(&out)
+            .arg("--model")
+            .arg(&model_path)
+            .arg("--report")
+            .arg(dir.path().join("report.json"))
             .status()
             .expect("python3 must be installed (with numpy) for the numpy cross-check");
         assert!(status.success(), "{} failed: {status}", script.display());
         let reference = std::sync::Mutex::new(NpzReader::open(&out).unwrap());
+        let report_bytes = std::fs::read(dir.path().join("report.json")).unwrap();
+        let report = serde_json::from_slice(&report_bytes).unwrap();
         Fixture {
             model,
             cases,
             reference,
+            report,
             _dir: dir,
         }
     })
@@ -255,4 +275,29 @@ fn rest_and_posed_vertices_match_the_numpy_spec() {
             case.name
         );
     }
+}
+
+#[test]
+fn built_template_is_the_spec_body_at_the_stored_phenotype_and_t_pose() {
+    let report = &fixture().report;
+    eprintln!("numpy check of the built model: {report:#}");
+    let error = report["v_template_max_error_m"].as_f64().unwrap();
+    // v_template is stored as float32, like SMPL's own files (about 6e-8 m of rounding at 1 m).
+    assert!(
+        error < 1e-5,
+        "v_template is {error} m from the numpy forward pass"
+    );
+    for key in [
+        "faces_equal",
+        "ft_equal",
+        "bone_labels_equal",
+        "posedirs_all_zero",
+    ] {
+        assert_eq!(report[key], true, "{key}");
+    }
+    assert!(
+        report["vt_max_error"].as_f64().unwrap() < 1e-7,
+        "vt is stored as float32"
+    );
+    assert_eq!(report["shapedirs_shape"], serde_json::json!([13718, 3, 10]));
 }
