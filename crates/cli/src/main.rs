@@ -1,1 +1,72 @@
-fn main() {}
+//! `pdhuman`: regenerates PDHuman, the perspective-distorted human dataset of Zolly (ICCV 2023).
+//!
+//! The binary only parses arguments, resolves inputs and reports errors; every command's work
+//! lives in the library crates.
+
+mod body_cmd;
+mod check_cmd;
+mod generate_cmd;
+mod inputs;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+/// Regenerates PDHuman: SMPL-format bodies seen through wide-angle lenses at close range, with
+/// RGB, IUV, depth and distortion (T_z / depth) images, keypoints, SMPL parameters, cameras,
+/// tau-split protocols and HumanData annotations that Zolly's loader reads.
+///
+/// Start with:  pdhuman generate --recipe manifests/ci-tiny.toml --out out/ci-tiny
+#[derive(Parser, Debug)]
+#[command(name = "pdhuman", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Generate a dataset from a recipe (see manifests/ for the full PDHuman and a tiny CI recipe).
+    Generate(generate_cmd::GenerateArgs),
+    /// Prove every label of a dataset right with an independent CPU reference.
+    Check(check_cmd::CheckArgs),
+    /// Reproduce the paper's dolly-zoom table (tau and weak-perspective error against T_z).
+    Dollyzoom(check_cmd::DollyzoomArgs),
+    /// Build, inspect or locate body models.
+    #[command(subcommand)]
+    Body(body_cmd::BodyCommand),
+}
+
+/// Where the open body and the anny wheel are cached.
+#[derive(Args, Debug, Clone)]
+struct CacheArgs {
+    /// Cache directory for the open body and the anny wheel
+    /// [default: $PDHUMAN_CACHE_DIR, else $XDG_CACHE_HOME/pdhuman, else ~/.cache/pdhuman].
+    #[arg(long, value_name = "DIR")]
+    cache_dir: Option<PathBuf>,
+    /// The anny 0.6.2 wheel to build the open body from [default: $PDHUMAN_ANNY_WHEEL, else the
+    /// cache, else `pip download anny==0.6.2 --no-deps` into the cache].
+    #[arg(long, value_name = "FILE")]
+    wheel: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Generate(args) => generate_cmd::run(&args),
+        Command::Check(args) => check_cmd::run_check(&args),
+        Command::Dollyzoom(args) => check_cmd::run_dollyzoom(&args),
+        Command::Body(command) => body_cmd::run(&command),
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err}");
+            for cause in err.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(2)
+        }
+    }
+}

@@ -32,7 +32,7 @@ use crate::progress::{Progress, ProgressMode};
 use crate::record::{
     AppearanceRecord, BodyRecord, CameraRecord, FileRef, SampleFiles, SampleRecord, WeakPerspectiveRecord, sample_id,
 };
-use crate::sample::{Draw, DrawError, DrawSettings, PoseSource, Rejection, SampleStream};
+use crate::sample::{Draw, DrawError, DrawSettings, PoseProvider, Rejection, SampleStream};
 use crate::seed::sample_seed;
 
 /// Samples drawn, rendered and written together.
@@ -44,7 +44,7 @@ pub struct Inputs<'a> {
     pub recipe: &'a Recipe,
     pub model: &'a BodyModel,
     pub body: BodyInfo,
-    pub poses: &'a dyn PoseSource,
+    pub poses: &'a dyn PoseProvider,
     pub environments: &'a EnvironmentLibrary,
 }
 

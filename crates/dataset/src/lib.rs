@@ -21,3 +21,4 @@ pub mod record;
 pub mod sample;
 pub mod scene;
 pub mod seed;
+pub mod stats;

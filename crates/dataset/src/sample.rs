@@ -24,8 +24,33 @@ pub struct DrawnPose {
 }
 
 /// Where poses come from. Implementations must draw only from the given stream.
-pub trait PoseSource: Sync {
-    fn draw(&self, rng: &mut ChaCha8Rng) -> Result<DrawnPose, String>;
+pub trait PoseProvider: Sync {
+    fn draw(&self, rng: &mut ChaCha8Rng) -> DrawnPose;
+
+    /// Whether the posed joints show the body badly intersecting itself (the pose is then
+    /// rejected). `height_m` scales the limb thicknesses.
+    fn intersects_itself(&self, joints: &[[f64; 3]; NUM_BODY_JOINTS], height_m: f64) -> bool;
+}
+
+impl PoseProvider for pdhuman_pose::PoseSampler {
+    fn draw(&self, rng: &mut ChaCha8Rng) -> DrawnPose {
+        let pose = self.sample(rng);
+        DrawnPose { global_orient: pose.global_orient, body_pose: pose.body_pose, source: pose.source }
+    }
+
+    fn intersects_itself(&self, joints: &[[f64; 3]; NUM_BODY_JOINTS], height_m: f64) -> bool {
+        let check = self.sampling().collision;
+        check.enabled && pdhuman_pose::intersects_itself(joints, height_m, check.tolerance_m)
+    }
+}
+
+/// A body's standing height estimated from its rest joints (head to ankles), scaled by the
+/// ratio of a nominal adult's height to the same joint span.
+fn height_from_rest_joints(rest: &[[f64; 3]; NUM_BODY_JOINTS]) -> f64 {
+    const HEAD: usize = 15;
+    const ANKLES: [usize; 2] = [7, 8];
+    let span = |j: &[[f64; 3]; NUM_BODY_JOINTS]| j[HEAD][1] - (j[ANKLES[0]][1] + j[ANKLES[1]][1]) / 2.0;
+    pdhuman_pose::ADULT_HEIGHT_M * span(rest) / span(&pdhuman_pose::NOMINAL_REST_JOINTS)
 }
 
 /// The per-split settings that drawing needs, resolved from the recipe.
@@ -107,8 +132,8 @@ pub enum DrawError {
     Body(#[from] pdhuman_body::BodyError),
     #[error("camera: {0}")]
     Camera(#[from] pdhuman_camera::CameraError),
-    #[error("pose source: {0}")]
-    Pose(String),
+    #[error("recipe: {0}")]
+    Recipe(String),
     #[error(
         "no valid draw after {attempts} attempts (rejections: {counts:?}); the recipe's ranges \
          and filters cannot be met together"
@@ -124,7 +149,7 @@ pub const MAX_ATTEMPTS: u32 = 10_000;
 pub struct SampleStream<'a> {
     model: &'a BodyModel,
     cameras: &'a CameraSampler,
-    poses: &'a dyn PoseSource,
+    poses: &'a dyn PoseProvider,
     settings: &'a DrawSettings,
     rng: ChaCha8Rng,
     attempts: u32,
@@ -135,7 +160,7 @@ impl<'a> SampleStream<'a> {
     pub fn new(
         model: &'a BodyModel,
         cameras: &'a CameraSampler,
-        poses: &'a dyn PoseSource,
+        poses: &'a dyn PoseProvider,
         settings: &'a DrawSettings,
         seed: u64,
     ) -> Self {
@@ -178,7 +203,7 @@ impl<'a> SampleStream<'a> {
 
     fn try_draw(&mut self, tau_from_vertices: bool) -> Result<Result<Draw, Rejection>, DrawError> {
         let s = self.settings;
-        let normal = Normal::new(0.0, s.betas_std).map_err(|e| DrawError::Pose(format!("betas_std: {e}")))?;
+        let normal = Normal::new(0.0, s.betas_std).map_err(|e| DrawError::Recipe(format!("body.betas_std: {e}")))?;
         // A truncated normal: out-of-range coefficients are redrawn, never clamped, so no value
         // piles up at the bound.
         let betas: Vec<f64> = (0..self.model.num_betas())
@@ -189,8 +214,9 @@ impl<'a> SampleStream<'a> {
                 }
             })
             .collect();
-        let pose = self.poses.draw(&mut self.rng).map_err(DrawError::Pose)?;
-        let j0 = self.model.rest_joints(&betas)?[0];
+        let pose = self.poses.draw(&mut self.rng);
+        let rest = self.model.rest_joints(&betas)?;
+        let j0 = rest[0];
         let transl_world = [-j0[0], -j0[1], -j0[2]];
         let world = self.model.forward(&SmplParams {
             betas: betas.clone(),
@@ -198,6 +224,9 @@ impl<'a> SampleStream<'a> {
             body_pose: pose.body_pose,
             transl: transl_world,
         })?;
+        if self.poses.intersects_itself(&world.joints, height_from_rest_joints(&rest)) {
+            return Ok(Err(Rejection::Pose));
+        }
         let extent = bounding_sphere(&world.vertices);
         let sampled = self.cameras.sample(&mut self.rng, &extent, s.width, s.height)?;
         self.count(Rejection::Radius, u64::from(sampled.radius_rejections));

@@ -13,6 +13,7 @@ mod reader;
 use std::path::{Path, PathBuf};
 
 use pdhuman_camera::CameraRanges;
+use pdhuman_pose::PoseSampling;
 use serde::{Serialize, Serializer};
 
 pub use error::RecipeError;
@@ -33,6 +34,7 @@ const TOP_KEYS: &[&str] = &[
     "body",
     "splits",
     "appearance",
+    "pose",
 ];
 const IMAGE_KEYS: &[&str] = &["width", "height", "rgb_format", "jpeg_quality"];
 const CAMERA_KEYS: &[&str] = &[
@@ -63,6 +65,12 @@ pub struct Recipe {
     pub body: BodySpec,
     pub splits: Splits,
     pub appearance: AppearanceSpec,
+    /// `[pose]`: where poses come from and how library poses are perturbed (the pose crate's
+    /// settings; motion-file paths are kept as written and resolve against `base_dir`).
+    pub pose: PoseSampling,
+    /// The recipe file's directory, where relative paths resolve; not part of the identity.
+    #[serde(skip)]
+    pub base_dir: PathBuf,
 }
 
 /// `[image]`.
@@ -285,6 +293,8 @@ impl Recipe {
             body: read_body(&root.table("body", BODY_KEYS)?, base_dir)?,
             splits: read_splits(&root.table("splits", SPLITS_KEYS)?)?,
             appearance: read_appearance(&root.table("appearance", APPEARANCE_KEYS)?, base_dir)?,
+            pose: read_pose(&root, "pose")?,
+            base_dir: base_dir.to_path_buf(),
         })
     }
 
@@ -514,6 +524,20 @@ fn read_split(table: &Table, default: &SplitSpec) -> Result<SplitSpec, RecipeErr
         tau_max,
         protocols,
     })
+}
+
+/// `[pose]` is the pose crate's own serde schema (it rejects unknown keys itself); its values are
+/// validated by the pose crate, and errors are reported as this recipe's.
+fn read_pose(root: &Table, key: &str) -> Result<PoseSampling, RecipeError> {
+    let Some(value) = root.raw(key) else { return Ok(PoseSampling::default()) };
+    let sampling: PoseSampling = value
+        .clone()
+        .try_into()
+        .map_err(|e: toml::de::Error| root.invalid(key, "a [pose] table as documented in docs/POSES.md", e.message().to_owned()))?;
+    sampling
+        .validate()
+        .map_err(|e| root.invalid(key, "valid pose settings", e.to_string()))?;
+    Ok(sampling)
 }
 
 fn read_appearance(table: &Table, base_dir: &Path) -> Result<AppearanceSpec, RecipeError> {

@@ -63,6 +63,11 @@ impl<'a> Table<'a> {
         }
     }
 
+    /// The raw value of `key`, for sub-schemas other crates define.
+    pub(crate) fn raw(&self, key: &str) -> Option<&'a Value> {
+        self.value(key)
+    }
+
     fn value(&self, key: &str) -> Option<&'a Value> {
         self.map.and_then(|m| m.get(key))
     }
