@@ -1,0 +1,468 @@
+//! Check 4, images: the label images against a CPU ray cast of the posed mesh.
+//!
+//! Every pixel is first checked for internal consistency, which needs no ray cast (background is
+//! zero in all labels, body pixels have depth > 0, a part in 1..=24 and distortion = T_z / depth).
+//! Then rays are cast through pixel centres: every pixel with `--full`, else the silhouette's
+//! neighbourhood (within 2 px) plus pseudo-random pixels inside and around the body's box.
+//! A mask disagreement is excepted within 1 px of the silhouette, i.e. when the ray through a
+//! neighbouring pixel's centre sees what the image stored.
+//!
+//! A pixel whose centre lies within float noise of a triangle edge may legitimately see the
+//! neighbouring triangle (another part, a UV seam, an occluding limb). When a comparison fails,
+//! the pixel is re-cast at [`JITTER_PX`] around its centre, and it passes if one of those rays
+//! reproduces the stored labels: rasterisers snap vertices to 1/256 px, far below the jitter,
+//! while a wrong label at a pixel's interior survives it.
+
+use pdhuman_body::Uvs;
+
+use crate::raycast::{Hit, Intrinsics, RayCaster};
+use crate::report::Probe;
+
+pub const DEPTH_REL_TOL: f64 = 1e-4;
+pub const DISTORTION_REL_TOL: f64 = 1e-5;
+pub const UV_TOL: f64 = 1e-3;
+/// distortion = T_z / depth, both as stored (f32), to f32 precision and a margin.
+pub const CONSISTENCY_REL_TOL: f64 = 1e-6;
+pub const JITTER_PX: f64 = 1.0 / 64.0;
+/// Pseudo-random pixels per sample inside the body's box, and over the whole image.
+pub const BOX_PIXELS: usize = 500;
+pub const IMAGE_PIXELS: usize = 100;
+
+/// The three label images of a sample, as decoded.
+#[derive(Debug, Clone)]
+pub struct Labels {
+    pub size: [u32; 2],
+    /// `[I, round(U*65535), round(V*65535)]` per pixel.
+    pub iuv: Vec<u16>,
+    pub depth: Vec<f32>,
+    pub distortion: Vec<f32>,
+}
+
+impl Labels {
+    pub fn part(&self, i: usize) -> u16 {
+        self.iuv[3 * i]
+    }
+
+    pub fn is_body(&self, i: usize) -> bool {
+        self.part(i) > 0
+    }
+
+    pub fn mask(&self) -> Vec<bool> {
+        (0..self.depth.len()).map(|i| self.is_body(i)).collect()
+    }
+
+    /// The tight box `[x, y, w, h]` of body pixels (pixel edges), `None` when there are none.
+    pub fn bbox(&self) -> Option<[f64; 4]> {
+        let w = self.size[0] as usize;
+        let (mut x0, mut y0, mut x1, mut y1) = (usize::MAX, usize::MAX, 0, 0);
+        for i in (0..self.depth.len()).filter(|&i| self.is_body(i)) {
+            let (x, y) = (i % w, i / w);
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x + 1);
+            y1 = y1.max(y + 1);
+        }
+        (x0 != usize::MAX).then(|| [x0 as f64, y0 as f64, (x1 - x0) as f64, (y1 - y0) as f64])
+    }
+}
+
+/// Pixels within `radius` (Chebyshev) of the other label: where the square window around the
+/// pixel holds both body and background. Separable max/min filters.
+pub fn silhouette_band(mask: &[bool], [w, h]: [u32; 2], radius: usize) -> Vec<bool> {
+    let (w, h) = (w as usize, h as usize);
+    // Whether the window around each element of a line holds `target`.
+    let window = |line: &[bool], target: bool| -> Vec<bool> {
+        (0..line.len())
+            .map(|i| {
+                line[i.saturating_sub(radius)..(i + radius + 1).min(line.len())]
+                    .iter()
+                    .any(|&b| b == target)
+            })
+            .collect()
+    };
+    // Rows first (does the row window hold `label`?), then columns over those flags.
+    let filter2d = |label: bool| -> Vec<bool> {
+        let rows: Vec<bool> = (0..h)
+            .flat_map(|y| window(&mask[y * w..(y + 1) * w], label))
+            .collect();
+        let mut out = vec![false; w * h];
+        for x in 0..w {
+            let col: Vec<bool> = (0..h).map(|y| rows[y * w + x]).collect();
+            for (y, v) in window(&col, true).into_iter().enumerate() {
+                out[y * w + x] = v;
+            }
+        }
+        out
+    };
+    let near_body = filter2d(true);
+    let near_background = filter2d(false);
+    near_body
+        .iter()
+        .zip(&near_background)
+        .map(|(&a, &b)| a && b)
+        .collect()
+}
+
+/// A small deterministic generator for the pixel sample (so reports are reproducible).
+struct Lcg(u64);
+
+impl Lcg {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 33) % n as u64) as usize
+    }
+}
+
+/// The pixels to ray-cast, in row-major order, each once.
+pub fn pixels_to_cast(labels: &Labels, full: bool, seed: u64) -> Vec<usize> {
+    let [w, h] = labels.size;
+    let n = (w * h) as usize;
+    if full {
+        return (0..n).collect();
+    }
+    let mut chosen = silhouette_band(&labels.mask(), labels.size, 2);
+    let mut rng = Lcg(seed ^ 0x9e37_79b9_7f4a_7c15);
+    if let Some([x, y, bw, bh]) = labels.bbox() {
+        let x0 = (x as usize).saturating_sub(2);
+        let y0 = (y as usize).saturating_sub(2);
+        let x1 = ((x + bw) as usize + 2).min(w as usize);
+        let y1 = ((y + bh) as usize + 2).min(h as usize);
+        for _ in 0..BOX_PIXELS {
+            chosen[(y0 + rng.below(y1 - y0)) * w as usize + x0 + rng.below(x1 - x0)] = true;
+        }
+    }
+    for _ in 0..IMAGE_PIXELS {
+        chosen[rng.below(n)] = true;
+    }
+    (0..n).filter(|&i| chosen[i]).collect()
+}
+
+/// The mesh a sample's labels are compared with.
+pub struct Scene<'a> {
+    pub caster: &'a RayCaster,
+    pub k: Intrinsics,
+    /// Part index (1..=24) per triangle.
+    pub parts: &'a [u8],
+    pub uvs: Option<&'a Uvs>,
+    pub t_z: f64,
+}
+
+/// One comparison at a pixel: what, found, expected, tolerance.
+type Comparison = (&'static str, f64, f64, f64);
+
+impl Scene<'_> {
+    fn cast(&self, u: f64, v: f64) -> Option<Hit> {
+        self.caster
+            .cast([0.0; 3], self.k.ray_direction(u, v))
+            .map(|(triangle, barycentric, z)| Hit {
+                triangle,
+                barycentric,
+                z,
+            })
+    }
+
+    fn uv(&self, hit: &Hit) -> Option<[f64; 2]> {
+        let uvs = self.uvs?;
+        let corners = uvs.ft.get(hit.triangle)?;
+        let mut uv = [0.0; 2];
+        for (corner, weight) in corners.iter().zip(hit.barycentric) {
+            let t = uvs.vt.get(*corner as usize)?;
+            uv[0] += weight * t[0];
+            uv[1] += weight * t[1];
+        }
+        Some(uv.map(|c| c.clamp(0.0, 1.0)))
+    }
+
+    /// The comparisons of a body pixel with a hit.
+    fn compare(&self, labels: &Labels, i: usize, hit: &Hit) -> [Comparison; 5] {
+        let expected_uv = self.uv(hit).unwrap_or([0.0; 2]);
+        let [_, g, b] = [0, 1, 2].map(|c| f64::from(labels.iuv[3 * i + c]));
+        let (u, v) = if self.uvs.is_some() {
+            (g / 65535.0, b / 65535.0)
+        } else {
+            (0.0, 0.0)
+        };
+        let expected_distortion = self.t_z / hit.z;
+        [
+            (
+                "part index vs hit triangle's part",
+                f64::from(labels.part(i)),
+                f64::from(self.parts[hit.triangle]),
+                0.0,
+            ),
+            (
+                "depth vs ray cast",
+                f64::from(labels.depth[i]),
+                hit.z,
+                DEPTH_REL_TOL * hit.z,
+            ),
+            (
+                "distortion vs T_z / ray-cast z",
+                f64::from(labels.distortion[i]),
+                expected_distortion,
+                DISTORTION_REL_TOL * expected_distortion,
+            ),
+            ("U vs interpolated vt[ft]", u, expected_uv[0], UV_TOL),
+            ("V vs interpolated vt[ft]", v, expected_uv[1], UV_TOL),
+        ]
+    }
+}
+
+fn all_pass(comparisons: &[Comparison]) -> bool {
+    comparisons
+        .iter()
+        .all(|&(_, value, expected, tol)| (value - expected).abs() <= tol)
+}
+
+/// Checks every pixel's consistency and the cast pixels against the mesh.
+pub fn check_images(p: &mut Probe, labels: &Labels, scene: &Scene, pixels: &[usize]) {
+    let w = labels.size[0] as usize;
+    let at = |i: usize| Some([(i % w) as u32, (i / w) as u32]);
+    for i in 0..labels.depth.len() {
+        let (depth, distortion) = (labels.depth[i], labels.distortion[i]);
+        if labels.is_body(i) {
+            let part = labels.part(i);
+            p.require("part index in 1..=24", at(i), part <= 24, || {
+                (part.to_string(), "1..=24".into())
+            });
+            p.require("depth on a body pixel", at(i), depth > 0.0, || {
+                (depth.to_string(), "> 0".into())
+            });
+            if depth > 0.0 {
+                p.rel(
+                    "distortion vs T_z / stored depth",
+                    at(i),
+                    f64::from(distortion),
+                    scene.t_z / f64::from(depth),
+                    CONSISTENCY_REL_TOL,
+                );
+            }
+        } else {
+            let [_, g, b] = [0, 1, 2].map(|c| labels.iuv[3 * i + c]);
+            p.require("background IUV", at(i), g == 0 && b == 0, || {
+                (format!("[0, {g}, {b}]"), "[0, 0, 0]".into())
+            });
+            p.require("background depth", at(i), depth == 0.0, || {
+                (depth.to_string(), "0".into())
+            });
+            p.require("background distortion", at(i), distortion == 0.0, || {
+                (distortion.to_string(), "0".into())
+            });
+        }
+    }
+
+    let [width, height] = labels.size.map(i64::from);
+    for &i in pixels {
+        let (col, row) = ((i % w) as f64 + 0.5, (i / w) as f64 + 0.5);
+        let hit = scene.cast(col, row);
+        let stored_body = labels.is_body(i);
+        match hit {
+            Some(ref hit) if stored_body => {
+                let comparisons = scene.compare(labels, i, hit);
+                let explained = !all_pass(&comparisons)
+                    && jittered(col, row).any(|(u, v)| {
+                        scene
+                            .cast(u, v)
+                            .is_some_and(|h| all_pass(&scene.compare(labels, i, &h)))
+                    });
+                if !explained {
+                    for (what, value, expected, tol) in comparisons {
+                        p.close(what, at(i), value, expected, tol);
+                    }
+                }
+            }
+            None if !stored_body => {}
+            // Within 1 px of the true silhouette: a neighbouring pixel's ray sees what we stored.
+            _ if neighbours(i, w as i64, width, height)
+                .any(|(u, v)| scene.cast(u, v).is_some() == stored_body) => {}
+            _ => {
+                let ray = if hit.is_some() { "body" } else { "background" };
+                let stored = if stored_body { "body" } else { "background" };
+                p.require("mask vs ray cast", at(i), false, || {
+                    (stored.to_string(), ray.to_string())
+                });
+            }
+        }
+    }
+}
+
+/// The centres of the up to 8 pixels around pixel `i`.
+fn neighbours(i: usize, w: i64, width: i64, height: i64) -> impl Iterator<Item = (f64, f64)> {
+    let (x, y) = (i as i64 % w, i as i64 / w);
+    (-1..=1)
+        .flat_map(move |dy| (-1..=1).map(move |dx| (x + dx, y + dy)))
+        .filter(move |&(nx, ny)| {
+            (nx, ny) != (x, y) && (0..width).contains(&nx) && (0..height).contains(&ny)
+        })
+        .map(|(nx, ny)| (nx as f64 + 0.5, ny as f64 + 0.5))
+}
+
+fn jittered(col: f64, row: f64) -> impl Iterator<Item = (f64, f64)> {
+    [
+        (-1.0, -1.0),
+        (0.0, -1.0),
+        (1.0, -1.0),
+        (-1.0, 0.0),
+        (1.0, 0.0),
+        (-1.0, 1.0),
+        (0.0, 1.0),
+        (1.0, 1.0),
+    ]
+    .into_iter()
+    .map(move |(dx, dy)| (col + dx * JITTER_PX, row + dy * JITTER_PX))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A square of two triangles at depth 2 covering the middle of a 16x16 image, with UVs
+    /// proportional to the image position (a tenth of the atlas across the square, so the UV
+    /// gradient is about that of a real body image).
+    fn square_scene() -> (RayCaster, Uvs, Intrinsics) {
+        let verts = [
+            [-0.5, -0.5, 2.0],
+            [0.5, -0.5, 2.0],
+            [0.5, 0.5, 2.0],
+            [-0.5, 0.5, 2.0],
+        ];
+        let faces = [[0, 1, 2], [0, 2, 3]];
+        let uvs = Uvs {
+            vt: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]],
+            ft: faces.to_vec(),
+        };
+        (
+            RayCaster::new(&verts, &faces).unwrap(),
+            uvs,
+            Intrinsics {
+                fx: 16.0,
+                fy: 16.0,
+                cx: 8.0,
+                cy: 8.0,
+            },
+        )
+    }
+
+    /// The labels a correct renderer writes for [`square_scene`]: pixels 4..12 in both axes.
+    fn square_labels(k: &Intrinsics) -> Labels {
+        let n = 16 * 16;
+        let (mut iuv, mut depth, mut distortion) =
+            (vec![0u16; 3 * n], vec![0f32; n], vec![0f32; n]);
+        for y in 4..12 {
+            for x in 4..12 {
+                let i = y * 16 + x;
+                // The ray through the centre hits z = 2 at X = (x + 0.5 - cx) * 2 / fx.
+                let (px, py) = (
+                    (x as f64 + 0.5 - k.cx) * 2.0 / k.fx,
+                    (y as f64 + 0.5 - k.cy) * 2.0 / k.fy,
+                );
+                let part = if px - py > 0.0 { 3 } else { 7 }; // triangle 0 lies below the diagonal
+                iuv[3 * i] = part;
+                iuv[3 * i + 1] = ((px + 0.5) * 0.1 * 65535.0).round() as u16;
+                iuv[3 * i + 2] = ((py + 0.5) * 0.1 * 65535.0).round() as u16;
+                depth[i] = 2.0;
+                distortion[i] = (1.5f64 / 2.0) as f32;
+            }
+        }
+        Labels {
+            size: [16, 16],
+            iuv,
+            depth,
+            distortion,
+        }
+    }
+
+    fn run(labels: &Labels) -> Probe {
+        let (caster, uvs, k) = square_scene();
+        let parts = [3u8, 7];
+        let scene = Scene {
+            caster: &caster,
+            k,
+            parts: &parts,
+            uvs: Some(&uvs),
+            t_z: 1.5,
+        };
+        let mut p = Probe::new("s");
+        check_images(&mut p, labels, &scene, &(0..256).collect::<Vec<_>>());
+        p
+    }
+
+    #[test]
+    fn correct_labels_pass_and_each_wrong_label_fails() {
+        let (_, _, k) = square_scene();
+        let good = square_labels(&k);
+        assert_eq!(good.bbox(), Some([4.0, 4.0, 8.0, 8.0]));
+        assert!(!run(&good).failed());
+
+        let i = 9 * 16 + 5; // inside, away from the diagonal and the edges
+        let mut wrong_part = good.clone();
+        wrong_part.iuv[3 * i] = 4;
+        assert!(run(&wrong_part).failed());
+        let mut wrong_u = good.clone();
+        wrong_u.iuv[3 * i + 1] += 200; // 3e-3
+        assert!(run(&wrong_u).failed());
+        let mut wrong_depth = good.clone();
+        wrong_depth.depth[i] = 2.001;
+        assert!(
+            run(&wrong_depth).failed(),
+            "depth 5e-4 off and distortion inconsistent"
+        );
+        let mut scaled = good.clone();
+        for d in &mut scaled.distortion {
+            *d *= 1.01;
+        }
+        assert!(run(&scaled).failed());
+        // A body pixel two pixels outside the silhouette is a mask failure ...
+        let mut grown = good.clone();
+        let outside = 6 * 16 + 14;
+        grown.iuv[3 * outside] = 3;
+        grown.depth[outside] = 2.0;
+        grown.distortion[outside] = 0.75;
+        assert!(run(&grown).failed());
+    }
+
+    #[test]
+    fn disagreement_on_the_silhouette_is_excepted() {
+        let (_, _, k) = square_scene();
+        let mut labels = square_labels(&k);
+        // Drop one edge pixel from the mask: within 1 px of the silhouette, so not a failure.
+        let edge = 4 * 16 + 7;
+        labels.iuv[3 * edge..3 * edge + 3].copy_from_slice(&[0, 0, 0]);
+        labels.depth[edge] = 0.0;
+        labels.distortion[edge] = 0.0;
+        assert!(!run(&labels).failed());
+    }
+
+    #[test]
+    fn band_marks_pixels_within_the_radius() {
+        // A 1x7 image with body at columns 3..7.
+        let mask = [false, false, false, true, true, true, true];
+        assert_eq!(
+            silhouette_band(&mask, [7, 1], 1),
+            vec![false, false, true, true, false, false, false]
+        );
+        assert_eq!(
+            silhouette_band(&mask, [7, 1], 2),
+            vec![false, true, true, true, true, false, false]
+        );
+    }
+
+    #[test]
+    fn sampled_pixels_cover_the_band_and_stay_unique() {
+        let (_, _, k) = square_scene();
+        let labels = square_labels(&k);
+        let pixels = pixels_to_cast(&labels, false, 7);
+        let band = silhouette_band(&labels.mask(), labels.size, 2);
+        assert!(
+            band.iter()
+                .enumerate()
+                .filter(|(_, b)| **b)
+                .all(|(i, _)| pixels.contains(&i))
+        );
+        assert!(pixels.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(pixels_to_cast(&labels, true, 7).len(), 256);
+    }
+}

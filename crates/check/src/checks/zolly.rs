@@ -1,0 +1,165 @@
+//! Check 8, Zolly parity: the 56x56 training targets Zolly's `render_gt_iuvd_real` renders online
+//! (IUV mask and distortion = transl_z / z in the crop of the squared box), derived by ray casting
+//! the crop's pixel centres, against our full-resolution images resampled into that crop.
+//!
+//! Resampling takes the full-image pixel that contains each crop sample point (nearest pixel).
+//! The two can differ only by what changes inside that pixel, so the tolerance is:
+//! - mask: equal, unless the 3x3 pixels around the nearest one hold both body and background
+//!   (the silhouette passes within about a pixel);
+//! - depth: where all 3x3 pixels are body, the ray-cast z at the crop sample lies within the range
+//!   of their stored depths (the sample lies inside the hull of their centres), widened by
+//!   [`DEPTH_RANGE_SLACK`] for surface curvature.
+//!
+//! Crop samples whose neighbourhood leaves the image are not comparable (Zolly renders the mesh
+//! past the image border; our images stop there) and are skipped.
+
+use super::pixels::Labels;
+use crate::geometry::zolly_crop_intrinsics;
+use crate::raycast::{Intrinsics, RayCaster};
+use crate::report::Probe;
+
+/// `uv_res` of Zolly's renderers.
+pub const ZOLLY_RES: u32 = 56;
+pub const DEPTH_RANGE_SLACK: f64 = 1e-3;
+
+/// Sums over one sample's compared crop pixels; added in sample order for the report.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ZollyStats {
+    /// Interior crop pixels where both distortions were compared.
+    pub compared: usize,
+    pub sum_abs_distortion_diff: f64,
+    pub max_abs_distortion_diff: f64,
+    /// Crop pixels outside the silhouette band where the masks disagree.
+    pub mask_disagreements: usize,
+}
+
+pub fn check_zolly(
+    p: &mut Probe,
+    labels: &Labels,
+    caster: &RayCaster,
+    k: &Intrinsics,
+    bbox: [f64; 4],
+    t_z: f64,
+    transl_z: f64,
+) -> ZollyStats {
+    let [x, y, w, h] = bbox;
+    let centre = [x + w / 2.0, y + h / 2.0];
+    let scale = w.max(h);
+    let crop_k = zolly_crop_intrinsics(k, centre, scale, ZOLLY_RES);
+    let (width, height) = (labels.size[0] as i64, labels.size[1] as i64);
+    let mut stats = ZollyStats::default();
+    for row in 0..ZOLLY_RES {
+        for col in 0..ZOLLY_RES {
+            let hit = caster.cast_pixel(&crop_k, col, row);
+            // The crop sample's position in the full image: same ray, full-image intrinsics.
+            let dir = crop_k.ray_direction(f64::from(col) + 0.5, f64::from(row) + 0.5);
+            let (u, v) = (k.fx * dir[0] + k.cx, k.fy * dir[1] + k.cy);
+            let (pu, pv) = (u.floor() as i64, v.floor() as i64);
+            if pu < 1 || pv < 1 || pu + 1 >= width || pv + 1 >= height {
+                continue;
+            }
+            let index = |du: i64, dv: i64| ((pv + dv) * width + pu + du) as usize;
+            let block: Vec<usize> = (-1..=1)
+                .flat_map(|dv| (-1..=1).map(move |du| (du, dv)))
+                .map(|(du, dv)| index(du, dv))
+                .collect();
+            let body = block.iter().filter(|&&i| labels.is_body(i)).count();
+            let pixel = Some([pu as u32, pv as u32]);
+            let ours = labels.is_body(index(0, 0));
+            if body == 0 || body == block.len() {
+                if hit.is_some() != ours {
+                    stats.mask_disagreements += 1;
+                    let zolly = if hit.is_some() { "body" } else { "background" };
+                    let stored = if ours { "body" } else { "background" };
+                    p.require("Zolly 56x56 mask vs ours resampled", pixel, false, || {
+                        (stored.to_string(), zolly.to_string())
+                    });
+                }
+            }
+            let (Some(hit), true) = (hit, body == block.len()) else {
+                continue;
+            };
+            let depths = block.iter().map(|&i| f64::from(labels.depth[i]));
+            let lo = depths.clone().fold(f64::INFINITY, f64::min);
+            let hi = depths.fold(f64::NEG_INFINITY, f64::max);
+            p.close(
+                "Zolly crop z vs stored 3x3 depth range",
+                pixel,
+                hit.z,
+                hit.z.clamp(lo, hi),
+                DEPTH_RANGE_SLACK * hit.z,
+            );
+            let zolly_distortion = transl_z / hit.z;
+            let ours_distortion = f64::from(labels.distortion[index(0, 0)]) * transl_z / t_z;
+            let diff = (zolly_distortion - ours_distortion).abs();
+            stats.compared += 1;
+            stats.sum_abs_distortion_diff += diff;
+            stats.max_abs_distortion_diff = stats.max_abs_distortion_diff.max(diff);
+        }
+    }
+    stats
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A plane at z = 2 filling the middle of a 64x64 image: Zolly's crop of its box sees the
+    /// same plane, so the distortions agree exactly (up to the T_z / transl_z conversion).
+    #[test]
+    fn a_plane_agrees_and_a_shifted_mask_does_not() {
+        let verts = [
+            [-0.5, -0.5, 2.0],
+            [0.5, -0.5, 2.0],
+            [0.5, 0.5, 2.0],
+            [-0.5, 0.5, 2.0],
+        ];
+        let caster = RayCaster::new(&verts, &[[0, 1, 2], [0, 2, 3]]).unwrap();
+        let k = Intrinsics {
+            fx: 64.0,
+            fy: 64.0,
+            cx: 32.0,
+            cy: 32.0,
+        };
+        // The plane covers pixels 16..48.
+        let (t_z, transl_z) = (2.0, 1.8);
+        let n = 64 * 64;
+        let mut labels = Labels {
+            size: [64, 64],
+            iuv: vec![0; 3 * n],
+            depth: vec![0.0; n],
+            distortion: vec![0.0; n],
+        };
+        for y in 16..48 {
+            for x in 16..48 {
+                let i = y * 64 + x;
+                labels.iuv[3 * i] = 1;
+                labels.depth[i] = 2.0;
+                labels.distortion[i] = 1.0;
+            }
+        }
+        // A box larger than the body, so the crop also samples background.
+        let bbox = [8.0, 8.0, 48.0, 40.0];
+        let mut p = Probe::new("s");
+        let stats = check_zolly(&mut p, &labels, &caster, &k, bbox, t_z, transl_z);
+        assert!(!p.failed());
+        assert!(stats.compared > 1000, "{stats:?}");
+        assert!(stats.max_abs_distortion_diff < 1e-12, "{stats:?}");
+        assert_eq!(stats.mask_disagreements, 0);
+
+        // Shift our mask three pixels right: Zolly's mask disagrees away from the silhouette.
+        let mut shifted = labels.clone();
+        for y in 16..48 {
+            for x in [16, 17, 18] {
+                let i = y * 64 + x;
+                shifted.iuv[3 * i] = 0;
+                shifted.depth[i] = 0.0;
+                shifted.distortion[i] = 0.0;
+            }
+        }
+        let mut p = Probe::new("s");
+        let stats = check_zolly(&mut p, &shifted, &caster, &k, bbox, t_z, transl_z);
+        assert!(p.failed());
+        assert!(stats.mask_disagreements > 0);
+    }
+}

@@ -1,0 +1,271 @@
+//! `pdhuman dollyzoom`: the paper's Sup. Mat. dolly-zoom table on a standing body.
+//!
+//! The body stands in the zero pose with the arms lowered ([`ARM_LOWERING_DEG`] about the body's
+//! forward axis at each shoulder, so they hang beside the torso instead of the T-pose). A camera
+//! looks at the pelvis from the front at distance T_z, and its focal length grows with T_z so that
+//! the body keeps its size in the 224x224 image (a dolly zoom): `f = FILL * 224 * T_z / height`,
+//! the body's height spanning [`FILL`] of the frame at the pelvis depth.
+//!
+//! Reported per T_z: tau, the largest `T_z / z` over the visible surface, from a ray cast through
+//! every pixel centre (and, for comparison, over all vertices); and the mean distance in pixels
+//! between the weak-perspective image (exact at the pelvis depth: `f X / T_z`) and the perspective
+//! image (`f X / Z`) of the 24 joints.
+
+use pdhuman_body::{BodyModel, SmplParams};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::error::CheckError;
+use crate::raycast::{Intrinsics, RayCastError, RayCaster};
+
+pub const IMAGE_PX: u32 = 224;
+/// The fraction of the image height the body spans at the pelvis depth.
+pub const FILL: f64 = 0.8;
+/// Each arm is lowered this far from the T-pose, about the body's forward (+Z) axis.
+pub const ARM_LOWERING_DEG: f64 = 70.0;
+pub const DISTANCES_M: [f64; 9] = [0.5, 0.75, 1.0, 2.0, 4.0, 8.0, 12.0, 16.0, 20.0];
+pub const PAPER_TAU: [f64; 9] = [3.06, 1.69, 1.41, 1.16, 1.07, 1.04, 1.02, 1.02, 1.01];
+pub const PAPER_ERROR_PX: [f64; 9] = [30.56, 10.46, 7.38, 3.54, 1.76, 0.88, 0.59, 0.44, 0.35];
+
+/// SMPL joints of the shoulders (`body_pose` rows are joint - 1).
+const LEFT_SHOULDER: usize = 16;
+const RIGHT_SHOULDER: usize = 17;
+
+/// One row of the table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DollyZoomRow {
+    pub t_z_m: f64,
+    pub fov_deg: f64,
+    pub focal_px: f64,
+    /// Largest `T_z / z` over the surface seen through the pixel centres.
+    pub tau: f64,
+    /// Largest `T_z / z` over all vertices.
+    pub tau_vertices: f64,
+    /// Mean |weak-perspective - perspective| over the 24 joints, in pixels of the 224 image.
+    pub joint_error_px: f64,
+    pub paper_tau: f64,
+    pub paper_error_px: f64,
+}
+
+/// The standing pose: zero pose and shape, arms lowered beside the body.
+pub fn standing_pose() -> SmplParams {
+    let angle = ARM_LOWERING_DEG.to_radians();
+    let mut params = SmplParams::default();
+    // The left arm points along +X in the T-pose; a negative turn about +Z takes it toward -Y
+    // (down), and the mirrored turn lowers the right arm.
+    params.body_pose[LEFT_SHOULDER - 1] = [0.0, 0.0, -angle];
+    params.body_pose[RIGHT_SHOULDER - 1] = [0.0, 0.0, angle];
+    params
+}
+
+/// The table for `model` in [`standing_pose`].
+pub fn dolly_zoom_table(model: &BodyModel) -> Result<Vec<DollyZoomRow>, CheckError> {
+    let posed = model.forward(&standing_pose())?;
+    DISTANCES_M
+        .iter()
+        .enumerate()
+        .map(|(i, &t_z)| {
+            let mut row = dolly_zoom_row(&posed.vertices, model.faces(), &posed.joints, t_z)
+                .map_err(|source| CheckError::Mesh {
+                    path: model.origin().into(),
+                    source,
+                })?;
+            row.paper_tau = PAPER_TAU[i];
+            row.paper_error_px = PAPER_ERROR_PX[i];
+            Ok(row)
+        })
+        .collect()
+}
+
+/// One row for a body given in SMPL's world frame (Y up, facing +Z), seen from the front with the
+/// pelvis (`joints[0]`) at depth `t_z`. The paper columns are left at 0.
+pub fn dolly_zoom_row(
+    vertices: &[[f64; 3]],
+    faces: &[[u32; 3]],
+    joints: &[[f64; 3]],
+    t_z: f64,
+) -> Result<DollyZoomRow, RayCastError> {
+    let pelvis = joints[0];
+    // Camera at pelvis + (0, 0, t_z) looking along -Z: x_cam = X, y_cam = -Y, z_cam = t_z - Z.
+    let to_camera = |p: &[f64; 3]| {
+        [
+            p[0] - pelvis[0],
+            -(p[1] - pelvis[1]),
+            t_z - (p[2] - pelvis[2]),
+        ]
+    };
+    let (lo, hi) = vertices
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v[1]), hi.max(v[1]))
+        });
+    let height = hi - lo;
+    let focal = FILL * f64::from(IMAGE_PX) * t_z / height;
+    let centre = f64::from(IMAGE_PX) / 2.0;
+    let k = Intrinsics {
+        fx: focal,
+        fy: focal,
+        cx: centre,
+        cy: centre,
+    };
+
+    let camera_vertices: Vec<[f64; 3]> = vertices.iter().map(to_camera).collect();
+    let as_f32: Vec<[f32; 3]> = camera_vertices
+        .iter()
+        .map(|v| v.map(|c| c as f32))
+        .collect();
+    let caster = RayCaster::new(&as_f32, faces)?;
+    let nearest = (0..IMAGE_PX)
+        .into_par_iter()
+        .map(|row| {
+            (0..IMAGE_PX)
+                .filter_map(|col| caster.cast_pixel(&k, col, row))
+                .map(|h| h.z)
+                .fold(f64::INFINITY, f64::min)
+        })
+        .reduce(|| f64::INFINITY, f64::min);
+    let tau = if nearest.is_finite() {
+        t_z / nearest
+    } else {
+        0.0
+    };
+    let tau_vertices = camera_vertices
+        .iter()
+        .filter(|v| v[2] > 0.0)
+        .map(|v| t_z / v[2])
+        .fold(0.0, f64::max);
+
+    let errors: Vec<f64> = joints
+        .iter()
+        .map(|j| {
+            let p = to_camera(j);
+            let weak = [focal * p[0] / t_z, focal * p[1] / t_z];
+            let persp = [focal * p[0] / p[2], focal * p[1] / p[2]];
+            ((weak[0] - persp[0]).powi(2) + (weak[1] - persp[1]).powi(2)).sqrt()
+        })
+        .collect();
+    Ok(DollyZoomRow {
+        t_z_m: t_z,
+        fov_deg: 2.0 * (centre / focal).atan().to_degrees(),
+        focal_px: focal,
+        tau,
+        tau_vertices,
+        joint_error_px: errors.iter().sum::<f64>() / errors.len().max(1) as f64,
+        paper_tau: 0.0,
+        paper_error_px: 0.0,
+    })
+}
+
+/// The table as text, ours beside the paper's.
+pub fn to_text(rows: &[DollyZoomRow]) -> String {
+    let mut out = format!(
+        "dolly zoom, {IMAGE_PX}x{IMAGE_PX}, body height = {FILL} of the frame at the pelvis depth, arms lowered {ARM_LOWERING_DEG} deg\n\
+         tau: max T_z/z over the ray-cast visible surface; error: mean |weak - perspective| of the 24 joints (px)\n\
+         {:>6} {:>8} {:>9} {:>7} {:>8} {:>10} {:>11} {:>10}\n",
+        "T_z m", "FoV deg", "f px", "tau", "paper", "tau verts", "error px", "paper px"
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "{:>6.2} {:>8.2} {:>9.2} {:>7.3} {:>8.2} {:>10.3} {:>11.3} {:>10.2}\n",
+            r.t_z_m,
+            r.fov_deg,
+            r.focal_px,
+            r.tau,
+            r.paper_tau,
+            r.tau_vertices,
+            r.joint_error_px,
+            r.paper_error_px
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pdhuman_body::{BodyModelParts, Gender, NUM_BODY_JOINTS, SMPL_PARENTS};
+
+    /// A flat body: a 6x8 grid in the plane z = 0, each joint regressed from one vertex and
+    /// every vertex skinned to one joint, so any pose that turns about Z keeps it flat.
+    fn planar_model() -> BodyModel {
+        let (nx, ny) = (6usize, 8usize);
+        let v_template: Vec<[f64; 3]> = (0..nx * ny)
+            .map(|i| {
+                [
+                    0.1 * (i % nx) as f64 - 0.25,
+                    0.2 * (i / nx) as f64 - 0.7,
+                    0.0,
+                ]
+            })
+            .collect();
+        let mut faces = Vec::new();
+        for y in 0..ny - 1 {
+            for x in 0..nx - 1 {
+                let i = (y * nx + x) as u32;
+                let n = nx as u32;
+                faces.push([i, i + 1, i + n + 1]);
+                faces.push([i, i + n + 1, i + n]);
+            }
+        }
+        let weights = (0..nx * ny)
+            .map(|v| {
+                let mut w = [0.0; NUM_BODY_JOINTS];
+                w[v % NUM_BODY_JOINTS] = 1.0;
+                w
+            })
+            .collect();
+        BodyModel::from_parts(
+            "planar test body",
+            BodyModelParts {
+                v_template,
+                faces,
+                uvs: None,
+                parents: SMPL_PARENTS,
+                shapedirs: vec![0.0; nx * ny * 3],
+                num_betas: 1,
+                posedirs: None,
+                j_regressor: (0..NUM_BODY_JOINTS)
+                    .map(|j| vec![(j as u32, 1.0)])
+                    .collect(),
+                weights,
+                gender: Gender::Neutral,
+                extras: Default::default(),
+            },
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_planar_body_has_tau_one_and_no_weak_perspective_error() {
+        let rows = dolly_zoom_table(&planar_model()).unwrap();
+        assert_eq!(rows.len(), DISTANCES_M.len());
+        for r in &rows {
+            assert!((r.tau - 1.0).abs() < 1e-6, "{r:?}");
+            assert!((r.tau_vertices - 1.0).abs() < 1e-12, "{r:?}");
+            assert!(r.joint_error_px < 1e-9, "{r:?}");
+        }
+        // The dolly zoom keeps f / T_z fixed: the FoV narrows as the camera backs away.
+        assert!((rows[0].focal_px / 0.5 - rows[8].focal_px / 20.0).abs() < 1e-9);
+        assert!(rows[0].fov_deg > rows[8].fov_deg);
+        assert_eq!((rows[0].paper_tau, rows[8].paper_error_px), (3.06, 0.35));
+    }
+
+    #[test]
+    fn a_point_nearer_than_the_pelvis_gives_the_closed_form_tau_and_error() {
+        // A triangle facing the camera 0.25 m in front of the pelvis plane, and joints: the pelvis
+        // at the origin and one joint 0.25 m nearer, 0.3 m to the side.
+        let vertices = [[-1.0, -1.0, 0.25], [1.0, -1.0, 0.25], [0.0, 1.5, 0.25]];
+        let joints = [[0.0, 0.0, 0.0], [0.3, 0.0, 0.25]];
+        let t_z = 1.0;
+        let row = dolly_zoom_row(&vertices, &[[0, 1, 2]], &joints, t_z).unwrap();
+        assert!((row.tau - 1.0 / 0.75).abs() < 1e-6, "{row:?}");
+        let f = FILL * 224.0 * t_z / 2.5;
+        // Joint 1: weak f*0.3/1, perspective f*0.3/0.75; the pelvis has no error.
+        let expected = (f * 0.3 / 0.75 - f * 0.3) / 2.0;
+        assert!(
+            (row.joint_error_px - expected).abs() < 1e-9,
+            "{} vs {expected}",
+            row.joint_error_px
+        );
+    }
+}
