@@ -3,8 +3,11 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Result;
+use anyhow::{Context, Result, bail};
 use clap::Args;
+use pdhuman_body::BodyModel;
+use pdhuman_check::dollyzoom::{dolly_zoom_table, to_text};
+use pdhuman_check::{CheckOptions, Dataset, check_dataset};
 
 use crate::CacheArgs;
 
@@ -44,12 +47,45 @@ pub struct DollyzoomArgs {
     pub cache: CacheArgs,
 }
 
+/// Runs the checker; exit code 0 when every check passed, 1 when one failed (errors that stop
+/// the checker, such as an unreadable directory, return `Err` and exit with 2).
 pub fn run_check(args: &CheckArgs) -> Result<ExitCode> {
-    let _ = args;
-    anyhow::bail!("pdhuman check is being written (see crates/check)")
+    let dataset = Dataset::open(&args.dir)?;
+    let body_path = match (&args.body, dataset.manifest.body.kind.as_str()) {
+        (Some(path), _) => path.clone(),
+        (None, "open") => crate::inputs::open_body_file(&args.cache)?,
+        (None, "file") => bail!(
+            "{}: the dataset was posed with the user's body model {:?} (dataset.json body.kind = \"file\"); pass that file with --body FILE",
+            args.dir.display(),
+            dataset.manifest.body.file_name
+        ),
+        (None, other) => bail!(
+            "{}: dataset.json body.kind is {other:?}, expected \"open\" or \"file\"; pass the body model with --body FILE",
+            args.dir.display()
+        ),
+    };
+    let options = CheckOptions { full: args.full, samples: args.samples };
+    let report = check_dataset(&dataset, &body_path, options)?;
+    if args.json {
+        println!("{}", report.to_json());
+    } else {
+        print!("{}", report.to_text());
+    }
+    Ok(if report.ok() { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
+/// Prints the dolly-zoom table for `--body FILE` or the open body.
 pub fn run_dollyzoom(args: &DollyzoomArgs) -> Result<ExitCode> {
-    let _ = args;
-    anyhow::bail!("pdhuman dollyzoom is being written (see crates/check)")
+    let path = match &args.body {
+        Some(path) => path.clone(),
+        None => crate::inputs::open_body_file(&args.cache)?,
+    };
+    let model = BodyModel::load(&path).with_context(|| format!("loading the body model {}", path.display()))?;
+    let rows = dolly_zoom_table(&model)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        print!("{}", to_text(&rows));
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -5,6 +5,7 @@
 
 mod body_cmd;
 mod check_cmd;
+mod dataset_cmd;
 mod generate_cmd;
 mod inputs;
 
@@ -29,6 +30,10 @@ struct Cli {
 enum Command {
     /// Generate a dataset from a recipe (see manifests/ for the full PDHuman and a tiny CI recipe).
     Generate(generate_cmd::GenerateArgs),
+    /// Join the shard directories of `generate --shard K/N` into one dataset.
+    Merge(dataset_cmd::MergeArgs),
+    /// Print the paper's statistics table (per protocol: samples, tau, mean f, FoV, T_z).
+    Stats(dataset_cmd::StatsArgs),
     /// Prove every label of a dataset right with an independent CPU reference.
     Check(check_cmd::CheckArgs),
     /// Reproduce the paper's dolly-zoom table (tau and weak-perspective error against T_z).
@@ -52,9 +57,12 @@ struct CacheArgs {
 }
 
 fn main() -> ExitCode {
+    quiet_mesa_warnings();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Generate(args) => generate_cmd::run(&args),
+        Command::Merge(args) => dataset_cmd::run_merge(&args),
+        Command::Stats(args) => dataset_cmd::run_stats(&args),
         Command::Check(args) => check_cmd::run_check(&args),
         Command::Dollyzoom(args) => check_cmd::run_dollyzoom(&args),
         Command::Body(command) => body_cmd::run(&command),
@@ -68,5 +76,14 @@ fn main() -> ExitCode {
             }
             ExitCode::from(2)
         }
+    }
+}
+
+/// Mesa's Vulkan WSI prints "XDG_RUNTIME_DIR is invalid or not set" on every start of a headless
+/// session without one; point it at the temp directory before any thread exists.
+fn quiet_mesa_warnings() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        // SAFETY: called first thing in main, before any other thread is spawned.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir()) };
     }
 }
