@@ -225,3 +225,23 @@ fn a_non_empty_directory_that_is_not_this_dataset_is_refused() {
     assert!(!again.status.success() && stderr(&again).contains("--resume"), "{}", stderr(&again));
     assert_eq!(tree_hashes(done.path()), before);
 }
+
+#[test]
+fn a_second_generate_on_the_same_directory_is_refused_while_the_first_runs() {
+    use std::time::{Duration, Instant};
+    let tmp = temp_dir();
+    let recipe = recipe("ci-tiny.toml");
+    let dir = path_str(tmp.path());
+    let mut first = pdhuman().args(["generate", "--recipe", &recipe, "--out", &dir, "--quiet", "--count", "64"]).spawn().unwrap();
+    let lock = tmp.path().join(".pdhuman.lock");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !lock.exists() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let second = run(&["generate", "--recipe", &recipe, "--out", &dir, "--quiet", "--count", "64", "--resume"]);
+    let first_status = first.wait().unwrap();
+    assert!(first_status.success());
+    assert!(!second.status.success(), "the second run must not write while the first holds the lock");
+    assert!(stderr(&second).contains("another pdhuman generate"), "{}", stderr(&second));
+    assert!(!lock.exists(), "a finished run removes its lock file");
+}

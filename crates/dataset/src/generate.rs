@@ -90,6 +90,8 @@ pub enum GenerateError {
     DifferentDataset { dir: PathBuf, field: &'static str },
     #[error("{dir} already holds this dataset ({state}); pass --resume to continue or verify it, or --force to regenerate it")]
     Exists { dir: PathBuf, state: &'static str },
+    #[error("another pdhuman generate is writing into {dir}; wait for it to finish (or stop it) first")]
+    Locked { dir: PathBuf },
     #[error("{path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
     #[error(transparent)]
@@ -116,6 +118,7 @@ pub struct Summary {
 pub fn generate(inputs: &Inputs, options: &RunOptions, mut renderer: Option<&mut Renderer>) -> Result<Summary, GenerateError> {
     let mut manifest = initial_manifest(inputs, options, renderer.as_deref())?;
     prepare_directory(&options.out_dir, &manifest, options)?;
+    let lock = lock_directory(&options.out_dir)?;
     if options.resume {
         crate::journal::remove_temp_files(&options.out_dir)?;
     }
@@ -129,6 +132,10 @@ pub fn generate(inputs: &Inputs, options: &RunOptions, mut renderer: Option<&mut
         write_manifest(&options.out_dir, &manifest)?;
     }
     crate::finish::finish_dataset(&options.out_dir, &mut manifest)?;
+    // A finished dataset holds only the contract's files; the lock goes with the run.
+    let lock_path = options.out_dir.join(layout::LOCK_FILE);
+    fs::remove_file(&lock_path).map_err(|source| GenerateError::Io { path: lock_path, source })?;
+    drop(lock);
     Ok(Summary { manifest })
 }
 
@@ -175,7 +182,8 @@ fn prepare_directory(dir: &Path, manifest: &DatasetManifest, options: &RunOption
     if options.force {
         return Ok(());
     }
-    let empty = fs::read_dir(dir).map_err(io)?.next().is_none();
+    // A lock file alone is what a run killed before its first write leaves behind.
+    let empty = fs::read_dir(dir).map_err(io)?.all(|e| e.is_ok_and(|e| e.file_name() == layout::LOCK_FILE));
     if empty {
         return Ok(());
     }
@@ -193,6 +201,21 @@ fn prepare_directory(dir: &Path, manifest: &DatasetManifest, options: &RunOption
         return Err(GenerateError::Exists { dir: dir.to_path_buf(), state });
     }
     Ok(())
+}
+
+/// Holds an exclusive lock on `DIR/.pdhuman.lock` for the whole run, so a second `generate` on
+/// the same directory is refused instead of interleaving its writes. The operating system
+/// releases the lock when the process ends, however it ends, so a killed run never leaves a
+/// stale lock behind.
+fn lock_directory(dir: &Path) -> Result<fs::File, GenerateError> {
+    let path = dir.join(layout::LOCK_FILE);
+    let io = |source| GenerateError::Io { path: path.clone(), source };
+    let file = fs::OpenOptions::new().create(true).truncate(false).write(true).open(&path).map_err(io)?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(fs::TryLockError::WouldBlock) => Err(GenerateError::Locked { dir: dir.to_path_buf() }),
+        Err(fs::TryLockError::Error(source)) => Err(io(source)),
+    }
 }
 
 fn write_manifest(dir: &Path, manifest: &DatasetManifest) -> Result<(), GenerateError> {
