@@ -353,6 +353,8 @@ fn check_sample(ctx: &Context, split: &str, record: &Record) -> SampleOutcome {
     let k = intrinsics_of(&record.camera.k);
     let scene = pixels::Scene {
         caster: &caster,
+        vertices: &vertices,
+        faces: ctx.model.faces(),
         k,
         parts: &ctx.parts,
         uvs: ctx.model.uvs(),

@@ -11,19 +11,29 @@
 //! neighbouring triangle (another part, a UV seam, an occluding limb). When a comparison fails,
 //! the pixel is re-cast at [`JITTER_PX`] around its centre, and it passes if one of those rays
 //! reproduces the stored labels: rasterisers snap vertices to 1/256 px, far below the jitter,
-//! while a wrong label at a pixel's interior survives it.
+//! while a wrong label at a pixel's interior survives it. Likewise where two surfaces lie within
+//! the depth tolerance of each other along the ray (interpenetrating skin at the neck or armpit),
+//! a z-buffer may keep either, so the labels of any such surface are accepted.
 
 use pdhuman_body::Uvs;
 
+use crate::geometry::{cross, dot, sub};
 use crate::raycast::{Hit, Intrinsics, RayCaster};
 use crate::report::Probe;
 
+/// Stored depth against the ray cast. At grazing angles a rasteriser's 1/256-px vertex snapping
+/// moves depth by several 1e-5 relative, so this cannot be much tighter.
 pub const DEPTH_REL_TOL: f64 = 1e-4;
-pub const DISTORTION_REL_TOL: f64 = 1e-5;
+/// Stored distortion against T_z / (ray-cast z): it is T_z over the same depth, so it inherits the
+/// depth tolerance; its definition (T_z / stored depth) is held to [`CONSISTENCY_REL_TOL`] on
+/// every pixel.
+pub const DISTORTION_REL_TOL: f64 = DEPTH_REL_TOL;
 pub const UV_TOL: f64 = 1e-3;
 /// distortion = T_z / depth, both as stored (f32), to f32 precision and a margin.
 pub const CONSISTENCY_REL_TOL: f64 = 1e-6;
 pub const JITTER_PX: f64 = 1.0 / 64.0;
+/// Coincident surfaces looked at behind the nearest hit.
+const MAX_LAYERS: usize = 4;
 /// Pseudo-random pixels per sample inside the body's box, and over the whole image.
 pub const BOX_PIXELS: usize = 500;
 pub const IMAGE_PIXELS: usize = 100;
@@ -143,6 +153,9 @@ pub fn pixels_to_cast(labels: &Labels, full: bool, seed: u64) -> Vec<usize> {
 /// The mesh a sample's labels are compared with.
 pub struct Scene<'a> {
     pub caster: &'a RayCaster,
+    /// The mesh the caster was built from (camera frame), for extending a triangle's plane.
+    pub vertices: &'a [[f32; 3]],
+    pub faces: &'a [[u32; 3]],
     pub k: Intrinsics,
     /// Part index (1..=24) per triangle.
     pub parts: &'a [u8],
@@ -162,6 +175,60 @@ impl Scene<'_> {
                 barycentric,
                 z,
             })
+    }
+
+    /// The surfaces behind `first` along the same ray that lie within the depth tolerance of it
+    /// (coincident or interpenetrating triangles, where a z-buffer may keep either one).
+    fn layers_within_depth_tolerance(
+        &self,
+        u: f64,
+        v: f64,
+        first: &Hit,
+    ) -> impl Iterator<Item = Hit> + '_ {
+        let dir = self.k.ray_direction(u, v);
+        let limit = first.z * (1.0 + DEPTH_REL_TOL);
+        let mut z = first.z;
+        std::iter::from_fn(move || {
+            // With dir.z = 1 the ray parameter from the origin dir * start is the extra depth.
+            let start = z * (1.0 + 1e-12);
+            let (triangle, barycentric, t) = self.caster.cast(dir.map(|c| c * start), dir)?;
+            z = start + t;
+            (z <= limit).then_some(Hit {
+                triangle,
+                barycentric,
+                z,
+            })
+        })
+        .take(MAX_LAYERS)
+    }
+
+    /// Where the ray through (u, v) meets the plane of `triangle`, with barycentrics that may lie
+    /// slightly outside [0, 1]: the surface a rasteriser reports when its snapped edge puts the
+    /// pixel centre just inside that triangle.
+    fn plane_hit(&self, triangle: usize, u: f64, v: f64) -> Option<Hit> {
+        let corners = self
+            .faces
+            .get(triangle)?
+            .map(|i| self.vertices.get(i as usize).map(|p| p.map(f64::from)));
+        let [Some(a), Some(b), Some(c)] = corners else {
+            return None;
+        };
+        let dir = self.k.ray_direction(u, v);
+        // Solve a + s (b - a) + t (c - a) = z dir by Cramer's rule (dir.z = 1, so z is the depth).
+        let (e1, e2) = (sub(b, a), sub(c, a));
+        let p = cross(dir, e2);
+        let det = dot(e1, p);
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let q = cross(sub([0.0; 3], a), e1);
+        let (s, t) = (dot(sub([0.0; 3], a), p) / det, dot(dir, q) / det);
+        let z = dot(e2, q) / det;
+        (z > 0.0).then_some(Hit {
+            triangle,
+            barycentric: [1.0 - s - t, s, t],
+            z,
+        })
     }
 
     fn uv(&self, hit: &Hit) -> Option<[f64; 2]> {
@@ -262,12 +329,18 @@ pub fn check_images(p: &mut Probe, labels: &Labels, scene: &Scene, pixels: &[usi
         match hit {
             Some(ref hit) if stored_body => {
                 let comparisons = scene.compare(labels, i, hit);
+                let passes = |h: &Hit| all_pass(&scene.compare(labels, i, h));
                 let explained = !all_pass(&comparisons)
-                    && jittered(col, row).any(|(u, v)| {
-                        scene
-                            .cast(u, v)
-                            .is_some_and(|h| all_pass(&scene.compare(labels, i, &h)))
-                    });
+                    && (scene
+                        .layers_within_depth_tolerance(col, row, hit)
+                        .any(|h| passes(&h))
+                        || jittered(col, row).any(|(u, v)| {
+                            // The triangle seen just beside the centre, extended to the centre.
+                            let beside = scene
+                                .cast(u, v)
+                                .and_then(|h| scene.plane_hit(h.triangle, col, row));
+                            beside.is_some_and(|h| passes(&h))
+                        }));
                 if !explained {
                     for (what, value, expected, tol) in comparisons {
                         p.close(what, at(i), value, expected, tol);

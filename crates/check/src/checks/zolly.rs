@@ -6,9 +6,10 @@
 //! The two can differ only by what changes inside that pixel, so the tolerance is:
 //! - mask: equal, unless the 3x3 pixels around the nearest one hold both body and background
 //!   (the silhouette passes within about a pixel);
-//! - depth: where all 3x3 pixels are body, the ray-cast z at the crop sample lies within the range
-//!   of their stored depths (the sample lies inside the hull of their centres), widened by
-//!   [`DEPTH_RANGE_SLACK`] for surface curvature.
+//! - distortion: where all 3x3 pixels are body, Zolly's `transl_z / z` at the crop sample lies
+//!   within the range of our 3x3 values converted to `transl_z` (the sample lies inside the hull
+//!   of their centres), widened by [`RANGE_SLACK`] for curvature, except on at most
+//!   [`MAX_OUTLIER_FRACTION`] of the interior (sub-pixel features).
 //!
 //! Crop samples whose neighbourhood leaves the image are not comparable (Zolly renders the mesh
 //! past the image border; our images stop there) and are skipped.
@@ -20,7 +21,11 @@ use crate::report::Probe;
 
 /// `uv_res` of Zolly's renderers.
 pub const ZOLLY_RES: u32 = 56;
-pub const DEPTH_RANGE_SLACK: f64 = 1e-3;
+/// Relative widening of our 3x3 range, for surface curvature between pixel centres.
+pub const RANGE_SLACK: f64 = 1e-3;
+/// Features thinner than a full-image pixel (fingers, ears, the nose) can be seen by a crop sample
+/// and missed by all nine pixel centres around it; up to this fraction of the interior may do so.
+pub const MAX_OUTLIER_FRACTION: f64 = 0.01;
 
 /// Sums over one sample's compared crop pixels; added in sample order for the report.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -48,6 +53,8 @@ pub fn check_zolly(
     let crop_k = zolly_crop_intrinsics(k, centre, scale, ZOLLY_RES);
     let (width, height) = (labels.size[0] as i64, labels.size[1] as i64);
     let mut stats = ZollyStats::default();
+    let mut outliers = 0usize;
+    let mut worst: (f64, Option<[u32; 2]>, f64, [f64; 2]) = (0.0, None, 0.0, [0.0; 2]);
     for row in 0..ZOLLY_RES {
         for col in 0..ZOLLY_RES {
             let hit = caster.cast_pixel(&crop_k, col, row);
@@ -79,17 +86,21 @@ pub fn check_zolly(
             let (Some(hit), true) = (hit, body == block.len()) else {
                 continue;
             };
-            let depths = block.iter().map(|&i| f64::from(labels.depth[i]));
-            let lo = depths.clone().fold(f64::INFINITY, f64::min);
-            let hi = depths.fold(f64::NEG_INFINITY, f64::max);
-            p.close(
-                "Zolly crop z vs stored 3x3 depth range",
-                pixel,
-                hit.z,
-                hit.z.clamp(lo, hi),
-                DEPTH_RANGE_SLACK * hit.z,
-            );
-            let zolly_distortion = transl_z / hit.z;
+            // Ours, converted to Zolly's numerator: d * transl_z / T_z = transl_z / z.
+            let ours = block
+                .iter()
+                .map(|&i| f64::from(labels.distortion[i]) * transl_z / t_z);
+            let lo = ours.clone().fold(f64::INFINITY, f64::min);
+            let hi = ours.fold(f64::NEG_INFINITY, f64::max);
+            let zolly = transl_z / hit.z;
+            let outside = (zolly - zolly.clamp(lo, hi)).abs() / (RANGE_SLACK * zolly);
+            if outside > 1.0 {
+                outliers += 1;
+                if outside > worst.0 {
+                    worst = (outside, pixel, zolly, [lo, hi]);
+                }
+            }
+            let zolly_distortion = zolly;
             let ours_distortion = f64::from(labels.distortion[index(0, 0)]) * transl_z / t_z;
             let diff = (zolly_distortion - ours_distortion).abs();
             stats.compared += 1;
@@ -97,6 +108,19 @@ pub fn check_zolly(
             stats.max_abs_distortion_diff = stats.max_abs_distortion_diff.max(diff);
         }
     }
+    let fraction = if stats.compared == 0 {
+        0.0
+    } else {
+        outliers as f64 / stats.compared as f64
+    };
+    let (_, at, value, [lo, hi]) = worst;
+    let what = match at {
+        Some([u, v]) => format!(
+            "fraction of interior crop pixels outside our 3x3 range (worst: pixel ({u}, {v}) d_zolly {value} vs [{lo}, {hi}])"
+        ),
+        None => "fraction of interior crop pixels outside our 3x3 range".to_string(),
+    };
+    p.close(&what, None, fraction, 0.0, MAX_OUTLIER_FRACTION);
     stats
 }
 
