@@ -61,11 +61,12 @@ fn tiny_dataset_has_the_contract_files_and_exact_labels() {
             }
             assert_eq!(rec["tau"].as_f64().unwrap() as f32, max);
             let tau = rec["tau"].as_f64().unwrap();
-            let (lo, hi) = if split == "test" { (1.1, 5.0) } else { (1.0, 5.0) };
+            let (lo, hi) = if split == "test" { (1.4, 5.0) } else { (1.0, 5.0) };
             assert!((lo..hi).contains(&tau), "{split} tau {tau} passes the recipe filter");
         }
     }
-    // Protocol files hold exactly the test samples with tau >= each threshold.
+    // Protocol files hold exactly the test samples with tau >= each threshold; p1 is the whole
+    // test split, as in PDHuman.
     let recs = records(root, "test");
     for (k, threshold) in [1.4, 1.8, 2.2, 2.6, 3.0].iter().enumerate() {
         let listed = std::fs::read_to_string(root.join(format!("protocols/test_p{}.txt", k + 1))).unwrap();
@@ -75,6 +76,9 @@ fn tiny_dataset_has_the_contract_files_and_exact_labels() {
             .map(|r| format!("{}\n", r["id"].as_str().unwrap()))
             .collect();
         assert_eq!(listed, expected, "protocol {}", k + 1);
+        if k == 0 {
+            assert_eq!(listed.lines().count(), recs.len());
+        }
     }
     let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("dataset.json")).unwrap()).unwrap();
     assert_eq!(manifest["complete"], true);

@@ -623,7 +623,9 @@ mod tests {
         );
         assert_eq!(recipe.splits.train.tau_max, 5.0);
         // The manifest spells out exactly the built-in defaults.
-        let defaults = Recipe::from_str("name = \"pdhuman\"", "defaults.toml").unwrap();
+        let mut defaults = Recipe::from_str("name = \"pdhuman\"", "defaults.toml").unwrap();
+        // Where a recipe was read from is not part of its content.
+        defaults.base_dir = recipe.base_dir.clone();
         assert_eq!(recipe, defaults);
     }
 
@@ -635,7 +637,7 @@ mod tests {
             (4, 4)
         );
         assert_eq!((recipe.image.width, recipe.image.height), (128, 128));
-        assert_eq!(recipe.splits.test.tau_min, 1.1);
+        assert_eq!(recipe.splits.test.tau_min, 1.4);
         assert_eq!(recipe.camera, CameraSpec::default());
     }
 
