@@ -249,3 +249,50 @@ fn a_second_generate_on_the_same_directory_is_refused_while_the_first_runs() {
     assert!(stderr(&second).contains("another pdhuman generate"), "{}", stderr(&second));
     assert!(!lock.exists(), "a finished run removes its lock file");
 }
+
+#[test]
+fn visible_joints_project_onto_the_body_mask() {
+    let tmp = temp_dir();
+    generate_tiny(tmp.path(), &[]);
+    let mut visible = 0;
+    for split in ["train", "test"] {
+        for (rec, [_, iuv, _, _]) in records(tmp.path(), split).iter().zip(image_paths(tmp.path(), split)) {
+            let iuv = image::open(tmp.path().join(iuv)).unwrap().into_rgb16();
+            for (j, uv) in rec["joints2d"].as_array().unwrap().iter().enumerate() {
+                if !rec["joints_visible"][j].as_bool().unwrap() {
+                    continue;
+                }
+                visible += 1;
+                let (u, v) = (uv[0].as_f64().unwrap(), uv[1].as_f64().unwrap());
+                // Some pixel centre within 2 px of the projection shows the body.
+                let near_mask = (0..iuv.height()).any(|y| {
+                    (0..iuv.width()).any(|x| {
+                        let d = ((f64::from(x) + 0.5 - u).powi(2) + (f64::from(y) + 0.5 - v).powi(2)).sqrt();
+                        d <= 2.0 + std::f64::consts::FRAC_1_SQRT_2 && iuv.get_pixel(x, y)[0] > 0
+                    })
+                });
+                assert!(near_mask, "{split} {} joint {j} at ({u:.1}, {v:.1}) is visible but off the mask", rec["id"]);
+            }
+        }
+    }
+    assert!(visible > 50, "the tiny dataset has visible joints to check ({visible})");
+}
+
+#[test]
+fn a_corrupt_environment_map_fails_before_any_sample_is_written() {
+    let tmp = temp_dir();
+    let maps = tmp.path().join("maps");
+    std::fs::create_dir(&maps).unwrap();
+    std::fs::write(maps.join("studio.exr"), b"this is not an EXR file").unwrap();
+    let recipe_text = std::fs::read_to_string(recipe("ci-tiny.toml"))
+        .unwrap()
+        .replace("environments = \"procedural\"", "environments = \"maps\"");
+    let recipe_path = tmp.path().join("envs.toml");
+    std::fs::write(&recipe_path, recipe_text).unwrap();
+    let out = tmp.path().join("out");
+    let result = run(&["generate", "--recipe", &path_str(&recipe_path), "--out", &path_str(&out), "--quiet"]);
+    assert_eq!(result.status.code(), Some(2));
+    let err = stderr(&result);
+    assert!(err.contains("studio.exr") && !err.contains("panicked"), "{err}");
+    assert!(!out.join("samples").exists(), "no sample was written");
+}
