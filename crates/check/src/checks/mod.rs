@@ -41,6 +41,7 @@ struct Context<'a> {
     dataset: &'a Dataset,
     model: &'a BodyModel,
     parts: Vec<u8>,
+    vertex_triangles: Vec<Vec<u32>>,
     options: CheckOptions,
 }
 
@@ -89,6 +90,7 @@ pub fn check_dataset(
         dataset,
         model: &model,
         parts: model.triangle_parts(),
+        vertex_triangles: pixels::vertex_triangles(model.faces(), model.num_vertices()),
         options,
     };
     let todo: Vec<(&str, &Record)> = dataset
@@ -355,6 +357,7 @@ fn check_sample(ctx: &Context, split: &str, record: &Record) -> SampleOutcome {
         caster: &caster,
         vertices: &vertices,
         faces: ctx.model.faces(),
+        vertex_triangles: &ctx.vertex_triangles,
         k,
         parts: &ctx.parts,
         uvs: ctx.model.uvs(),

@@ -8,10 +8,12 @@
 //! neighbouring pixel's centre sees what the image stored.
 //!
 //! A pixel whose centre lies within float noise of a triangle edge may legitimately see the
-//! neighbouring triangle (another part, a UV seam, an occluding limb). When a comparison fails,
-//! the pixel is re-cast at [`JITTER_PX`] around its centre, and it passes if one of those rays
-//! reproduces the stored labels: rasterisers snap vertices to 1/256 px, far below the jitter,
-//! while a wrong label at a pixel's interior survives it. Likewise where two surfaces lie within
+//! neighbouring triangle (another part, a UV seam, a sliver at a fold, an occluding limb). When a
+//! comparison fails, the pixel passes if some triangle whose image comes within [`JITTER_PX`] of
+//! the centre (found around the hit triangle and around the triangles seen at [`JITTER_PX`]
+//! beside the centre), extended to the centre ray, reproduces the stored labels, with depth and UV
+//! tolerances widened by what changes on that triangle within [`SNAP_PX`]: rasterisers snap
+//! vertices to 1/256 px, far below the jitter, while a wrong label at a pixel's interior survives. Likewise where two surfaces lie within
 //! the depth tolerance of each other along the ray (interpenetrating skin at the neck or armpit),
 //! a z-buffer may keep either, so the labels of any such surface are accepted.
 
@@ -32,6 +34,9 @@ pub const UV_TOL: f64 = 1e-3;
 /// distortion = T_z / depth, both as stored (f32), to f32 precision and a margin.
 pub const CONSISTENCY_REL_TOL: f64 = 1e-6;
 pub const JITTER_PX: f64 = 1.0 / 64.0;
+/// A rasteriser's vertex snapping (8 sub-pixel bits), by which an edge or grazing pixel's labels
+/// may legitimately differ from the exact surface.
+pub const SNAP_PX: f64 = 1.0 / 256.0;
 /// Coincident surfaces looked at behind the nearest hit.
 const MAX_LAYERS: usize = 4;
 /// Pseudo-random pixels per sample inside the body's box, and over the whole image.
@@ -156,6 +161,8 @@ pub struct Scene<'a> {
     /// The mesh the caster was built from (camera frame), for extending a triangle's plane.
     pub vertices: &'a [[f32; 3]],
     pub faces: &'a [[u32; 3]],
+    /// The triangles around each vertex (see [`vertex_triangles`]).
+    pub vertex_triangles: &'a [Vec<u32>],
     pub k: Intrinsics,
     /// Part index (1..=24) per triangle.
     pub parts: &'a [u8],
@@ -202,6 +209,47 @@ impl Scene<'_> {
         .take(MAX_LAYERS)
     }
 
+    /// The surfaces a rasteriser may report at an edge pixel: every triangle around the corners
+    /// of the hit triangle and of the triangles seen [`JITTER_PX`] beside the centre, whose image
+    /// comes within [`JITTER_PX`] of the centre, extended to the centre ray.
+    fn edge_candidates(&self, hit: &Hit, col: f64, row: f64) -> impl Iterator<Item = Hit> + '_ {
+        let mut seeds = vec![hit.triangle];
+        seeds.extend(
+            jittered(col, row)
+                .filter_map(|(u, v)| self.cast(u, v))
+                .map(|h| h.triangle),
+        );
+        let mut near: Vec<usize> = seeds
+            .iter()
+            .filter_map(|&t| self.faces.get(t))
+            .flatten()
+            .filter_map(|&v| self.vertex_triangles.get(v as usize))
+            .flatten()
+            .map(|&t| t as usize)
+            .chain(seeds.iter().copied())
+            .collect();
+        near.sort_unstable();
+        near.dedup();
+        near.into_iter()
+            .filter(move |&t| {
+                self.image_distance(t, col, row)
+                    .is_some_and(|d| d <= JITTER_PX)
+            })
+            .filter_map(move |t| self.plane_hit(t, col, row))
+    }
+
+    /// Distance in pixels from (u, v) to the projection of `triangle` (`None` if a corner is
+    /// behind the camera).
+    fn image_distance(&self, triangle: usize, u: f64, v: f64) -> Option<f64> {
+        let face = self.faces.get(triangle)?;
+        let mut corners = [[0.0; 2]; 3];
+        for (slot, &i) in corners.iter_mut().zip(face) {
+            let p = self.vertices.get(i as usize)?.map(f64::from);
+            *slot = crate::geometry::project(&self.k, p)?;
+        }
+        Some(point_triangle_distance([u, v], corners))
+    }
+
     /// Where the ray through (u, v) meets the plane of `triangle`, with barycentrics that may lie
     /// slightly outside [0, 1]: the surface a rasteriser reports when its snapped edge puts the
     /// pixel centre just inside that triangle.
@@ -231,7 +279,28 @@ impl Scene<'_> {
         })
     }
 
+    /// The largest change of depth and of U or V on `hit`'s triangle plane within [`SNAP_PX`]
+    /// of pixel coordinates (col, row).
+    fn snap_slack(&self, hit: &Hit, col: f64, row: f64) -> [f64; 2] {
+        let centre_uv = self.uv_unclamped(hit);
+        let mut slack = [0.0f64; 2];
+        for (du, dv) in [(SNAP_PX, 0.0), (0.0, SNAP_PX)] {
+            if let Some(h) = self.plane_hit(hit.triangle, col + du, row + dv) {
+                slack[0] = slack[0].max((h.z - hit.z).abs());
+                if let (Some(a), Some(b)) = (centre_uv, self.uv_unclamped(&h)) {
+                    slack[1] = slack[1].max((a[0] - b[0]).abs()).max((a[1] - b[1]).abs());
+                }
+            }
+        }
+        slack
+    }
+
     fn uv(&self, hit: &Hit) -> Option<[f64; 2]> {
+        self.uv_unclamped(hit)
+            .map(|uv| uv.map(|c| c.clamp(0.0, 1.0)))
+    }
+
+    fn uv_unclamped(&self, hit: &Hit) -> Option<[f64; 2]> {
         let uvs = self.uvs?;
         let corners = uvs.ft.get(hit.triangle)?;
         let mut uv = [0.0; 2];
@@ -240,12 +309,23 @@ impl Scene<'_> {
             uv[0] += weight * t[0];
             uv[1] += weight * t[1];
         }
-        Some(uv.map(|c| c.clamp(0.0, 1.0)))
+        Some(uv)
     }
 
     /// The comparisons of a body pixel with a hit.
-    fn compare(&self, labels: &Labels, i: usize, hit: &Hit) -> [Comparison; 5] {
+    ///
+    /// `snap`: widen the depth and UV tolerances by how much the hit triangle's depth and UV
+    /// change within [`SNAP_PX`] of the ray (pixel coordinates `col`, `row`), for candidates of
+    /// an edge or grazing pixel.
+    fn compare(
+        &self,
+        labels: &Labels,
+        i: usize,
+        hit: &Hit,
+        snap: Option<(f64, f64)>,
+    ) -> [Comparison; 5] {
         let expected_uv = self.uv(hit).unwrap_or([0.0; 2]);
+        let [dz, duv] = snap.map_or([0.0; 2], |(col, row)| self.snap_slack(hit, col, row));
         let [_, g, b] = [0, 1, 2].map(|c| f64::from(labels.iuv[3 * i + c]));
         let (u, v) = if self.uvs.is_some() {
             (g / 65535.0, b / 65535.0)
@@ -264,16 +344,16 @@ impl Scene<'_> {
                 "depth vs ray cast",
                 f64::from(labels.depth[i]),
                 hit.z,
-                DEPTH_REL_TOL * hit.z,
+                DEPTH_REL_TOL * hit.z + dz,
             ),
             (
                 "distortion vs T_z / ray-cast z",
                 f64::from(labels.distortion[i]),
                 expected_distortion,
-                DISTORTION_REL_TOL * expected_distortion,
+                (DISTORTION_REL_TOL + dz / hit.z) * expected_distortion,
             ),
-            ("U vs interpolated vt[ft]", u, expected_uv[0], UV_TOL),
-            ("V vs interpolated vt[ft]", v, expected_uv[1], UV_TOL),
+            ("U vs interpolated vt[ft]", u, expected_uv[0], UV_TOL + duv),
+            ("V vs interpolated vt[ft]", v, expected_uv[1], UV_TOL + duv),
         ]
     }
 }
@@ -328,19 +408,14 @@ pub fn check_images(p: &mut Probe, labels: &Labels, scene: &Scene, pixels: &[usi
         let stored_body = labels.is_body(i);
         match hit {
             Some(ref hit) if stored_body => {
-                let comparisons = scene.compare(labels, i, hit);
-                let passes = |h: &Hit| all_pass(&scene.compare(labels, i, h));
+                let comparisons = scene.compare(labels, i, hit, None);
+                let passes = |h: &Hit| all_pass(&scene.compare(labels, i, h, Some((col, row))));
                 let explained = !all_pass(&comparisons)
-                    && (scene
-                        .layers_within_depth_tolerance(col, row, hit)
-                        .any(|h| passes(&h))
-                        || jittered(col, row).any(|(u, v)| {
-                            // The triangle seen just beside the centre, extended to the centre.
-                            let beside = scene
-                                .cast(u, v)
-                                .and_then(|h| scene.plane_hit(h.triangle, col, row));
-                            beside.is_some_and(|h| passes(&h))
-                        }));
+                    && (passes(hit)
+                        || scene
+                            .layers_within_depth_tolerance(col, row, hit)
+                            .any(|h| passes(&h))
+                        || scene.edge_candidates(hit, col, row).any(|h| passes(&h)));
                 if !explained {
                     for (what, value, expected, tol) in comparisons {
                         p.close(what, at(i), value, expected, tol);
@@ -373,6 +448,47 @@ fn neighbours(i: usize, w: i64, width: i64, height: i64) -> impl Iterator<Item =
         .map(|(nx, ny)| (nx as f64 + 0.5, ny as f64 + 0.5))
 }
 
+/// For each vertex, the triangles that use it.
+pub fn vertex_triangles(faces: &[[u32; 3]], vertex_count: usize) -> Vec<Vec<u32>> {
+    let mut out = vec![Vec::new(); vertex_count];
+    for (t, face) in faces.iter().enumerate() {
+        for &v in face {
+            if let Some(list) = out.get_mut(v as usize) {
+                list.push(t as u32);
+            }
+        }
+    }
+    out
+}
+
+/// Distance from `p` to a 2D triangle (0 inside).
+fn point_triangle_distance(p: [f64; 2], c: [[f64; 2]; 3]) -> f64 {
+    let cross = |a: [f64; 2], b: [f64; 2], q: [f64; 2]| {
+        (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0])
+    };
+    let signs = [
+        cross(c[0], c[1], p),
+        cross(c[1], c[2], p),
+        cross(c[2], c[0], p),
+    ];
+    if signs.iter().all(|&s| s >= 0.0) || signs.iter().all(|&s| s <= 0.0) {
+        return 0.0;
+    }
+    let segment = |a: [f64; 2], b: [f64; 2]| {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = dx * dx + dy * dy;
+        let t = if len2 > 0.0 {
+            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        ((a[0] + t * dx - p[0]).powi(2) + (a[1] + t * dy - p[1]).powi(2)).sqrt()
+    };
+    segment(c[0], c[1])
+        .min(segment(c[1], c[2]))
+        .min(segment(c[2], c[0]))
+}
+
 fn jittered(col: f64, row: f64) -> impl Iterator<Item = (f64, f64)> {
     [
         (-1.0, -1.0),
@@ -395,14 +511,16 @@ mod tests {
     /// A square of two triangles at depth 2 covering the middle of a 16x16 image, with UVs
     /// proportional to the image position (a tenth of the atlas across the square, so the UV
     /// gradient is about that of a real body image).
+    const VERTS: [[f32; 3]; 4] = [
+        [-0.5, -0.5, 2.0],
+        [0.5, -0.5, 2.0],
+        [0.5, 0.5, 2.0],
+        [-0.5, 0.5, 2.0],
+    ];
+    const FACES: [[u32; 3]; 2] = [[0, 1, 2], [0, 2, 3]];
+
     fn square_scene() -> (RayCaster, Uvs, Intrinsics) {
-        let verts = [
-            [-0.5, -0.5, 2.0],
-            [0.5, -0.5, 2.0],
-            [0.5, 0.5, 2.0],
-            [-0.5, 0.5, 2.0],
-        ];
-        let faces = [[0, 1, 2], [0, 2, 3]];
+        let (verts, faces) = (VERTS, FACES);
         let uvs = Uvs {
             vt: vec![[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]],
             ft: faces.to_vec(),
@@ -451,8 +569,12 @@ mod tests {
     fn run(labels: &Labels) -> Probe {
         let (caster, uvs, k) = square_scene();
         let parts = [3u8, 7];
+        let ring = vertex_triangles(&FACES, 4);
         let scene = Scene {
             caster: &caster,
+            vertices: &VERTS,
+            faces: &FACES,
+            vertex_triangles: &ring,
             k,
             parts: &parts,
             uvs: Some(&uvs),
@@ -507,6 +629,19 @@ mod tests {
         labels.depth[edge] = 0.0;
         labels.distortion[edge] = 0.0;
         assert!(!run(&labels).failed());
+    }
+
+    #[test]
+    fn distance_to_a_triangle_closed_forms() {
+        let tri = [[0.0, 0.0], [4.0, 0.0], [0.0, 3.0]];
+        assert_eq!(point_triangle_distance([1.0, 1.0], tri), 0.0);
+        assert!((point_triangle_distance([2.0, -1.0], tri) - 1.0).abs() < 1e-12);
+        // Beyond the hypotenuse 3x + 4y = 12: distance (3*4 + 4*3 - 12) / 5.
+        assert!((point_triangle_distance([4.0, 3.0], tri) - 12.0 / 5.0).abs() < 1e-12);
+        assert_eq!(
+            vertex_triangles(&[[0, 1, 2], [1, 2, 3]], 4),
+            vec![vec![0], vec![0, 1], vec![0, 1], vec![1]]
+        );
     }
 
     #[test]

@@ -5,7 +5,8 @@
 //! Resampling takes the full-image pixel that contains each crop sample point (nearest pixel).
 //! The two can differ only by what changes inside that pixel, so the tolerance is:
 //! - mask: equal, unless the 3x3 pixels around the nearest one hold both body and background
-//!   (the silhouette passes within about a pixel);
+//!   (the silhouette passes within about a pixel), except on at most [`MAX_OUTLIER_FRACTION`]
+//!   of the crop (gaps and features thinner than a pixel);
 //! - distortion: where all 3x3 pixels are body, Zolly's `transl_z / z` at the crop sample lies
 //!   within the range of our 3x3 values converted to `transl_z` (the sample lies inside the hull
 //!   of their centres), widened by [`RANGE_SLACK`] for curvature, except on at most
@@ -54,6 +55,8 @@ pub fn check_zolly(
     let (width, height) = (labels.size[0] as i64, labels.size[1] as i64);
     let mut stats = ZollyStats::default();
     let mut outliers = 0usize;
+    let mut mask_compared = 0usize;
+    let mut first_disagreement: Option<[u32; 2]> = None;
     let mut worst: (f64, Option<[u32; 2]>, f64, [f64; 2]) = (0.0, None, 0.0, [0.0; 2]);
     for row in 0..ZOLLY_RES {
         for col in 0..ZOLLY_RES {
@@ -74,13 +77,10 @@ pub fn check_zolly(
             let pixel = Some([pu as u32, pv as u32]);
             let ours = labels.is_body(index(0, 0));
             if body == 0 || body == block.len() {
+                mask_compared += 1;
                 if hit.is_some() != ours {
                     stats.mask_disagreements += 1;
-                    let zolly = if hit.is_some() { "body" } else { "background" };
-                    let stored = if ours { "body" } else { "background" };
-                    p.require("Zolly 56x56 mask vs ours resampled", pixel, false, || {
-                        (stored.to_string(), zolly.to_string())
-                    });
+                    first_disagreement = first_disagreement.or(pixel);
                 }
             }
             let (Some(hit), true) = (hit, body == block.len()) else {
@@ -121,6 +121,20 @@ pub fn check_zolly(
         None => "fraction of interior crop pixels outside our 3x3 range".to_string(),
     };
     p.close(&what, None, fraction, 0.0, MAX_OUTLIER_FRACTION);
+    let mask_fraction = if mask_compared == 0 {
+        0.0
+    } else {
+        stats.mask_disagreements as f64 / mask_compared as f64
+    };
+    let what = match first_disagreement {
+        Some([u, v]) => format!(
+            "fraction of crop pixels away from the silhouette where the masks disagree (first: pixel ({u}, {v}))"
+        ),
+        None => {
+            "fraction of crop pixels away from the silhouette where the masks disagree".to_string()
+        }
+    };
+    p.close(&what, None, mask_fraction, 0.0, MAX_OUTLIER_FRACTION);
     stats
 }
 
