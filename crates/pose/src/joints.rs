@@ -32,7 +32,7 @@ pub enum SmplJoint {
     RightHand,
 }
 
-pub const NUM_JOINTS: usize = 24;
+pub const NUM_JOINTS: usize = pdhuman_body::NUM_BODY_JOINTS;
 /// Joints 1..=23, the ones in `body_pose`.
 pub const NUM_BODY_JOINTS: usize = 23;
 
@@ -84,60 +84,8 @@ impl SmplJoint {
     }
 }
 
-pub const JOINT_NAMES: [&str; NUM_JOINTS] = [
-    "pelvis",
-    "left_hip",
-    "right_hip",
-    "spine1",
-    "left_knee",
-    "right_knee",
-    "spine2",
-    "left_ankle",
-    "right_ankle",
-    "spine3",
-    "left_foot",
-    "right_foot",
-    "neck",
-    "left_collar",
-    "right_collar",
-    "head",
-    "left_shoulder",
-    "right_shoulder",
-    "left_elbow",
-    "right_elbow",
-    "left_wrist",
-    "right_wrist",
-    "left_hand",
-    "right_hand",
-];
-
-/// SMPL's kinematic tree (docs/ARCHITECTURE.md).
-pub const PARENTS: [Option<usize>; NUM_JOINTS] = [
-    None,
-    Some(0),
-    Some(0),
-    Some(0),
-    Some(1),
-    Some(2),
-    Some(3),
-    Some(4),
-    Some(5),
-    Some(6),
-    Some(7),
-    Some(8),
-    Some(9),
-    Some(9),
-    Some(9),
-    Some(12),
-    Some(13),
-    Some(14),
-    Some(16),
-    Some(17),
-    Some(18),
-    Some(19),
-    Some(20),
-    Some(21),
-];
+/// SMPL's joint names and kinematic tree (docs/ARCHITECTURE.md), as the body crate defines them.
+pub use pdhuman_body::{SMPL_JOINT_NAMES as JOINT_NAMES, SMPL_PARENTS as PARENTS};
 
 /// A nominal adult rest skeleton (T-pose, metres, pelvis at the origin): SMPL-neutral-like joint
 /// positions rounded to millimetres and made left/right symmetric. Only bone *directions* and overall
