@@ -1,5 +1,4 @@
 use glam::DVec3;
-use serde::{Serialize, Serializer};
 
 use crate::{CameraError, Intrinsics};
 
@@ -148,44 +147,6 @@ fn check_orbit(orbit: &Orbit) -> Result<(), CameraError> {
     Ok(())
 }
 
-/// The `camera` object of a sample record (contract section 3).
-#[derive(Serialize)]
-struct CameraRecord<'a> {
-    #[serde(rename = "K")]
-    k: [[f64; 3]; 3],
-    fov_deg: f64,
-    /// `fx`; equal to `fy` for the square pixels every PDHuman camera has (K holds both).
-    focal_px: f64,
-    #[serde(rename = "R")]
-    r: &'a [[f64; 3]; 3],
-    t: &'a [f64; 3],
-    position_world: &'a [f64; 3],
-    distance_m: f64,
-    azimuth_deg: f64,
-    elevation_deg: f64,
-    roll_deg: f64,
-    look_at_offset: &'a [f64; 3],
-}
-
-impl Serialize for Camera {
-    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        CameraRecord {
-            k: self.intrinsics.k_matrix(),
-            fov_deg: self.intrinsics.fov_deg(),
-            focal_px: self.intrinsics.fx,
-            r: &self.rotation,
-            t: &self.translation,
-            position_world: &self.position_world,
-            distance_m: self.distance_m,
-            azimuth_deg: self.azimuth_deg,
-            elevation_deg: self.elevation_deg,
-            roll_deg: self.roll_deg,
-            look_at_offset: &self.look_at_offset,
-        }
-        .serialize(serializer)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -308,35 +269,4 @@ mod tests {
         assert!(err.to_string().contains("`distance_m`"), "{err}");
     }
 
-    #[test]
-    fn serialises_the_contract_record_fields() {
-        let cam = camera(&orbit(10.0, 5.0, 2.0));
-        let json = serde_json::to_value(cam).unwrap();
-        let keys: Vec<&str> = json
-            .as_object()
-            .unwrap()
-            .keys()
-            .map(String::as_str)
-            .collect();
-        let mut expected = vec![
-            "K",
-            "fov_deg",
-            "focal_px",
-            "R",
-            "t",
-            "position_world",
-            "distance_m",
-            "azimuth_deg",
-            "elevation_deg",
-            "roll_deg",
-            "look_at_offset",
-        ];
-        expected.sort_unstable();
-        assert_eq!(keys, expected);
-        assert_eq!(json["focal_px"], cam.intrinsics.fx);
-        assert_close(cam.intrinsics.fx, 256.0);
-        assert_eq!(json["K"][0][2], 256.0);
-        assert_close(json["fov_deg"].as_f64().unwrap(), 90.0);
-        assert_eq!(json["R"][2][1], cam.rotation[2][1]);
-    }
 }
