@@ -1,0 +1,96 @@
+//! The crate's one error type: every message names the file or field, what was expected and what
+//! was found.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ExportError {
+    #[error("{0} holds no pdhuman dataset (no dataset.json)")]
+    NotADataset(PathBuf),
+    #[error(transparent)]
+    Manifest(#[from] pdhuman_dataset::manifest::ManifestError),
+    #[error(transparent)]
+    Records(#[from] pdhuman_dataset::finish::FinishError),
+    #[error(transparent)]
+    Stats(#[from] pdhuman_dataset::stats::StatsError),
+    #[error("{dir}: split {split:?} is not in this dataset (it has {available:?})")]
+    UnknownSplit {
+        dir: PathBuf,
+        split: String,
+        available: Vec<String>,
+    },
+    #[error("{dir}: split {split} has no sample {id:?} (ids are 8-digit indices, {count} samples)")]
+    UnknownSample {
+        dir: PathBuf,
+        split: String,
+        id: String,
+        count: usize,
+    },
+    #[error(
+        "{dir}: sample {split}/{id} has no image files (the dataset was generated with --records-only); {what} needs the images"
+    )]
+    NoImages {
+        dir: PathBuf,
+        split: String,
+        id: String,
+        what: &'static str,
+    },
+    #[error("reading {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("decoding {path}: {source}")]
+    Image {
+        path: PathBuf,
+        source: image::ImageError,
+    },
+    #[error("decoding {path}: {source}")]
+    Exr {
+        path: PathBuf,
+        source: exr::error::Error,
+    },
+    #[error("{path}: expected {expected}, found {found}")]
+    Content {
+        path: PathBuf,
+        expected: String,
+        found: String,
+    },
+    #[error("encoding {what}: {source}")]
+    Encode {
+        what: &'static str,
+        source: image::ImageError,
+    },
+    #[error(transparent)]
+    Write(#[from] pdhuman_dataset::files::FileError),
+    #[error("writing {path}: {source}")]
+    WriteIo {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("drawing the plot {plot}: {message}")]
+    Plot { plot: String, message: String },
+    #[error("the embedded font {name} could not be parsed")]
+    Font { name: &'static str },
+    #[error("{option}: expected {expected}, found {found}")]
+    Option {
+        option: &'static str,
+        expected: String,
+        found: String,
+    },
+    #[error(
+        "body model {file}: its sha256 is {found}, but dataset.json's body.sha256 is {expected}; pass the model the dataset was made with"
+    )]
+    BodyMismatch {
+        file: String,
+        expected: String,
+        found: String,
+    },
+    #[error("posing the body of sample {split}/{id}: {source}")]
+    Body {
+        split: String,
+        id: String,
+        source: pdhuman_body::BodyError,
+    },
+}

@@ -1,0 +1,320 @@
+//! Reading a finished dataset directory: its manifest, its records and one sample's images,
+//! decoded exactly as the contract (`docs/FORMAT.md` section 1) writes them.
+
+use std::path::{Path, PathBuf};
+
+use pdhuman_dataset::finish::read_records;
+use pdhuman_dataset::layout::SPLITS;
+use pdhuman_dataset::manifest::DatasetManifest;
+use pdhuman_dataset::record::{FileRef, SampleRecord};
+
+use crate::ExportError;
+
+/// A dataset directory and its `dataset.json`.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    pub root: PathBuf,
+    pub manifest: DatasetManifest,
+}
+
+impl Dataset {
+    pub fn open(root: &Path) -> Result<Self, ExportError> {
+        let manifest = DatasetManifest::read(root)?
+            .ok_or_else(|| ExportError::NotADataset(root.to_path_buf()))?;
+        Ok(Self {
+            root: root.to_path_buf(),
+            manifest,
+        })
+    }
+
+    /// The splits this directory holds, in generation order (train before test).
+    pub fn splits(&self) -> Vec<String> {
+        SPLITS
+            .iter()
+            .filter(|s| self.manifest.splits.contains_key(**s))
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    /// `requested` if the dataset holds it, else an error listing the splits it does hold.
+    pub fn check_split(&self, requested: &str) -> Result<(), ExportError> {
+        if self.manifest.splits.contains_key(requested) {
+            Ok(())
+        } else {
+            Err(ExportError::UnknownSplit {
+                dir: self.root.clone(),
+                split: requested.to_string(),
+                available: self.splits(),
+            })
+        }
+    }
+
+    /// The records of `split`, in index order.
+    pub fn records(&self, split: &str) -> Result<Vec<SampleRecord>, ExportError> {
+        self.check_split(split)?;
+        Ok(read_records(&self.root, split)?)
+    }
+
+    /// The record of sample `id` of `split`.
+    pub fn record(&self, split: &str, id: &str) -> Result<SampleRecord, ExportError> {
+        let records = self.records(split)?;
+        let count = records.len();
+        records
+            .into_iter()
+            .find(|r| r.id == id)
+            .ok_or_else(|| ExportError::UnknownSample {
+                dir: self.root.clone(),
+                split: split.to_string(),
+                id: id.to_string(),
+                count,
+            })
+    }
+
+    /// The four image files of `record`, or an error if the dataset is records-only.
+    pub fn files<'r>(
+        &self,
+        record: &'r SampleRecord,
+        what: &'static str,
+    ) -> Result<[&'r FileRef; 4], ExportError> {
+        record
+            .files
+            .as_ref()
+            .map(|f| f.all())
+            .ok_or_else(|| ExportError::NoImages {
+                dir: self.root.clone(),
+                split: record.split.clone(),
+                id: record.id.clone(),
+                what,
+            })
+    }
+
+    /// Reads and decodes the four images of `record`.
+    pub fn load_images(
+        &self,
+        record: &SampleRecord,
+        what: &'static str,
+    ) -> Result<SampleImages, ExportError> {
+        let [rgb, iuv, depth, distortion] = self.files(record, what)?;
+        let [width, height] = record.image_size;
+        let size = Size { width, height };
+        let rgb = decode_rgb(&self.root.join(&rgb.path), size)?;
+        let (part, uv) = decode_iuv(&self.root.join(&iuv.path), size)?;
+        let depth = decode_exr_channel(&self.root.join(&depth.path), size, "Z")?;
+        let distortion = decode_exr_channel(&self.root.join(&distortion.path), size, "Y")?;
+        Ok(SampleImages {
+            width,
+            height,
+            rgb,
+            part,
+            uv,
+            depth,
+            distortion,
+        })
+    }
+}
+
+/// One sample's images, row-major from the top-left pixel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleImages {
+    pub width: u32,
+    pub height: u32,
+    /// 8-bit sRGB, 3 bytes per pixel.
+    pub rgb: Vec<u8>,
+    /// Part index I: 0 background, 1..=24 the SMPL part.
+    pub part: Vec<u8>,
+    /// `[round(U * 65535), round(V * 65535)]`.
+    pub uv: Vec<[u16; 2]>,
+    /// Camera-space z in metres, 0 on background.
+    pub depth: Vec<f32>,
+    /// T_z / z, 0 on background.
+    pub distortion: Vec<f32>,
+}
+
+/// The image size a record promises; every decoded file is checked against it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Size {
+    width: u32,
+    height: u32,
+}
+
+fn read_bytes(path: &Path) -> Result<Vec<u8>, ExportError> {
+    std::fs::read(path).map_err(|source| ExportError::Read {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn decode_image(path: &Path, size: Size) -> Result<image::DynamicImage, ExportError> {
+    let bytes = read_bytes(path)?;
+    let decoded = image::load_from_memory(&bytes).map_err(|source| ExportError::Image {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if (decoded.width(), decoded.height()) != (size.width, size.height) {
+        return Err(ExportError::Content {
+            path: path.to_path_buf(),
+            expected: format!(
+                "a {}x{} image (the record's image_size)",
+                size.width, size.height
+            ),
+            found: format!("{}x{}", decoded.width(), decoded.height()),
+        });
+    }
+    Ok(decoded)
+}
+
+/// The RGB image (PNG or JPEG, as the recipe chose).
+fn decode_rgb(path: &Path, size: Size) -> Result<Vec<u8>, ExportError> {
+    let decoded = decode_image(path, size)?;
+    if decoded.color() != image::ColorType::Rgb8 {
+        return Err(ExportError::Content {
+            path: path.to_path_buf(),
+            expected: "8-bit RGB".into(),
+            found: format!("{:?}", decoded.color()),
+        });
+    }
+    Ok(decoded.into_rgb8().into_raw())
+}
+
+/// The 16-bit IUV PNG, split into part index and quantised UV.
+fn decode_iuv(path: &Path, size: Size) -> Result<(Vec<u8>, Vec<[u16; 2]>), ExportError> {
+    let decoded = decode_image(path, size)?;
+    if decoded.color() != image::ColorType::Rgb16 {
+        return Err(ExportError::Content {
+            path: path.to_path_buf(),
+            expected: "a 16-bit RGB PNG".into(),
+            found: format!("{:?}", decoded.color()),
+        });
+    }
+    let samples = decoded.into_rgb16().into_raw();
+    let mut part = Vec::with_capacity(samples.len() / 3);
+    let mut uv = Vec::with_capacity(samples.len() / 3);
+    for px in samples.chunks_exact(3) {
+        let index = u8::try_from(px[0])
+            .ok()
+            .filter(|&i| i <= 24)
+            .ok_or_else(|| ExportError::Content {
+                path: path.to_path_buf(),
+                expected: "part indices 0..=24 in the red channel".into(),
+                found: px[0].to_string(),
+            })?;
+        part.push(index);
+        uv.push([px[1], px[2]]);
+    }
+    Ok((part, uv))
+}
+
+/// A single-channel float32 EXR whose channel is `channel`.
+fn decode_exr_channel(path: &Path, size: Size, channel: &str) -> Result<Vec<f32>, ExportError> {
+    use exr::prelude::*;
+    let bytes = read_bytes(path)?;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(|source| ExportError::Exr {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    let layer = &image.layer_data;
+    let content = |expected: String, found: String| ExportError::Content {
+        path: path.to_path_buf(),
+        expected,
+        found,
+    };
+    if layer.size != Vec2(size.width as usize, size.height as usize) {
+        return Err(content(
+            format!("a {}x{} image", size.width, size.height),
+            format!("{}x{}", layer.size.0, layer.size.1),
+        ));
+    }
+    let names: Vec<String> = layer
+        .channel_data
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    match layer.channel_data.list.as_slice() {
+        [only] if only.name == Text::from(channel) => match &only.sample_data {
+            FlatSamples::F32(values) => Ok(values.clone()),
+            FlatSamples::F16(_) => Err(content(
+                format!("float32 samples in channel {channel:?}"),
+                "float16".into(),
+            )),
+            FlatSamples::U32(_) => Err(content(
+                format!("float32 samples in channel {channel:?}"),
+                "uint32".into(),
+            )),
+        },
+        _ => Err(content(
+            format!("one channel {channel:?}"),
+            format!("{names:?}"),
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pdhuman_dataset::files::{encode_exr_channel, encode_iuv_png};
+
+    #[test]
+    fn iuv_and_exr_decode_to_what_the_generator_encoded() {
+        let dir = tempfile::tempdir().unwrap();
+        let size = Size {
+            width: 3,
+            height: 2,
+        };
+        let part = [0u8, 1, 24, 7, 0, 3];
+        let uv = [
+            [0.0, 0.0],
+            [0.5, 1.0],
+            [0.25, 0.75],
+            [1.0, 0.0],
+            [0.9, 0.9],
+            [0.1, 0.2],
+        ];
+        let iuv_path = dir.path().join("iuv.png");
+        std::fs::write(&iuv_path, encode_iuv_png(&part, &uv, 3, 2).unwrap()).unwrap();
+        let (read_part, read_uv) = decode_iuv(&iuv_path, size).unwrap();
+        assert_eq!(read_part, part);
+        // Background keeps zero UV; 0.5 * 65535 rounds to 32768.
+        assert_eq!(
+            read_uv,
+            vec![
+                [0, 0],
+                [32768, 65535],
+                [16384, 49151],
+                [65535, 0],
+                [0, 0],
+                [6554, 13107]
+            ]
+        );
+
+        let depth = [0.0f32, 1.25, 2.5, 0.3, 0.0, 9.75];
+        let exr_path = dir.path().join("depth.exr");
+        std::fs::write(&exr_path, encode_exr_channel(&depth, 3, 2, "Z").unwrap()).unwrap();
+        assert_eq!(decode_exr_channel(&exr_path, size, "Z").unwrap(), depth);
+        let err = decode_exr_channel(&exr_path, size, "Y")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("depth.exr") && err.contains("\"Y\"") && err.contains("[\"Z\"]"),
+            "{err}"
+        );
+        let err = decode_exr_channel(
+            &exr_path,
+            Size {
+                width: 2,
+                height: 3,
+            },
+            "Z",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("2x3") && err.contains("3x2"), "{err}");
+    }
+}
