@@ -1,0 +1,261 @@
+//! `pdhuman check` end to end: it passes on a freshly generated ci-tiny dataset, and each
+//! mutation of a fresh copy of it is caught by the check meant for it, naming the sample.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use serde_json::Value;
+
+use crate::util::*;
+
+/// The ci-tiny dataset, generated once for every test of this module (copies are mutated).
+fn tiny() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("check-ci-tiny");
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+        generate_tiny(&dir, &[]);
+        dir
+    })
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
+    }
+}
+
+/// A fresh copy of the tiny dataset.
+fn copy() -> tempfile::TempDir {
+    let tmp = temp_dir();
+    copy_dir(tiny(), tmp.path());
+    tmp
+}
+
+/// `pdhuman check DIR --json EXTRA...`: the exit code and the report.
+fn check(dir: &Path, extra: &[&str]) -> (i32, Value) {
+    let dir = path_str(dir);
+    let mut args = vec!["check", dir.as_str(), "--json"];
+    args.extend_from_slice(extra);
+    let out = run(&args);
+    let code = out.status.code().expect("pdhuman check exits with a code");
+    let report = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("pdhuman check printed no JSON report ({e}):\n{}", stderr(&out)));
+    (code, report)
+}
+
+fn result<'a>(report: &'a Value, name: &str) -> &'a Value {
+    report["checks"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap_or_else(|| panic!("no check {name}"))
+}
+
+/// The check `name` failed, and its worst offender is `sample`.
+fn assert_caught(report: &Value, name: &str, sample: &str) {
+    let c = result(report, name);
+    assert!(c["failed"].as_u64().unwrap() > 0, "{name} should fail:\n{report:#}");
+    assert_eq!(c["worst"]["sample"], sample, "{name} names the mutated sample:\n{c:#}");
+}
+
+/// Rewrites one record of a split's journal.
+fn edit_record(root: &Path, split: &str, index: usize, edit: impl FnOnce(&mut Value)) {
+    let mut recs = records(root, split);
+    edit(&mut recs[index]);
+    let text: String = recs.iter().map(|r| format!("{}\n", serde_json::to_string(r).unwrap())).collect();
+    std::fs::write(root.join("samples").join(format!("{split}.jsonl")), text).unwrap();
+}
+
+/// Replaces a sample's image file and records its new sha256, so only the content check sees it.
+fn replace_image(root: &Path, split: &str, index: usize, kind: &str, bytes: &[u8]) {
+    let rec = &records(root, split)[index];
+    let path = rec["files"][kind]["path"].as_str().unwrap().to_string();
+    std::fs::write(root.join(&path), bytes).unwrap();
+    let sha = pdhuman_check::files::sha256_hex(bytes);
+    edit_record(root, split, index, |r| r["files"][kind]["sha256"] = Value::from(sha));
+}
+
+fn image_bytes(root: &Path, split: &str, index: usize, kind: &str) -> Vec<u8> {
+    let rec = &records(root, split)[index];
+    std::fs::read(root.join(rec["files"][kind]["path"].as_str().unwrap())).unwrap()
+}
+
+#[test]
+fn a_generated_dataset_passes_every_check() {
+    for extra in [&[][..], &["--full"][..]] {
+        let (code, report) = check(tiny(), extra);
+        assert_eq!(code, 0, "{report:#}");
+        assert_eq!(report["failed"], 0);
+        assert_eq!(report["passed"], 9);
+        assert_eq!(report["samples_checked"], 8);
+    }
+    let dir = path_str(tiny());
+    let text = String::from_utf8(run(&["check", dir.as_str()]).stdout).unwrap();
+    assert_eq!(text.lines().last(), Some("9 passed, 0 failed"), "{text}");
+    assert_eq!(text.lines().filter(|l| l.contains(" passed, ")).count(), 1);
+}
+
+#[test]
+fn records_only_datasets_skip_the_image_checks_and_pass_the_others() {
+    let tmp = temp_dir();
+    generate_tiny(tmp.path(), &["--records-only"]);
+    let (code, report) = check(tmp.path(), &[]);
+    assert_eq!(code, 0, "{report:#}");
+    for name in ["images", "zolly_parity"] {
+        assert!(result(&report, name)["skipped"].is_string(), "{name} is skipped");
+    }
+    assert_eq!(report["passed"], 7);
+}
+
+#[test]
+fn an_unreadable_directory_is_an_error_not_a_failed_check() {
+    let tmp = temp_dir();
+    let out = run(&["check", path_str(&tmp.path().join("missing")).as_str()]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("dataset.json"), "{}", stderr(&out));
+}
+
+#[test]
+fn a_scaled_distortion_image_fails_the_image_check() {
+    let tmp = copy();
+    let root = tmp.path();
+    let bytes = image_bytes(root, "test", 0, "distortion");
+    let values = pdhuman_check::files::decode_exr(&bytes, "Y", [128, 128]).unwrap();
+    let scaled: Vec<f32> = values.iter().map(|v| v * 1.01).collect();
+    replace_image(root, "test", 0, "distortion", &pdhuman_dataset::files::encode_exr_channel(&scaled, 128, 128, "Y").unwrap());
+    let (code, report) = check(root, &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "images", "test/00000000");
+}
+
+#[test]
+fn a_moved_principal_point_fails_the_camera_check() {
+    let tmp = copy();
+    edit_record(tmp.path(), "train", 1, |r| {
+        let cx = r["camera"]["K"][0][2].as_f64().unwrap();
+        r["camera"]["K"][0][2] = Value::from(cx + 1.0);
+    });
+    let (code, report) = check(tmp.path(), &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "camera", "train/00000001");
+}
+
+#[test]
+fn swapped_joints_fail_the_body_check() {
+    let tmp = copy();
+    edit_record(tmp.path(), "train", 2, |r| {
+        let joints = r["joints3d_cam"].as_array_mut().unwrap();
+        joints.swap(4, 5); // left and right knee
+    });
+    let (code, report) = check(tmp.path(), &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "body", "train/00000002");
+}
+
+#[test]
+fn one_flipped_part_index_fails_the_image_check() {
+    let tmp = copy();
+    let root = tmp.path();
+    let bytes = image_bytes(root, "train", 3, "iuv");
+    let iuv = pdhuman_check::files::decode_iuv(&bytes, [128, 128]).unwrap();
+    let part = |x: usize, y: usize| iuv[3 * (y * 128 + x)];
+    // A body pixel inside a region of one part, so no edge can explain the change.
+    let (x, y) = (2..126)
+        .flat_map(|y| (2..126).map(move |x| (x, y)))
+        .find(|&(x, y)| part(x, y) > 0 && (y - 2..=y + 2).all(|v| (x - 2..=x + 2).all(|u| part(u, v) == part(x, y))))
+        .expect("a body region of 5x5 pixels of one part");
+    let mut parts: Vec<u8> = (0..128 * 128).map(|i| iuv[3 * i] as u8).collect();
+    let uv: Vec<[f32; 2]> = (0..128 * 128).map(|i| [iuv[3 * i + 1], iuv[3 * i + 2]].map(|c| f32::from(c) / 65535.0)).collect();
+    parts[y * 128 + x] = parts[y * 128 + x] % 24 + 1;
+    replace_image(root, "train", 3, "iuv", &pdhuman_dataset::files::encode_iuv_png(&parts, &uv, 128, 128).unwrap());
+    let (code, report) = check(root, &["--full"]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "images", "train/00000003");
+    assert_eq!(result(&report, "images")["worst"]["pixel"], serde_json::json!([x, y]));
+}
+
+#[test]
+fn a_deleted_file_fails_the_schema_check() {
+    let tmp = copy();
+    let root = tmp.path();
+    let rgb = records(root, "test")[1]["files"]["rgb"]["path"].as_str().unwrap().to_string();
+    std::fs::remove_file(root.join(rgb)).unwrap();
+    let (code, report) = check(root, &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "schema", "test/00000001");
+}
+
+#[test]
+fn an_edited_tau_fails_the_tau_check() {
+    let tmp = copy();
+    edit_record(tmp.path(), "test", 2, |r| {
+        let tau = r["tau"].as_f64().unwrap();
+        r["tau"] = Value::from(tau * 1.001);
+    });
+    let (code, report) = check(tmp.path(), &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "tau", "test/00000002");
+}
+
+#[test]
+fn a_sample_dropped_from_a_protocol_fails_the_protocol_check() {
+    let tmp = copy();
+    let root = tmp.path();
+    let protocols = root.join("protocols");
+    let (file, text) = (1..=5)
+        .map(|k| protocols.join(format!("test_p{k}.txt")))
+        .map(|p| (p.clone(), std::fs::read_to_string(&p).unwrap()))
+        .find(|(_, text)| !text.is_empty())
+        .expect("ci-tiny's test split has a sample with tau >= 1.4");
+    let mut lines: Vec<&str> = text.lines().collect();
+    let dropped = lines.remove(0).to_string();
+    std::fs::write(&file, lines.iter().map(|l| format!("{l}\n")).collect::<String>()).unwrap();
+    let (code, report) = check(root, &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "protocols", &format!("test/{dropped}"));
+}
+
+#[test]
+fn a_changed_smpl_parameter_in_humandata_fails_the_humandata_check() {
+    use pdhuman_pyio::{Compression, NpyArray, NpzReader, NpzWriter};
+    let tmp = copy();
+    let path = tmp.path().join("humandata").join("pdhuman_train.npz");
+    let mut reader = NpzReader::open(&path).unwrap();
+    let names = reader.names().to_vec();
+    let out_path = path.with_extension("new.npz");
+    let mut writer = NpzWriter::create(&out_path, Compression::Deflated).unwrap();
+    for name in names {
+        if name == "smpl" || name == "meta" {
+            let dict = reader.get_pickled(&name).unwrap();
+            let mut entries: Vec<(String, NpyArray)> = dict
+                .as_dict()
+                .unwrap()
+                .iter()
+                .map(|(k, v)| (k.as_str().unwrap().to_string(), v.to_array().unwrap()))
+                .collect();
+            for (key, array) in &mut entries {
+                if name == "smpl" && key == "betas" {
+                    let mut values = array.to_f32().unwrap();
+                    let per_row = values.len() / array.shape()[0];
+                    values[per_row] += 0.5; // row 1, beta 0
+                    *array = NpyArray::from_f32(array.shape(), values).unwrap();
+                }
+            }
+            let refs: Vec<(&str, &NpyArray)> = entries.iter().map(|(k, a)| (k.as_str(), a)).collect();
+            writer.add_pickled_dict(&name, &refs).unwrap();
+        } else {
+            writer.add(&name, &reader.get(&name).unwrap()).unwrap();
+        }
+    }
+    writer.finish().unwrap();
+    std::fs::rename(&out_path, &path).unwrap();
+    let (code, report) = check(tmp.path(), &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "humandata", "train/00000001");
+}
