@@ -239,9 +239,10 @@ impl LiteralParser<'_> {
 
     fn found_here(&mut self) -> String {
         match self.chars.peek() {
+            // 20 characters, not bytes: a latin-1 header decodes to multi-byte UTF-8.
             Some(&(at, _)) => format!(
                 "{:?} at character {at}",
-                &self.text[at..(at + 20).min(self.text.len())]
+                self.text[at..].chars().take(20).collect::<String>()
             ),
             None => "the end of the header".into(),
         }
@@ -442,6 +443,38 @@ mod tests {
         assert!(NpyArray::from_npy_bytes(b"PK\x03\x04xxxxxxxx", &origin()).is_err());
         let deep = format!("{}{}", "(".repeat(1000), ")".repeat(1000));
         assert!(NpyArray::from_npy_bytes(&npy(&deep, &[]), &origin()).is_err());
+    }
+
+    /// Found by fuzzing (fuzz/ target `npy`): a version-1 header is latin-1, so a byte >= 0x80
+    /// decodes to a two-byte character, and the error excerpt sliced the text at a byte offset
+    /// inside it and panicked.
+    #[test]
+    fn errors_quote_non_ascii_headers_without_splitting_characters() {
+        // The excerpt's 20th byte falls inside the two-byte U+00CB.
+        let mut header = b"{'descr': '<f4', 'fortran_order': False".to_vec();
+        header.extend_from_slice(b"'shape': (2, 3),  }\xcb\xcb");
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend_from_slice(&[1, 0]);
+        bytes.extend_from_slice(&(header.len() as u16).to_le_bytes());
+        bytes.extend_from_slice(&header);
+        let err = NpyArray::from_npy_bytes(&bytes, &origin()).unwrap_err();
+        let message = err.to_string();
+        assert!(
+            matches!(
+                err,
+                PyIoError::NpyHeader {
+                    field: "header",
+                    ..
+                }
+            ),
+            "{message}"
+        );
+        assert!(message.starts_with("t.npy: bad .npy header"), "{message}");
+        // The excerpt is the 20 characters from the failure point, the non-ASCII ones included.
+        assert!(
+            message.contains("\"'shape': (2, 3),  }\u{cb}\" at character 39"),
+            "{message}"
+        );
     }
 
     #[test]
