@@ -24,6 +24,10 @@ pub struct MergeArgs {
 pub struct StatsArgs {
     /// The dataset directory.
     dir: PathBuf,
+    /// Also write PNG plots into DIR: tau with the protocol thresholds, FoV against T_z, and the
+    /// f, FoV, T_z, azimuth and elevation distributions beside the paper's means.
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
 }
 
 pub fn run_merge(args: &MergeArgs) -> Result<ExitCode> {
@@ -39,5 +43,10 @@ pub fn run_stats(args: &StatsArgs) -> Result<ExitCode> {
     let manifest = pdhuman_dataset::manifest::DatasetManifest::read(&args.dir)?;
     let width = manifest.and_then(|m| m.recipe["image"]["width"].as_u64()).unwrap_or(512) as u32;
     print!("{}", pdhuman_dataset::stats::render_table(&columns, width));
+    if let Some(dir) = &args.plots {
+        let dataset = pdhuman_export::source::Dataset::open(&args.dir)?;
+        let written = pdhuman_export::plots::write_plots(&dataset, dir)?;
+        eprintln!("{} plots in {}", written.len(), dir.display());
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -6,8 +6,10 @@
 mod body_cmd;
 mod check_cmd;
 mod dataset_cmd;
+mod export_cmd;
 mod generate_cmd;
 mod inputs;
+mod preview_cmd;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -41,6 +43,11 @@ enum Command {
     /// Build, inspect or locate body models.
     #[command(subcommand)]
     Body(body_cmd::BodyCommand),
+    /// Draw a contact sheet: per sample RGB with joints and box, IUV, distortion, depth.
+    Preview(preview_cmd::PreviewArgs),
+    /// Export a dataset as WebDataset shards, COCO keypoints or a sample's glTF scene.
+    #[command(subcommand)]
+    Export(export_cmd::ExportCommand),
 }
 
 /// Where the open body and the anny wheel are cached.
@@ -66,6 +73,8 @@ fn main() -> ExitCode {
         Command::Check(args) => check_cmd::run_check(&args),
         Command::Dollyzoom(args) => check_cmd::run_dollyzoom(&args),
         Command::Body(command) => body_cmd::run(&command),
+        Command::Preview(args) => preview_cmd::run(&args),
+        Command::Export(command) => export_cmd::run(&command),
     };
     match result {
         Ok(code) => code,

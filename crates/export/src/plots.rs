@@ -294,15 +294,13 @@ fn histogram_plot(
     for (k, &(split, t)) in thresholds.iter().enumerate() {
         let protocol = 1 + thresholds[..k].iter().filter(|(s, _)| *s == split).count();
         chart
-            .draw_series(LineSeries::new(
-                [(t, 0.0), (t, top * 0.93)],
-                OURS.stroke_width(1),
-            ))
+            .draw_series(LineSeries::new([(t, 0.0), (t, top)], OURS.stroke_width(1)))
             .map_err(err)?;
         chart
             .draw_series(std::iter::once(Text::new(
-                format!("{split} p{protocol}"),
-                (t, top * 0.985),
+                // Half-way up, clear of the legend in the upper right.
+                format!(" {split} p{protocol}"),
+                (t, top * 0.55),
                 (FONT, 13),
             )))
             .map_err(err)?;

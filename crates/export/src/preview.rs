@@ -56,9 +56,9 @@ impl Column {
         match self {
             Column::Rgb => "RGB, joints, box",
             Column::Parts => "part I",
-            Column::Uv => "U (red), V (green)",
+            Column::Uv => "U red, V green",
             Column::Distortion => "T_z / z",
-            Column::Depth => "depth (near bright)",
+            Column::Depth => "depth",
         }
     }
 }
