@@ -1,0 +1,34 @@
+"""The dataset the tests read: $PDHUMAN_DATASET if set, else ci-tiny generated once with the pdhuman
+binary ($PDHUMAN_BIN, else target/release/pdhuman, else `cargo run --release --`)."""
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def pdhuman_command():
+    if os.environ.get("PDHUMAN_BIN"):
+        return [os.environ["PDHUMAN_BIN"]]
+    target = Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
+    built = target / "release" / "pdhuman"
+    if built.is_file():
+        return [str(built)]
+    if shutil.which("cargo") is None:
+        pytest.skip("no pdhuman binary: set PDHUMAN_BIN or PDHUMAN_DATASET, or install cargo")
+    return ["cargo", "run", "--quiet", "--release", "--manifest-path", str(REPO / "Cargo.toml"), "--"]
+
+
+@pytest.fixture(scope="session")
+def dataset_dir(tmp_path_factory):
+    if os.environ.get("PDHUMAN_DATASET"):
+        return Path(os.environ["PDHUMAN_DATASET"])
+    out = tmp_path_factory.mktemp("ci-tiny")
+    env = dict(os.environ, XDG_RUNTIME_DIR=os.environ.get("XDG_RUNTIME_DIR", "/tmp"))
+    cmd = pdhuman_command() + ["generate", "--recipe", str(REPO / "manifests" / "ci-tiny.toml"), "--out", str(out), "--quiet", "--force"]
+    subprocess.run(cmd, check=True, env=env)
+    return out
