@@ -13,6 +13,10 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
+/// The widest map read: 16384x8192 texels, a "16k" HDRI (1.6 GB as f32 RGB). Decoders allocate
+/// what a header claims, so the claim is checked against this before anything is decoded.
+const MAX_MAP_WIDTH: usize = 16384;
+
 /// Radiance seen along a world direction, as the procedural maps define it.
 type RadianceFn = fn([f32; 3]) -> [f32; 3];
 
@@ -71,6 +75,15 @@ pub enum EnvironmentError {
         "environment file {path}: expected a 2:1 equirectangular map, found {width}x{height} texels"
     )]
     NotEquirectangular {
+        path: PathBuf,
+        width: usize,
+        height: usize,
+    },
+    #[error(
+        "environment file {path}: header claims {width}x{height} texels; expected a map of at most {MAX_MAP_WIDTH}x{} texels",
+        MAX_MAP_WIDTH / 2
+    )]
+    TooLarge {
         path: PathBuf,
         width: usize,
         height: usize,
@@ -185,6 +198,19 @@ fn load_file(path: &Path) -> Result<Environment, EnvironmentError> {
         format,
         message,
     };
+    let (width, height) = if format == "OpenEXR" {
+        exr_size(&bytes)
+    } else {
+        hdr_size(&bytes)
+    }
+    .map_err(decode_error)?;
+    if width > MAX_MAP_WIDTH || height > MAX_MAP_WIDTH / 2 {
+        return Err(EnvironmentError::TooLarge {
+            path: path.to_path_buf(),
+            width,
+            height,
+        });
+    }
     let map = if format == "OpenEXR" {
         decode_exr(&bytes).map_err(|e| decode_error(e.to_string()))?
     } else {
@@ -225,6 +251,27 @@ fn load_file(path: &Path) -> Result<Environment, EnvironmentError> {
         sha256: hex::encode(Sha256::digest(&bytes)),
         map,
     })
+}
+
+/// The largest width and height among an EXR's layers, from its header alone.
+fn exr_size(bytes: &[u8]) -> Result<(usize, usize), String> {
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
+        .map_err(|e| e.to_string())?;
+    Ok(meta.headers.iter().fold((0, 0), |(w, h), header| {
+        (
+            w.max(header.layer_size.width()),
+            h.max(header.layer_size.height()),
+        )
+    }))
+}
+
+/// A Radiance HDR's size, from its header alone.
+fn hdr_size(bytes: &[u8]) -> Result<(usize, usize), String> {
+    let (width, height) =
+        image::ImageReader::with_format(Cursor::new(bytes), image::ImageFormat::Hdr)
+            .into_dimensions()
+            .map_err(|e| e.to_string())?;
+    Ok((width as usize, height as usize))
 }
 
 fn decode_exr(bytes: &[u8]) -> Result<EnvironmentMap, exr::error::Error> {
@@ -803,6 +850,35 @@ mod tests {
             "{err}"
         );
         std::fs::remove_file(dir.path().join("square.exr")).unwrap();
+
+        // Found by fuzzing (fuzz/ target `environment`): a header claiming 65536x32768 texels
+        // made the decoder allocate them (an abort, not an error). Now the claim is refused from
+        // the header, for both formats.
+        let claims: [(&str, &[u8], (usize, usize)); 2] = [
+            (
+                "huge.exr",
+                include_bytes!("../../../tests/corpus/environment/huge_claim.exr"),
+                (65536, 32768),
+            ),
+            (
+                "huge.hdr",
+                b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 1000000 +X 2000000\n\x80\x40\x20\x80",
+                (2_000_000, 1_000_000),
+            ),
+        ];
+        for (name, bytes, claimed) in claims {
+            std::fs::write(dir.path().join(name), bytes).unwrap();
+            let err = EnvironmentLibrary::from_folder(dir.path()).unwrap_err();
+            assert!(
+                matches!(err, EnvironmentError::TooLarge { width, height, .. } if (width, height) == claimed),
+                "{name}: {err}"
+            );
+            assert!(
+                err.to_string().contains(name) && err.to_string().contains("16384x8192"),
+                "{err}"
+            );
+            std::fs::remove_file(dir.path().join(name)).unwrap();
+        }
 
         write_exr(&dir.path().join("negative.exr"), 32, 16, -1.0);
         let err = EnvironmentLibrary::from_folder(dir.path()).unwrap_err();
