@@ -217,7 +217,7 @@ pub fn part_colour(part: u8) -> Rgb {
         return [0, 0, 0];
     }
     let hue = (f64::from(part - 1) * 0.618_033_988_75).fract() * 6.0;
-    let value = if part % 2 == 0 { 0.95 } else { 0.75 };
+    let value = if part.is_multiple_of(2) { 0.95 } else { 0.75 };
     let saturation = 0.7;
     let chroma = value * saturation;
     let x = chroma * (1.0 - (hue % 2.0 - 1.0).abs());
