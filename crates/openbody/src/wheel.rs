@@ -98,11 +98,27 @@ impl Wheel {
             }
             Err(error) => return Err(self.member_error(member, error.to_string())),
         };
-        let mut bytes = Vec::with_capacity(usize::try_from(entry.size()).unwrap_or(0));
-        // The zip reader checks the CRC at the end of the stream, so truncation or corruption is an error here.
-        entry
+        // The declared size only bounds the read, it is never allocated up front: a header that
+        // lies about it can neither make us reserve what it claims nor let a member inflate past
+        // it. The zip reader checks the CRC at the end of the stream, so truncation or corruption
+        // is an error here too.
+        let declared = entry.size();
+        let mut bytes = Vec::new();
+        (&mut entry)
+            .take(declared.saturating_add(1))
             .read_to_end(&mut bytes)
             .map_err(|error| self.member_error(member, error.to_string()))?;
+        if bytes.len() as u64 != declared {
+            let found = if bytes.len() as u64 > declared {
+                "more".to_string()
+            } else {
+                bytes.len().to_string()
+            };
+            return Err(self.member_error(
+                member,
+                format!("its zip header declares {declared} bytes, found {found}"),
+            ));
+        }
         Ok(bytes)
     }
 
@@ -139,4 +155,49 @@ impl Wheel {
 
 fn data_member(name: &str) -> String {
     format!("{DATA_PREFIX}{name}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A wheel whose only member is METADATA, with the central directory's uncompressed size
+    /// replaced by `claimed`.
+    fn wheel_claiming(dir: &Path, claimed: Option<u32>) -> PathBuf {
+        use std::io::Write;
+        let path = dir.join(WHEEL_FILE_NAME);
+        let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+        let options = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Stored);
+        zip.start_file(METADATA_MEMBER, options).unwrap();
+        zip.write_all(b"Name: anny\nVersion: 0.6.2\n").unwrap();
+        let mut bytes = zip.finish().unwrap().into_inner();
+        if let Some(claimed) = claimed {
+            let central = bytes.windows(4).rposition(|w| w == b"PK\x01\x02").unwrap();
+            bytes[central + 24..central + 28].copy_from_slice(&claimed.to_le_bytes());
+        }
+        std::fs::write(&path, bytes).unwrap();
+        path
+    }
+
+    #[test]
+    fn a_member_size_the_data_does_not_match_is_an_error_not_an_allocation() {
+        let dir = tempfile::tempdir().unwrap();
+        // The honest wheel opens (and so the test's zip is right).
+        let version = Wheel::open(&wheel_claiming(dir.path(), None)).unwrap();
+        assert_eq!(version.path(), dir.path().join(WHEEL_FILE_NAME));
+        // Found in the input audit of issue 9: a claimed size was reserved before reading,
+        // so a claim of 4 GiB (or 10^12 with zip64) exhausted memory instead of failing.
+        let err = Wheel::open(&wheel_claiming(dir.path(), Some(u32::MAX))).unwrap_err();
+        let message = err.to_string();
+        assert!(matches!(err, OpenBodyError::Member { .. }), "{message}");
+        assert!(
+            message.contains(WHEEL_FILE_NAME) && message.contains(METADATA_MEMBER),
+            "{message}"
+        );
+        assert!(
+            message.contains("declares 4294967295 bytes, found 26"),
+            "{message}"
+        );
+    }
 }
