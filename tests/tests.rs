@@ -3,5 +3,6 @@
 
 mod check;
 mod cli;
+mod export;
 mod generate;
 mod util;
