@@ -65,6 +65,7 @@ struct CacheArgs {
 
 fn main() -> ExitCode {
     quiet_mesa_warnings();
+    ignore_file_size_signal();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Generate(args) => generate_cmd::run(&args),
@@ -85,6 +86,18 @@ fn main() -> ExitCode {
             }
             ExitCode::from(2)
         }
+    }
+}
+
+/// A write past the file-size limit (`ulimit -f`) raises SIGXFSZ, whose default action kills the
+/// process without a word. Ignored, the write fails with EFBIG instead, so the run stops with an
+/// error naming the file, as on a full disk, and `--resume` continues it.
+fn ignore_file_size_signal() {
+    // SAFETY: SIG_IGN installs no handler code; called first thing in main, before any other
+    // thread is spawned.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
 }
 
