@@ -14,6 +14,15 @@ struct Frame {
     skin_tone: vec4<f32>,    // linear RGB albedo of the skin, w unused
     env: vec4<f32>,          // cos(rotation), sin(rotation), coarsest mip level, skin roughness
     env_index: vec4<u32>,    // x: environment layer
+    // Garment slots 0 top, 1 bottom, 2 shoes (clothing.rs): region parameters, then fabric
+    // (1 when worn, 1 / pattern period in metres, roughness, unused).
+    garments: array<Garment, 3>,
+    light: vec4<f32>,        // rgb: tint on the environment's light, w: 1 = backplate background
+}
+
+struct Garment {
+    region: vec4<f32>,
+    fabric: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -23,10 +32,17 @@ struct Frame {
 @group(0) @binding(3) var<storage, read> env_sh: array<vec4<f32>>;
 @group(0) @binding(4) var albedo_map: texture_2d<f32>;
 @group(0) @binding(5) var albedo_sampler: sampler;
+// One tile (one pattern period) per garment slot, sRGB, with mips.
+@group(0) @binding(6) var pattern_tiles: texture_2d_array<f32>;
+@group(0) @binding(7) var pattern_sampler: sampler;
+// The frame-sized background photograph, when light.w is 1.
+@group(0) @binding(8) var backplate: texture_2d<f32>;
 
 const PI: f32 = 3.14159265358979;
 // Normal-incidence Fresnel reflectance of skin (refractive index about 1.4).
 const SKIN_F0: f32 = 0.028;
+// Of cloth fibres (refractive index about 1.5).
+const CLOTH_F0: f32 = 0.04;
 
 // One triangle corner: static part and UV, then the posed vertex (camera frame) and its smooth
 // normal, expanded per corner on the CPU each frame.
@@ -125,6 +141,10 @@ fn background_vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
 
 @fragment
 fn background_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
+    if (frame.light.w > 0.5) {
+        // The photograph is already an image: shown pixel for pixel, no exposure or tone curve.
+        return vec4<f32>(textureLoad(backplate, vec2<i32>(pixel.xy), 0).rgb, 1.0);
+    }
     let k = frame.intrinsics;
     let d = vec3<f32>((pixel.x - k.z) / k.x, (pixel.y - k.w) / k.y, 1.0);
     // A pixel subtends about 1 / (f (1 + r^2)) radians at radius r = |d.xy| from the axis; pick
@@ -138,22 +158,60 @@ fn background_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> 
 
 // ---- RGB pass: body ---------------------------------------------------------------------------
 
+// Static garment coordinates of a corner (clothing.rs, GarmentCorner).
+struct GarmentAttributes {
+    @location(4) pattern: vec2<f32>,
+    @location(5) region: vec3<f32>,   // torso height, arm coordinate, leg coordinate
+    @location(6) from_neck: vec3<f32>,
+}
+
 struct ShadeVarying {
     @builtin(position) clip: vec4<f32>,
     @location(0) uv: vec2<f32>,
     @location(1) normal_cam: vec3<f32>,
     @location(2) position_cam: vec3<f32>,
+    @location(3) pattern: vec2<f32>,
+    @location(4) region: vec3<f32>,
+    @location(5) from_neck: vec3<f32>,
 }
 
 @vertex
-fn body_vs(corner: Corner) -> ShadeVarying {
+fn body_vs(corner: Corner, garment: GarmentAttributes) -> ShadeVarying {
     let p = corner.position;
     var out: ShadeVarying;
     out.clip = project(p);
     out.uv = corner.uv;
     out.normal_cam = corner.normal;
     out.position_cam = p;
+    out.pattern = garment.pattern;
+    out.region = garment.region;
+    out.from_neck = garment.from_neck;
     return out;
+}
+
+// The garment slot covering a surface point, or 3 for bare skin. Rules in docs/CLOTHING.md:
+// shoes cover the legs below their top; the top covers the torso above its hem and the arms up
+// to the sleeve end, minus the neck opening; the bottom covers below the waist down to its hem.
+fn garment_slot(region: vec3<f32>, from_neck: vec3<f32>) -> u32 {
+    let torso_height = region.x;
+    let arm = region.y;
+    let leg = region.z;
+    let shoes = frame.garments[2];
+    if (shoes.fabric.x > 0.5 && leg >= shoes.region.x) {
+        return 2u;
+    }
+    let top = frame.garments[0];
+    let drop = top.region.w;
+    let neck_centre = vec3<f32>(0.0, -drop, 0.6 * drop);
+    let in_neck_opening = from_neck.y > 0.0 || length(from_neck - neck_centre) < top.region.z;
+    if (top.fabric.x > 0.5 && torso_height >= top.region.x && arm <= top.region.y && !in_neck_opening) {
+        return 0u;
+    }
+    let bottom = frame.garments[1];
+    if (bottom.fabric.x > 0.5 && torso_height <= bottom.region.x && leg <= bottom.region.y) {
+        return 1u;
+    }
+    return 3u;
 }
 
 @fragment
@@ -165,12 +223,22 @@ fn body_fs(v: ShadeVarying) -> @location(0) vec4<f32> {
         n = -n;
     }
     // OBJ convention: v = 0 at the bottom of the texture image, whose row 0 is the top.
-    let albedo = textureSample(albedo_map, albedo_sampler, vec2<f32>(v.uv.x, 1.0 - v.uv.y)).rgb * frame.skin_tone.rgb;
+    let skin = textureSample(albedo_map, albedo_sampler, vec2<f32>(v.uv.x, 1.0 - v.uv.y)).rgb * frame.skin_tone.rgb;
+    // Sampled before branching: implicit derivatives need uniform control flow.
+    let slot = garment_slot(v.region, v.from_neck);
+    let layer = min(slot, 2u);
+    let cloth = textureSample(pattern_tiles, pattern_sampler, v.pattern * frame.garments[layer].fabric.y, layer).rgb;
+    let dressed = slot < 3u;
+    let albedo = select(skin, cloth, dressed);
+    let roughness = select(frame.env.w, frame.garments[layer].fabric.z, dressed);
+    let f0 = select(SKIN_F0, CLOTH_F0, dressed);
     let n_dot_v = clamp(dot(n, to_eye), 0.0, 1.0);
-    let fresnel = SKIN_F0 + (1.0 - SKIN_F0) * pow(1.0 - n_dot_v, 5.0);
-    let diffuse = albedo * irradiance(n) / PI;
-    let roughness = frame.env.w;
-    let specular = sample_environment(reflect(-to_eye, n), roughness * frame.env.z);
+    let fresnel = f0 + (1.0 - f0) * pow(1.0 - n_dot_v, 5.0);
+    let light = frame.light.rgb;
+    var diffuse = albedo * irradiance(n) * light / PI;
+    // Fibres scatter light forward at grazing angles: a soft rim on cloth (Ashikhmin-style sheen).
+    diffuse *= select(1.0, 1.0 + 0.35 * pow(1.0 - n_dot_v, 3.0), dressed);
+    let specular = sample_environment(reflect(-to_eye, n), roughness * frame.env.z) * light;
     // Rough surfaces reflect less of the grazing Fresnel gain (a cheap stand-in for the
     // split-sum lookup table).
     let f = fresnel * (1.0 - 0.5 * roughness);

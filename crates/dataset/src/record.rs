@@ -92,18 +92,44 @@ pub struct WeakPerspectiveRecord {
 
 impl From<&WeakPerspective> for WeakPerspectiveRecord {
     fn from(w: &WeakPerspective) -> Self {
-        Self { crop: [w.crop.x, w.crop.y, w.crop.size], s: w.s, tx: w.tx, ty: w.ty, f_crop: w.f_crop }
+        Self {
+            crop: [w.crop.x, w.crop.y, w.crop.size],
+            s: w.s,
+            tx: w.tx,
+            ty: w.ty,
+            f_crop: w.f_crop,
+        }
     }
 }
 
-/// How the sample looks: environment, skin, light.
+/// How the sample looks: environment, background, skin, clothing, light.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct AppearanceRecord {
+    /// The environment lighting the body (and behind it unless `background` is set).
     pub environment: String,
     pub environment_rotation_deg: f64,
     pub exposure: f64,
+    /// 0 = the lightest of `appearance::SKIN_TONES`, 5 = the darkest; `skin_tone` blends the two
+    /// neighbours.
+    pub skin_tone_position: f64,
     pub skin_tone: [f64; 3],
     pub roughness: f64,
+    /// The photograph behind the body, or `None` when the environment is the background.
+    pub background: Option<BackgroundRecord>,
+    /// Factor on the environment's light; `None` in records-only mode for a sample with a
+    /// photograph (the tint comes from its pixels).
+    pub light_tint: Option<[f64; 3]>,
+    /// The painted outfit; `None` when the recipe has `clothing = false`.
+    pub clothing: Option<crate::appearance::Outfit>,
+}
+
+/// A background photograph as shown: its id and the crop (`BackplateView`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BackgroundRecord {
+    pub id: String,
+    pub zoom: f64,
+    pub centre: [f64; 2],
+    pub mirrored: bool,
 }
 
 /// One sample.

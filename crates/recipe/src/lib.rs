@@ -51,7 +51,12 @@ const CAMERA_KEYS: &[&str] = &[
 const BODY_KEYS: &[&str] = &["model", "betas_std", "betas_clip", "gender"];
 const SPLITS_KEYS: &[&str] = &["train", "test"];
 const SPLIT_KEYS: &[&str] = &["count", "tau_min", "tau_max", "protocols"];
-const APPEARANCE_KEYS: &[&str] = &["environments"];
+const APPEARANCE_KEYS: &[&str] = &[
+    "environments",
+    "clothing",
+    "backgrounds",
+    "background_probability",
+];
 
 /// A fully resolved recipe. Field order is the serialisation order.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -209,15 +214,37 @@ pub struct SplitSpec {
 pub struct AppearanceSpec {
     /// `"procedural"` or a folder holding `.exr`/`.hdr` environment maps.
     pub environments: Environments,
+    /// Paint a seeded outfit on every body (default true); false shows the skin everywhere.
+    pub clothing: bool,
+    /// Photographs shown behind the body instead of the environment (default none).
+    pub backgrounds: Backgrounds,
+    /// Probability in [0, 1] that a sample uses a background photograph rather than its
+    /// environment map as the background, when there are photographs (default 1).
+    pub background_probability: f64,
 }
 
 impl Default for AppearanceSpec {
     fn default() -> Self {
         Self {
             environments: Environments::Procedural,
+            clothing: true,
+            backgrounds: Backgrounds::None,
+            background_probability: 1.0,
         }
     }
 }
+
+/// `appearance.backgrounds`: `"none"`, a folder of `.png`/`.jpg`/`.jpeg` files, or a list of
+/// such files.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Backgrounds {
+    None,
+    Folder(RecipePath),
+    Files(Vec<RecipePath>),
+}
+
+/// File extensions accepted as background photographs.
+pub const BACKGROUND_EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Environments {
@@ -239,6 +266,18 @@ impl Serialize for BodyModel {
         match self {
             BodyModel::Open => serializer.serialize_str("open"),
             BodyModel::File(path) => serializer.serialize_str(&path.as_written),
+        }
+    }
+}
+
+impl Serialize for Backgrounds {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Backgrounds::None => serializer.serialize_str("none"),
+            Backgrounds::Folder(path) => serializer.serialize_str(&path.as_written),
+            Backgrounds::Files(paths) => {
+                serializer.collect_seq(paths.iter().map(|p| &p.as_written))
+            }
         }
     }
 }
@@ -529,11 +568,16 @@ fn read_split(table: &Table, default: &SplitSpec) -> Result<SplitSpec, RecipeErr
 /// `[pose]` is the pose crate's own serde schema (it rejects unknown keys itself); its values are
 /// validated by the pose crate, and errors are reported as this recipe's.
 fn read_pose(root: &Table, key: &str) -> Result<PoseSampling, RecipeError> {
-    let Some(value) = root.raw(key) else { return Ok(PoseSampling::default()) };
-    let sampling: PoseSampling = value
-        .clone()
-        .try_into()
-        .map_err(|e: toml::de::Error| root.invalid(key, "a [pose] table as documented in docs/POSES.md", e.message().to_owned()))?;
+    let Some(value) = root.raw(key) else {
+        return Ok(PoseSampling::default());
+    };
+    let sampling: PoseSampling = value.clone().try_into().map_err(|e: toml::de::Error| {
+        root.invalid(
+            key,
+            "a [pose] table as documented in docs/POSES.md",
+            e.message().to_owned(),
+        )
+    })?;
     sampling
         .validate()
         .map_err(|e| root.invalid(key, "valid pose settings", e.to_string()))?;
@@ -579,7 +623,106 @@ fn read_appearance(table: &Table, base_dir: &Path) -> Result<AppearanceSpec, Rec
             Environments::Folder(path)
         }
     };
-    Ok(AppearanceSpec { environments })
+    let default = AppearanceSpec::default();
+    let background_probability =
+        table.number("background_probability", default.background_probability)?;
+    if !(0.0..=1.0).contains(&background_probability) {
+        return Err(table.invalid(
+            "background_probability",
+            "a probability in [0, 1]",
+            background_probability.to_string(),
+        ));
+    }
+    Ok(AppearanceSpec {
+        environments,
+        clothing: table.boolean("clothing", default.clothing)?,
+        backgrounds: read_backgrounds(table, base_dir)?,
+        background_probability,
+    })
+}
+
+fn is_photo(path: &Path) -> bool {
+    path.extension()
+        .and_then(|x| x.to_str())
+        .is_some_and(|x| BACKGROUND_EXTENSIONS.contains(&x.to_ascii_lowercase().as_str()))
+}
+
+/// `"none"`, a folder with at least one photograph, or a non-empty list of existing
+/// photographs. Whether the files decode is checked when the generator opens them.
+fn read_backgrounds(table: &Table, base_dir: &Path) -> Result<Backgrounds, RecipeError> {
+    const EXPECTED: &str =
+        "\"none\", a folder holding .png/.jpg/.jpeg photographs, or a list of such files";
+    const FILE_EXPECTED: &str = "an existing .png, .jpg or .jpeg file";
+    let Some(value) = table.raw("backgrounds") else {
+        return Ok(Backgrounds::None);
+    };
+    match value {
+        toml::Value::String(written) if written == "none" => Ok(Backgrounds::None),
+        toml::Value::String(written) => {
+            let path = recipe_path(written, base_dir);
+            let photos = match std::fs::read_dir(&path.resolved) {
+                Ok(entries) => entries
+                    .filter_map(Result::ok)
+                    .filter(|e| is_photo(&e.path()))
+                    .count(),
+                Err(e) => {
+                    return Err(bad_path(
+                        table,
+                        "backgrounds",
+                        path,
+                        EXPECTED,
+                        e.to_string(),
+                    ));
+                }
+            };
+            if photos == 0 {
+                let found = "a folder with no .png, .jpg or .jpeg file".to_owned();
+                return Err(bad_path(table, "backgrounds", path, EXPECTED, found));
+            }
+            Ok(Backgrounds::Folder(path))
+        }
+        toml::Value::Array(items) if !items.is_empty() => {
+            let mut paths = Vec::with_capacity(items.len());
+            for (i, item) in items.iter().enumerate() {
+                let field = format!("backgrounds[{i}]");
+                let toml::Value::String(written) = item else {
+                    return Err(table.invalid(
+                        &field,
+                        "a file path string",
+                        reader::describe(item),
+                    ));
+                };
+                let path = recipe_path(written, base_dir);
+                if !path.resolved.is_file() {
+                    return Err(bad_path(
+                        table,
+                        &field,
+                        path,
+                        FILE_EXPECTED,
+                        "no such file".to_owned(),
+                    ));
+                }
+                if !is_photo(&path.resolved) {
+                    let extension = path
+                        .resolved
+                        .extension()
+                        .and_then(|e| e.to_str())
+                        .unwrap_or("")
+                        .to_owned();
+                    return Err(bad_path(
+                        table,
+                        &field,
+                        path,
+                        FILE_EXPECTED,
+                        format!("a file with extension {extension:?}"),
+                    ));
+                }
+                paths.push(path);
+            }
+            Ok(Backgrounds::Files(paths))
+        }
+        other => Err(table.invalid("backgrounds", EXPECTED, reader::describe(other))),
+    }
 }
 
 #[cfg(test)]
@@ -796,6 +939,136 @@ mod tests {
         assert_mentions(
             &error_of("name = \"x\"\n[camera\n"),
             &["bad.toml is not valid TOML"],
+        );
+    }
+
+    #[test]
+    fn appearance_keys_default_validate_and_suggest() {
+        let recipe = Recipe::from_str("name = \"x\"", "x.toml").unwrap();
+        assert!(recipe.appearance.clothing);
+        assert_eq!(recipe.appearance.backgrounds, Backgrounds::None);
+        assert_eq!(recipe.appearance.background_probability, 1.0);
+        let text = recipe.to_canonical_toml().unwrap();
+        for key in APPEARANCE_KEYS {
+            assert!(
+                text.contains(&format!("\n{key} = ")),
+                "`{key}` missing from:\n{text}"
+            );
+        }
+        let off =
+            Recipe::from_str("name = \"x\"\n[appearance]\nclothing = false", "x.toml").unwrap();
+        assert!(!off.appearance.clothing);
+        assert_eq!(
+            error_of("name = \"x\"\n[appearance]\nclothng = true\n"),
+            "unknown key `clothng` in [appearance] of bad.toml; did you mean `clothing`?"
+        );
+        assert_eq!(
+            error_of("name = \"x\"\n[appearance]\nbackground = \"none\"\n"),
+            "unknown key `background` in [appearance] of bad.toml; did you mean `backgrounds`?"
+        );
+        assert_mentions(
+            &error_of("name = \"x\"\n[appearance]\nclothing = \"yes\"\n"),
+            &[
+                "`appearance.clothing`",
+                "a boolean",
+                "found the string \"yes\"",
+            ],
+        );
+        assert_mentions(
+            &error_of("name = \"x\"\n[appearance]\nbackground_probability = 1.5\n"),
+            &["`appearance.background_probability`", "[0, 1]", "found 1.5"],
+        );
+        assert_mentions(
+            &error_of("name = \"x\"\n[appearance]\nbackgrounds = 3\n"),
+            &[
+                "`appearance.backgrounds`",
+                "\"none\"",
+                "found the integer 3",
+            ],
+        );
+        assert_mentions(
+            &error_of("name = \"x\"\n[appearance]\nbackgrounds = []\n"),
+            &["`appearance.backgrounds`", "found an array of 0 values"],
+        );
+    }
+
+    #[test]
+    fn background_folders_and_lists_resolve_and_must_hold_photos() {
+        let root = tempfile::tempdir().unwrap();
+        for dir in ["recipes", "photos", "empty"] {
+            std::fs::create_dir_all(root.path().join(dir)).unwrap();
+        }
+        std::fs::write(root.path().join("photos/street.JPG"), b"").unwrap();
+        std::fs::write(root.path().join("photos/notes.txt"), b"").unwrap();
+        let recipe_file = root.path().join("recipes/r.toml");
+        let write = |text: &str| {
+            std::fs::write(
+                &recipe_file,
+                format!("name = \"r\"\n[appearance]\n{text}\n"),
+            )
+            .unwrap();
+            Recipe::from_path(&recipe_file)
+        };
+        let recipe = write("backgrounds = \"../photos\"").unwrap();
+        assert!(
+            matches!(&recipe.appearance.backgrounds, Backgrounds::Folder(p) if p.resolved.is_dir())
+        );
+        assert!(
+            recipe
+                .to_canonical_toml()
+                .unwrap()
+                .contains("backgrounds = \"../photos\"")
+        );
+        let recipe =
+            write("backgrounds = [\"../photos/street.JPG\"]\nbackground_probability = 0.5")
+                .unwrap();
+        let Backgrounds::Files(files) = &recipe.appearance.backgrounds else {
+            panic!("{:?}", recipe.appearance.backgrounds)
+        };
+        assert_eq!(
+            files[0].resolved,
+            root.path().join("recipes/../photos/street.JPG")
+        );
+        let text = recipe.to_canonical_toml().unwrap();
+        assert!(
+            text.contains("backgrounds = [\"../photos/street.JPG\"]"),
+            "{text}"
+        );
+        assert_eq!(Recipe::from_str(&text, &recipe_file).unwrap(), recipe);
+
+        let message = write("backgrounds = \"../empty\"").unwrap_err().to_string();
+        assert_mentions(
+            &message,
+            &[
+                "`appearance.backgrounds`",
+                "empty",
+                "no .png, .jpg or .jpeg",
+            ],
+        );
+        let message = write("backgrounds = [\"../photos/notes.txt\"]")
+            .unwrap_err()
+            .to_string();
+        assert_mentions(
+            &message,
+            &["`appearance.backgrounds[0]`", "extension \"txt\""],
+        );
+        let message = write("backgrounds = [\"../photos/street.JPG\", \"../photos/gone.png\"]")
+            .unwrap_err()
+            .to_string();
+        assert_mentions(
+            &message,
+            &["`appearance.backgrounds[1]`", "gone.png", "no such file"],
+        );
+        let message = write("backgrounds = [\"../photos/street.JPG\", 7]")
+            .unwrap_err()
+            .to_string();
+        assert_mentions(
+            &message,
+            &[
+                "`appearance.backgrounds[1]`",
+                "a file path string",
+                "found the integer 7",
+            ],
         );
     }
 

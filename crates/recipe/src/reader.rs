@@ -109,6 +109,14 @@ impl<'a> Table<'a> {
         }
     }
 
+    pub(crate) fn boolean(&self, key: &str, default: bool) -> Result<bool, RecipeError> {
+        match self.value(key) {
+            None => Ok(default),
+            Some(Value::Boolean(b)) => Ok(*b),
+            Some(other) => Err(self.invalid(key, "a boolean", describe(other))),
+        }
+    }
+
     pub(crate) fn integer(&self, key: &str, default: i64) -> Result<i64, RecipeError> {
         match self.value(key) {
             None => Ok(default),

@@ -51,6 +51,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         exposure: 1.0,
         skin_tone: [0.6, 0.45, 0.35],
         roughness: 0.45,
+        clothing: None,
+        backplate: None,
+        light_tint: [1.0; 3],
     };
     renderer.render(&frame(0))?; // warm-up: shader JIT on lavapipe
 

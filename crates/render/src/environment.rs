@@ -13,6 +13,8 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
+use crate::background::BackgroundLibrary;
+
 /// The widest map read: 16384x8192 texels, a "16k" HDRI (1.6 GB as f32 RGB). Decoders allocate
 /// what a header claims, so the claim is checked against this before anything is decoded.
 const MAX_MAP_WIDTH: usize = 16384;
@@ -40,10 +42,12 @@ pub struct Environment {
     pub map: EnvironmentMap,
 }
 
-/// The environments a renderer can light a frame with, indexed in a fixed order.
+/// The environments a renderer can light a frame with, indexed in a fixed order, and the
+/// background photographs it may show behind the body instead (none unless added).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvironmentLibrary {
     environments: Vec<Environment>,
+    backgrounds: BackgroundLibrary,
 }
 
 /// Why environment maps could not be loaded.
@@ -100,14 +104,23 @@ pub enum EnvironmentError {
 }
 
 impl EnvironmentLibrary {
-    /// The built-in procedural set: a clear sky with sun over paving, an overcast sky, and a
-    /// room interior with ceiling lights and a window. Generated on the CPU, identical every run.
+    /// The built-in procedural set: skies over paving with the sun at different elevations and
+    /// colours (noon, afternoon, morning, sunset, broken cloud), an overcast sky, and four rooms
+    /// (daylight, warm tungsten, neutral studio, fluorescent office). Generated on the CPU,
+    /// identical every run; the first three keep the ids and texels of the original set.
     pub fn procedural() -> Self {
         const SIZE: (usize, usize) = (1024, 512);
-        let makers: [(&str, RadianceFn); 3] = [
+        let makers: [(&str, RadianceFn); 10] = [
             ("clear-sky", clear_sky),
             ("overcast", overcast),
             ("interior-room", interior_room),
+            ("noon-sky", noon_sky),
+            ("morning-sky", morning_sky),
+            ("sunset", sunset_sky),
+            ("partly-cloudy", partly_cloudy_sky),
+            ("interior-warm", interior_warm),
+            ("interior-studio", interior_studio),
+            ("interior-office", interior_office),
         ];
         let environments = makers
             .iter()
@@ -126,7 +139,10 @@ impl EnvironmentLibrary {
                 }
             })
             .collect();
-        EnvironmentLibrary { environments }
+        EnvironmentLibrary {
+            environments,
+            backgrounds: BackgroundLibrary::default(),
+        }
     }
 
     /// Loads every `.exr` and `.hdr` file of `folder` (sorted by file name; hidden files and
@@ -156,7 +172,22 @@ impl EnvironmentLibrary {
             .iter()
             .map(|p| load_file(p))
             .collect::<Result<_, _>>()?;
-        Ok(EnvironmentLibrary { environments })
+        Ok(EnvironmentLibrary {
+            environments,
+            backgrounds: BackgroundLibrary::default(),
+        })
+    }
+
+    /// This library with `backgrounds` as the photographs frames may show behind the body.
+    pub fn with_backgrounds(self, backgrounds: BackgroundLibrary) -> Self {
+        EnvironmentLibrary {
+            backgrounds,
+            ..self
+        }
+    }
+
+    pub fn backgrounds(&self) -> &BackgroundLibrary {
+        &self.backgrounds
     }
 
     pub fn len(&self) -> usize {
@@ -529,26 +560,140 @@ fn paving(d: [f32; 3], light: [f32; 3]) -> [f32; 3] {
     [0, 1, 2].map(|k| albedo[k] * light[k])
 }
 
-fn clear_sky(d: [f32; 3]) -> [f32; 3] {
-    let sun = normalize([-0.5, 0.62, 0.6]);
+/// A sky over paving: sun disk, a horizon-to-zenith gradient, a glow around the sun and noise
+/// clouds. Elevations and colours vary between the procedural skies.
+struct Sky {
+    /// Unit direction towards the sun.
+    sun: [f32; 3],
+    sun_radiance: [f32; 3],
+    horizon: [f32; 3],
+    zenith: [f32; 3],
+    /// Factor on the gradient.
+    brightness: f32,
+    /// Colour of the forward-scattering glow around the sun, and its strength.
+    glow: [f32; 3],
+    /// Noise threshold above which clouds form: lower means more cloud.
+    cloud_threshold: f32,
+    cloud_radiance: f32,
+    /// Light falling on the paving.
+    ground_light: [f32; 3],
+}
+
+/// Unit direction at `elevation` degrees above the horizon, `azimuth` degrees from -Z towards +X.
+fn sun_direction(elevation_deg: f32, azimuth_deg: f32) -> [f32; 3] {
+    let (e, a) = (elevation_deg.to_radians(), azimuth_deg.to_radians());
+    [e.cos() * a.sin(), e.sin(), -e.cos() * a.cos()]
+}
+
+fn sky(d: [f32; 3], sky: &Sky) -> [f32; 3] {
     if d[1] < 0.0 {
-        return paving(d, [1.0, 0.95, 0.85]);
+        return paving(d, sky.ground_light);
     }
-    let cos_sun = dot(d, sun);
+    let cos_sun = dot(d, sky.sun);
     // Sun disk of 1.5 degrees radius (wider than the real 0.27 so a 1024-wide map resolves it).
     if cos_sun > 1.5f32.to_radians().cos() {
-        return [1500.0, 1400.0, 1250.0];
+        return sky.sun_radiance;
     }
     let elevation = d[1].clamp(0.0, 1.0);
-    let sky = scale(
-        mix([0.85, 0.92, 1.05], [0.18, 0.38, 0.95], elevation.powf(0.6)),
-        0.4,
+    let gradient = scale(
+        mix(sky.horizon, sky.zenith, elevation.powf(0.6)),
+        sky.brightness,
     );
     let glow = 0.3 * cos_sun.max(0.0).powi(16);
-    let cloud = (value_noise([d[0] * 6.0, d[1] * 12.0, d[2] * 6.0]) - 0.55).max(0.0)
+    let cloud = (value_noise([d[0] * 6.0, d[1] * 12.0, d[2] * 6.0]) - sky.cloud_threshold).max(0.0)
         * 2.5
         * elevation.sqrt();
-    [0, 1, 2].map(|k| sky[k] * (1.0 - cloud) + cloud * 0.6 + glow)
+    [0, 1, 2].map(|k| gradient[k] * (1.0 - cloud) + cloud * sky.cloud_radiance + glow * sky.glow[k])
+}
+
+/// Sun at 38 degrees, blue sky, a few clouds (`procedural/clear-sky-v1`).
+fn clear_sky(d: [f32; 3]) -> [f32; 3] {
+    sky(
+        d,
+        &Sky {
+            sun: normalize([-0.5, 0.62, 0.6]),
+            sun_radiance: [1500.0, 1400.0, 1250.0],
+            horizon: [0.85, 0.92, 1.05],
+            zenith: [0.18, 0.38, 0.95],
+            brightness: 0.4,
+            glow: [1.0; 3],
+            cloud_threshold: 0.55,
+            cloud_radiance: 0.6,
+            ground_light: [1.0, 0.95, 0.85],
+        },
+    )
+}
+
+/// Midday: the sun 72 degrees up, hard short shadows, deep blue zenith.
+fn noon_sky(d: [f32; 3]) -> [f32; 3] {
+    sky(
+        d,
+        &Sky {
+            sun: sun_direction(72.0, 140.0),
+            sun_radiance: [1700.0, 1650.0, 1550.0],
+            horizon: [0.8, 0.9, 1.05],
+            zenith: [0.12, 0.3, 0.9],
+            brightness: 0.45,
+            glow: [1.0; 3],
+            cloud_threshold: 0.62,
+            cloud_radiance: 0.7,
+            ground_light: [1.1, 1.05, 1.0],
+        },
+    )
+}
+
+/// Morning: a warm sun 14 degrees up, pale sky.
+fn morning_sky(d: [f32; 3]) -> [f32; 3] {
+    sky(
+        d,
+        &Sky {
+            sun: sun_direction(14.0, -60.0),
+            sun_radiance: [1300.0, 1050.0, 750.0],
+            horizon: [1.0, 0.9, 0.8],
+            zenith: [0.25, 0.42, 0.85],
+            brightness: 0.32,
+            glow: [1.0, 0.85, 0.6],
+            cloud_threshold: 0.58,
+            cloud_radiance: 0.55,
+            ground_light: [0.75, 0.65, 0.5],
+        },
+    )
+}
+
+/// Sunset: the sun on the horizon (3 degrees), orange glow, darkening blue above.
+fn sunset_sky(d: [f32; 3]) -> [f32; 3] {
+    sky(
+        d,
+        &Sky {
+            sun: sun_direction(3.0, 100.0),
+            sun_radiance: [900.0, 420.0, 130.0],
+            horizon: [1.0, 0.5, 0.25],
+            zenith: [0.1, 0.14, 0.38],
+            brightness: 0.3,
+            glow: [1.3, 0.55, 0.2],
+            cloud_threshold: 0.5,
+            cloud_radiance: 0.35,
+            ground_light: [0.35, 0.22, 0.14],
+        },
+    )
+}
+
+/// Broken cloud: the sun 50 degrees up between many bright clouds.
+fn partly_cloudy_sky(d: [f32; 3]) -> [f32; 3] {
+    sky(
+        d,
+        &Sky {
+            sun: sun_direction(50.0, -150.0),
+            sun_radiance: [1100.0, 1050.0, 950.0],
+            horizon: [0.85, 0.9, 1.0],
+            zenith: [0.22, 0.4, 0.9],
+            brightness: 0.45,
+            glow: [1.0; 3],
+            cloud_threshold: 0.42,
+            cloud_radiance: 0.9,
+            ground_light: [0.9, 0.88, 0.82],
+        },
+    )
 }
 
 fn overcast(d: [f32; 3]) -> [f32; 3] {
@@ -561,12 +706,29 @@ fn overcast(d: [f32; 3]) -> [f32; 3] {
     scale([0.95, 0.97, 1.0], 0.6 * gradient * texture)
 }
 
-/// A 6 m x 3 m x 5 m room seen from its middle at 1.6 m: plank floor, tinted walls, two ceiling
-/// light panels and a window (bright sky behind bars) on the -Z wall.
-fn interior_room(d: [f32; 3]) -> [f32; 3] {
+/// A box room seen from its middle at 1.6 m: plank floor, four tinted walls, rectangular
+/// ceiling lights, an optional barred window on the -Z wall.
+struct Room {
+    /// Half extents in x and z; the ceiling height.
+    half_x: f32,
+    half_z: f32,
+    ceiling: f32,
+    floor: [f32; 3],
+    /// Walls at +X, -X, +Z, -Z.
+    walls: [[f32; 3]; 4],
+    ceiling_colour: [f32; 3],
+    /// Ceiling panels as (centre x, centre z, half size x, half size z).
+    panels: &'static [[f32; 4]],
+    panel_radiance: [f32; 3],
+    /// Window half width and radiance at its bottom and top; `None` for a windowless room.
+    window: Option<(f32, [f32; 3], [f32; 3])>,
+    ambient: f32,
+}
+
+fn room(d: [f32; 3], room: &Room) -> [f32; 3] {
     let eye = [0.0f32, 1.6, 0.0];
-    let half = [3.0f32, 0.0, 2.5];
-    let (floor, ceiling) = (0.0f32, 3.0f32);
+    let half = [room.half_x, 0.0, room.half_z];
+    let (floor, ceiling) = (0.0f32, room.ceiling);
     let t_plane = |k: usize, target: f32| {
         if d[k].abs() < 1e-6 {
             f32::INFINITY
@@ -589,7 +751,18 @@ fn interior_room(d: [f32; 3]) -> [f32; 3] {
                 |best, c| if c.0 < best.0 { c } else { best },
             );
     let p = [0, 1, 2].map(|k| eye[k] + d[k] * t);
-    let ambient = 0.3;
+    let ambient = room.ambient;
+    let window = room.window.filter(|&(half_width, _, _)| {
+        axis == 2 && d[2] < 0.0 && p[0].abs() < half_width && (0.9..2.3).contains(&p[1])
+    });
+    if let Some((_, bottom, top)) = window {
+        let bar = p[0].abs() < 0.03 || (p[1] - 1.6).abs() < 0.03;
+        return if bar {
+            [0.15, 0.15, 0.15]
+        } else {
+            mix(bottom, top, (p[1] - 0.9) / 1.4)
+        };
+    }
     match axis {
         1 if d[1] < 0.0 => {
             // Planks 0.2 m wide along x, with per-plank tone and grain.
@@ -601,36 +774,137 @@ fn interior_room(d: [f32; 3]) -> [f32; 3] {
             } else {
                 1.0
             };
-            scale([0.42, 0.27, 0.15], ambient * tone * grain * joint)
+            scale(room.floor, ambient * tone * grain * joint)
         }
         1 => {
-            let panel = |cx: f32| (p[0] - cx).abs() < 0.6 && p[2].abs() < 0.35;
-            if panel(-1.4) || panel(1.4) {
-                [12.0, 11.5, 10.0]
+            let lit = room
+                .panels
+                .iter()
+                .any(|&[cx, cz, hx, hz]| (p[0] - cx).abs() < hx && (p[2] - cz).abs() < hz);
+            if lit {
+                room.panel_radiance
             } else {
-                scale([0.8, 0.8, 0.78], 0.35)
-            }
-        }
-        2 if d[2] < 0.0 && p[0].abs() < 1.2 && (0.9..2.3).contains(&p[1]) => {
-            let bar = p[0].abs() < 0.03 || (p[1] - 1.6).abs() < 0.03;
-            if bar {
-                [0.15, 0.15, 0.15]
-            } else {
-                mix([2.5, 2.7, 3.2], [1.2, 1.7, 3.0], (p[1] - 0.9) / 1.4)
+                scale(room.ceiling_colour, 0.35)
             }
         }
         _ => {
             let wall = match (axis, p[axis] > 0.0) {
-                (0, true) => [0.75, 0.68, 0.55],
-                (0, false) => [0.55, 0.62, 0.7],
-                (_, true) => [0.7, 0.5, 0.45],
-                _ => [0.78, 0.76, 0.7],
+                (0, true) => room.walls[0],
+                (0, false) => room.walls[1],
+                (_, true) => room.walls[2],
+                _ => room.walls[3],
             };
             let skirting = if p[1] < 0.12 { 0.4 } else { 1.0 };
             let shade = 0.8 + 0.4 * (p[1] / ceiling);
             scale(wall, ambient * shade * skirting)
         }
     }
+}
+
+/// A 6 m x 3 m x 5 m room with two cool ceiling panels and a daylight window
+/// (`procedural/interior-room-v1`).
+fn interior_room(d: [f32; 3]) -> [f32; 3] {
+    room(
+        d,
+        &Room {
+            half_x: 3.0,
+            half_z: 2.5,
+            ceiling: 3.0,
+            floor: [0.42, 0.27, 0.15],
+            walls: [
+                [0.75, 0.68, 0.55],
+                [0.55, 0.62, 0.7],
+                [0.7, 0.5, 0.45],
+                [0.78, 0.76, 0.7],
+            ],
+            ceiling_colour: [0.8, 0.8, 0.78],
+            panels: &[[-1.4, 0.0, 0.6, 0.35], [1.4, 0.0, 0.6, 0.35]],
+            panel_radiance: [12.0, 11.5, 10.0],
+            window: Some((1.2, [2.5, 2.7, 3.2], [1.2, 1.7, 3.0])),
+            ambient: 0.3,
+        },
+    )
+}
+
+/// A small living room at night: warm tungsten light, cream and terracotta walls, dark floor,
+/// a dusk-blue window.
+fn interior_warm(d: [f32; 3]) -> [f32; 3] {
+    room(
+        d,
+        &Room {
+            half_x: 2.2,
+            half_z: 2.0,
+            ceiling: 2.6,
+            floor: [0.25, 0.14, 0.08],
+            walls: [
+                [0.85, 0.75, 0.58],
+                [0.7, 0.38, 0.28],
+                [0.82, 0.72, 0.6],
+                [0.6, 0.55, 0.45],
+            ],
+            ceiling_colour: [0.85, 0.8, 0.7],
+            panels: &[[0.0, 0.6, 0.3, 0.3]],
+            panel_radiance: [22.0, 14.0, 6.5],
+            window: Some((0.8, [0.25, 0.3, 0.5], [0.08, 0.12, 0.3])),
+            ambient: 0.22,
+        },
+    )
+}
+
+/// A photo studio: neutral grey room, two large soft boxes, no window. Light with no colour
+/// cast, which suits backplate photographs.
+fn interior_studio(d: [f32; 3]) -> [f32; 3] {
+    room(
+        d,
+        &Room {
+            half_x: 4.0,
+            half_z: 4.0,
+            ceiling: 3.5,
+            floor: [0.35, 0.35, 0.35],
+            walls: [
+                [0.5, 0.5, 0.5],
+                [0.5, 0.5, 0.5],
+                [0.55, 0.55, 0.55],
+                [0.45, 0.45, 0.45],
+            ],
+            ceiling_colour: [0.4, 0.4, 0.4],
+            panels: &[[-1.6, 1.2, 0.9, 0.9], [1.8, -0.6, 0.6, 1.2]],
+            panel_radiance: [9.0, 9.0, 9.0],
+            window: None,
+            ambient: 0.3,
+        },
+    )
+}
+
+/// An open-plan office: a grid of cool fluorescent panels, pale walls, a wide window.
+fn interior_office(d: [f32; 3]) -> [f32; 3] {
+    room(
+        d,
+        &Room {
+            half_x: 5.0,
+            half_z: 4.0,
+            ceiling: 2.8,
+            floor: [0.3, 0.3, 0.32],
+            walls: [
+                [0.8, 0.8, 0.78],
+                [0.78, 0.8, 0.8],
+                [0.7, 0.72, 0.75],
+                [0.8, 0.8, 0.8],
+            ],
+            ceiling_colour: [0.85, 0.85, 0.85],
+            panels: &[
+                [-2.5, -2.0, 0.3, 0.6],
+                [0.0, -2.0, 0.3, 0.6],
+                [2.5, -2.0, 0.3, 0.6],
+                [-2.5, 1.0, 0.3, 0.6],
+                [0.0, 1.0, 0.3, 0.6],
+                [2.5, 1.0, 0.3, 0.6],
+            ],
+            panel_radiance: [9.0, 10.0, 11.0],
+            window: Some((4.0, [3.0, 3.1, 3.3], [1.6, 2.0, 3.2])),
+            ambient: 0.35,
+        },
+    )
 }
 
 fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
@@ -757,11 +1031,18 @@ mod tests {
             [
                 "procedural/clear-sky-v1",
                 "procedural/overcast-v1",
-                "procedural/interior-room-v1"
+                "procedural/interior-room-v1",
+                "procedural/noon-sky-v1",
+                "procedural/morning-sky-v1",
+                "procedural/sunset-v1",
+                "procedural/partly-cloudy-v1",
+                "procedural/interior-warm-v1",
+                "procedural/interior-studio-v1",
+                "procedural/interior-office-v1",
             ]
         );
         let hashes: std::collections::BTreeSet<_> = a.iter().map(|e| e.sha256.clone()).collect();
-        assert_eq!(hashes.len(), 3);
+        assert_eq!(hashes.len(), ids.len());
         for env in a.iter() {
             assert!(
                 env.map
@@ -776,6 +1057,50 @@ mod tests {
         let max = |e: &Environment| e.map.texels.iter().map(|t| t[0]).fold(0.0, f32::max);
         assert!(max(a.get(0).unwrap()) > 1000.0);
         assert!(max(a.get(2).unwrap()) > 5.0);
+    }
+
+    /// The sun disk is the brightest texel; its row gives the elevation each sky was made with,
+    /// and the lower the sun the redder its light.
+    #[test]
+    fn skies_put_the_sun_at_their_elevation_and_colour_low_suns() {
+        let library = EnvironmentLibrary::procedural();
+        let sun = |id: &str| {
+            let env = library.iter().find(|e| e.id == id).unwrap();
+            let (i, t) = env
+                .map
+                .texels
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1[1].total_cmp(&b.1[1]))
+                .unwrap();
+            let d = texel_direction(
+                i % env.map.width,
+                i / env.map.width,
+                env.map.width,
+                env.map.height,
+            );
+            (d[1].asin().to_degrees(), t[2] / t[0])
+        };
+        let mut previous_blue = f32::INFINITY;
+        for (id, elevation) in [
+            ("procedural/noon-sky-v1", 72.0),
+            ("procedural/partly-cloudy-v1", 50.0),
+            ("procedural/clear-sky-v1", 38.4),
+            ("procedural/morning-sky-v1", 14.0),
+            ("procedural/sunset-v1", 3.0),
+        ] {
+            let (found, blue_over_red) = sun(id);
+            assert!(
+                (found - elevation).abs() < 1.5,
+                "{id}: sun at {found} degrees"
+            );
+            assert!(
+                blue_over_red <= previous_blue,
+                "{id}: blue/red {blue_over_red}"
+            );
+            previous_blue = blue_over_red;
+        }
+        assert!(previous_blue < 0.2, "the sunset sun is orange");
     }
 
     fn write_exr(path: &Path, width: usize, height: usize, value: f32) {

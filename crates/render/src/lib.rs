@@ -14,7 +14,9 @@
 //!    the same pinhole (a view ray per pixel from K⁻¹ and the camera-to-world rotation, so the
 //!    background distorts with the lens exactly like the body), then the body lit by the
 //!    environment: diffuse from its 9-coefficient spherical-harmonics irradiance, specular from a
-//!    mip level chosen by roughness, on the skin albedo tinted by the frame's skin tone.
+//!    mip level chosen by roughness, on the skin albedo tinted by the frame's skin tone, or on the
+//!    frame's painted clothing ([`clothing`]) where a garment covers the body. A frame may show a
+//!    background photograph ([`background`]) instead of the environment behind the body.
 //!
 //! # Why RGB and labels are separate passes
 //!
@@ -30,10 +32,14 @@
 //! submission. Two staging sets let a caller keep two frames in flight: [`Renderer::submit`]
 //! queues a frame, [`Renderer::collect`] returns finished frames in submission order.
 
+pub mod background;
+pub mod clothing;
 mod device;
 pub mod environment;
 mod renderer;
 
+pub use background::{Background, BackgroundError, BackgroundLibrary, Backplate, BackplateView};
+pub use clothing::{Bottom, Clothing, Fabric, GarmentCorner, Pattern, Shoes, Top};
 pub use device::AdapterSummary;
 pub use environment::{Environment, EnvironmentError, EnvironmentLibrary, EnvironmentMap};
 pub use renderer::{FRAMES_IN_FLIGHT, NEAR_PLANE_M, Renderer};
@@ -48,6 +54,9 @@ pub struct MeshTopology {
     pub corner_uvs: Vec<[[f32; 2]; 3]>,
     /// SMPL part index 1..=24 of each triangle (0 is reserved for the background).
     pub triangle_parts: Vec<u8>,
+    /// Garment coordinates of each triangle's three corners, or empty for a body that cannot be
+    /// dressed (frames must then have no clothing).
+    pub corner_garments: Vec<[GarmentCorner; 3]>,
 }
 
 /// A UV-space coverage mask that tints the skin, e.g. MakeHuman's lips, face or nails masks.
@@ -91,6 +100,12 @@ pub struct FrameInput<'a> {
     pub skin_tone: [f32; 3],
     /// Skin roughness in [0, 1]: 0 mirror-like, 1 fully diffuse-looking reflections.
     pub roughness: f32,
+    /// The outfit painted on the body; `None` shows the skin everywhere.
+    pub clothing: Option<&'a Clothing>,
+    /// A photograph of the frame's size shown behind the body instead of the environment.
+    pub backplate: Option<&'a Backplate>,
+    /// Linear RGB factor on the environment's light falling on the body (white: none).
+    pub light_tint: [f32; 3],
 }
 
 /// One frame's outputs, row-major, row 0 at the top.

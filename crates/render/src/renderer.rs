@@ -7,10 +7,11 @@ use std::time::Duration;
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
+use crate::clothing::{self, TILE_MIP_LEVELS, TILE_SIZE};
 use crate::device::Gpu;
 use crate::{
-    AdapterSummary, EnvironmentLibrary, FrameInput, MeshTopology, RenderError, RenderedImages,
-    Result, SkinAlbedo,
+    AdapterSummary, EnvironmentLibrary, FrameInput, GarmentCorner, MeshTopology, RenderError,
+    RenderedImages, Result, SkinAlbedo,
 };
 
 /// Near clipping plane in metres: small enough for limbs a few centimetres from the lens of a
@@ -44,6 +45,19 @@ struct FrameUniforms {
     skin_tone: [f32; 4],
     env: [f32; 4],
     env_index: [u32; 4],
+    /// Per garment slot (top, bottom, shoes): region parameters, then fabric parameters.
+    garments: [[[f32; 4]; 2]; 3],
+    /// Light tint (rgb) and 1 when a backplate replaces the environment background.
+    light: [f32; 4],
+}
+
+/// Static garment coordinates of one triangle corner (vertex buffer 2, body pipeline only).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct GarmentCornerGpu {
+    pattern: [f32; 2],
+    region: [f32; 3],
+    from_neck: [f32; 3],
 }
 
 /// Static attributes of one triangle corner (vertex buffer 0).
@@ -99,6 +113,13 @@ pub struct Renderer {
     corners: wgpu::Buffer,
     corner_count: u32,
     posed_corners: wgpu::Buffer,
+    garment_corners: wgpu::Buffer,
+    /// Whether the mesh has garment coordinates, i.e. frames may be dressed.
+    dressable: bool,
+    /// One layer per garment slot, rewritten for each dressed frame.
+    pattern_tiles: wgpu::Texture,
+    /// The frame-sized backplate texture, or 1x1 when the library has no backgrounds.
+    backplate: wgpu::Texture,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     label_pipeline: wgpu::RenderPipeline,
@@ -115,6 +136,8 @@ pub struct Renderer {
     /// Per-vertex normals and the expanded corners, reused every frame.
     normal_scratch: Vec<[f32; 3]>,
     corner_scratch: Vec<PosedCorner>,
+    /// The prepared frame's pattern tile mip chains per garment slot (`None`: slot unused).
+    tile_scratch: [Option<Vec<Vec<u8>>>; 3],
 }
 
 impl Renderer {
@@ -163,8 +186,13 @@ impl Renderer {
             corner_scratch: vec![PosedCorner::zeroed(); parts.corner_count as usize],
             in_flight: VecDeque::new(),
             ready: VecDeque::new(),
+            tile_scratch: [None, None, None],
             corners: parts.corners,
             posed_corners: parts.posed_corners,
+            garment_corners: parts.garment_corners,
+            dressable: !mesh.corner_garments.is_empty(),
+            pattern_tiles: parts.pattern_tiles,
+            backplate: parts.backplate,
             uniforms: parts.uniforms,
             bind_group: parts.bind_group,
             label_pipeline: resources.label_pipeline,
@@ -205,6 +233,26 @@ impl Renderer {
             contents: bytemuck::cast_slice(&corners),
             usage: wgpu::BufferUsages::VERTEX,
         });
+        let garment_corners: Vec<GarmentCornerGpu> = if mesh.corner_garments.is_empty() {
+            // Never read for colour (undressable meshes reject clothing), but the body pipeline
+            // always binds the buffer.
+            vec![GarmentCornerGpu::zeroed(); corners.len()]
+        } else {
+            mesh.corner_garments
+                .iter()
+                .flatten()
+                .map(|g: &GarmentCorner| GarmentCornerGpu {
+                    pattern: g.pattern,
+                    region: [g.torso_height, g.arm, g.leg],
+                    from_neck: g.from_neck,
+                })
+                .collect()
+        };
+        let garment_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("garment corners"),
+            contents: bytemuck::cast_slice(&garment_corners),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
         let posed_corners = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("posed corners"),
             size: (corners.len() * size_of::<PosedCorner>()) as u64,
@@ -236,6 +284,55 @@ impl Renderer {
             min_filter: wgpu::FilterMode::Linear,
             ..Default::default()
         });
+        let pattern_tiles = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("pattern tiles"),
+            size: wgpu::Extent3d {
+                width: TILE_SIZE as u32,
+                height: TILE_SIZE as u32,
+                depth_or_array_layers: 3,
+            },
+            mip_level_count: TILE_MIP_LEVELS,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            // sRGB codes keep dark cloth free of 8-bit banding; sampling returns linear albedo.
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        let pattern_view = pattern_tiles.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        let pattern_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("pattern sampler"),
+            // A tile is one period of its pattern: it repeats both ways.
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let (plate_width, plate_height) = if environments.backgrounds().is_empty() {
+            (1, 1)
+        } else {
+            (width, height)
+        };
+        let backplate = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("backplate"),
+            size: wgpu::Extent3d {
+                width: plate_width,
+                height: plate_height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8UnormSrgb,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        let backplate_view = backplate.create_view(&Default::default());
 
         let visibility = wgpu::ShaderStages::VERTEX_FRAGMENT;
         let entry = |binding, ty| wgpu::BindGroupLayoutEntry {
@@ -271,6 +368,9 @@ impl Renderer {
                 entry(3, storage),
                 entry(4, float_texture(wgpu::TextureViewDimension::D2)),
                 entry(5, sampler),
+                entry(6, float_texture(wgpu::TextureViewDimension::D2Array)),
+                entry(7, sampler),
+                entry(8, float_texture(wgpu::TextureViewDimension::D2)),
             ],
         });
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -301,6 +401,18 @@ impl Renderer {
                     binding: 5,
                     resource: wgpu::BindingResource::Sampler(&albedo_sampler),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: wgpu::BindingResource::TextureView(&pattern_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 7,
+                    resource: wgpu::BindingResource::Sampler(&pattern_sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 8,
+                    resource: wgpu::BindingResource::TextureView(&backplate_view),
+                },
             ],
         });
         let resources = Resources::new(device, &layout, width, height);
@@ -308,6 +420,9 @@ impl Renderer {
             corners: corner_buffer,
             corner_count: corners.len() as u32,
             posed_corners,
+            garment_corners: garment_buffer,
+            pattern_tiles,
+            backplate,
             uniforms,
             bind_group,
             coarsest_mip: (mip_count - 1) as f32,
@@ -362,7 +477,7 @@ impl Renderer {
     pub fn draw(&mut self, frame: &FrameInput) -> Result<()> {
         let uniforms = self.prepare_frame(frame)?;
         let submission = self.gpu.scoped("frame submission", || {
-            self.write_frame(&uniforms);
+            self.write_frame(&uniforms, frame);
             let encoder = self.encode(None);
             Ok(self.gpu.queue.submit([encoder.finish()]))
         })?;
@@ -383,7 +498,7 @@ impl Renderer {
             .expect("fewer than FRAMES_IN_FLIGHT frames are in flight, so a slot is free");
         let uniforms = self.prepare_frame(frame)?;
         let (submission, mapped) = self.gpu.scoped("frame submission", || {
-            self.write_frame(&uniforms);
+            self.write_frame(&uniforms, frame);
             let encoder = self.encode(Some(slot));
             let submission = self.gpu.queue.submit([encoder.finish()]);
             let (sender, mapped) = mpsc::channel();
@@ -489,6 +604,10 @@ impl Renderer {
     /// Validates the frame, computes its normals into the scratch buffer and its uniforms.
     fn prepare_frame(&mut self, frame: &FrameInput) -> Result<FrameUniforms> {
         validate_frame(frame, self.vertex_count, self.environment_count)?;
+        let plate = self.backplate.size();
+        let plate_size = (plate.width == self.width && plate.height == self.height)
+            .then_some((self.width, self.height));
+        validate_materials(frame, self.dressable, plate_size)?;
         vertex_normals(
             frame.vertices_cam,
             &self.triangles,
@@ -525,11 +644,73 @@ impl Renderer {
                 frame.roughness,
             ],
             env_index: [frame.environment as u32, 0, 0, 0],
+            garments: self.prepare_garments(frame),
+            light: [
+                frame.light_tint[0],
+                frame.light_tint[1],
+                frame.light_tint[2],
+                if frame.backplate.is_some() { 1.0 } else { 0.0 },
+            ],
         })
     }
 
-    /// Queues the upload of the prepared vertices and uniforms ahead of the next submission.
-    fn write_frame(&self, uniforms: &FrameUniforms) {
+    /// Bakes the frame's pattern tiles into the scratch slots and returns each slot's uniforms:
+    /// region parameters, then (1 when worn, 1 / period, roughness, 0).
+    fn prepare_garments(&mut self, frame: &FrameInput) -> [[[f32; 4]; 2]; 3] {
+        let slots = frame.clothing.map(|c| c.slots()).unwrap_or_default();
+        let mut uniforms = [[[0.0; 4]; 2]; 3];
+        for ((slot, tiles), out) in slots.iter().zip(&mut self.tile_scratch).zip(&mut uniforms) {
+            *tiles = slot.map(|(_, fabric)| clothing::tile_mips(&clothing::pattern_tile(fabric)));
+            if let Some((region, fabric)) = slot {
+                *out = [*region, [1.0, 1.0 / fabric.period_m, fabric.roughness, 0.0]];
+            }
+        }
+        uniforms
+    }
+
+    /// Queues the upload of the prepared vertices, uniforms, pattern tiles and the frame's
+    /// backplate ahead of the next submission.
+    fn write_frame(&self, uniforms: &FrameUniforms, frame: &FrameInput) {
+        for (layer, tiles) in self.tile_scratch.iter().enumerate() {
+            for (level, texels) in tiles.iter().flatten().enumerate() {
+                let side = (TILE_SIZE >> level) as u32;
+                self.gpu.queue.write_texture(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &self.pattern_tiles,
+                        mip_level: level as u32,
+                        origin: wgpu::Origin3d {
+                            x: 0,
+                            y: 0,
+                            z: layer as u32,
+                        },
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    texels,
+                    wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(side * 4),
+                        rows_per_image: Some(side),
+                    },
+                    wgpu::Extent3d {
+                        width: side,
+                        height: side,
+                        depth_or_array_layers: 1,
+                    },
+                );
+            }
+        }
+        if let Some(plate) = frame.backplate {
+            self.gpu.queue.write_texture(
+                self.backplate.as_image_copy(),
+                &plate.rgba,
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(plate.width * 4),
+                    rows_per_image: Some(plate.height),
+                },
+                self.backplate.size(),
+            );
+        }
         self.gpu.queue.write_buffer(
             &self.posed_corners,
             0,
@@ -612,6 +793,7 @@ impl Renderer {
             pass.set_pipeline(&self.body_pipeline);
             pass.set_vertex_buffer(0, self.corners.slice(..));
             pass.set_vertex_buffer(1, self.posed_corners.slice(..));
+            pass.set_vertex_buffer(2, self.garment_corners.slice(..));
             pass.draw(0..self.corner_count, 0..1);
         }
         if let Some(slot) = readback_slot {
@@ -648,6 +830,9 @@ struct Buffers {
     corners: wgpu::Buffer,
     corner_count: u32,
     posed_corners: wgpu::Buffer,
+    garment_corners: wgpu::Buffer,
+    pattern_tiles: wgpu::Texture,
+    backplate: wgpu::Texture,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     /// Index of the environment maps' 1x1 mip level.
@@ -686,6 +871,11 @@ impl Resources {
             array_stride: size_of::<PosedCorner>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32x3],
+        };
+        let garment_layout = wgpu::VertexBufferLayout {
+            array_stride: size_of::<GarmentCornerGpu>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![4 => Float32x2, 5 => Float32x3, 6 => Float32x3],
         };
         let depth_state = |write, compare| wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
@@ -737,7 +927,12 @@ impl Resources {
                 cache: None,
             })
         };
-        let corners = [Some(corner_layout), Some(posed_layout)];
+        let corners = [Some(corner_layout.clone()), Some(posed_layout.clone())];
+        let dressed_corners = [
+            Some(corner_layout),
+            Some(posed_layout),
+            Some(garment_layout),
+        ];
         let label_pipeline = pipeline(
             "labels",
             "label_vs",
@@ -760,7 +955,7 @@ impl Resources {
             "body",
             "body_vs",
             "body_fs",
-            &corners,
+            &dressed_corners,
             &[target(RGB_FORMAT)],
             depth_state(true, wgpu::CompareFunction::Greater),
             MSAA_SAMPLES,
@@ -1061,6 +1256,32 @@ fn validate_mesh(mesh: &MeshTopology) -> Result<()> {
             mesh.triangle_parts.len().to_string(),
         );
     }
+    if !mesh.corner_garments.is_empty() && mesh.corner_garments.len() != mesh.triangles.len() {
+        return invalid(
+            "corner_garments",
+            format!(
+                "none or {} entries (one per triangle)",
+                mesh.triangles.len()
+            ),
+            mesh.corner_garments.len().to_string(),
+        );
+    }
+    if let Some(t) = mesh.corner_garments.iter().position(|c| {
+        c.iter()
+            .flat_map(|g| {
+                g.pattern
+                    .iter()
+                    .chain(&g.from_neck)
+                    .chain([&g.torso_height, &g.arm, &g.leg])
+            })
+            .any(|x| !x.is_finite())
+    }) {
+        return invalid(
+            "corner_garments",
+            "finite coordinates".into(),
+            format!("triangle {t} = {:?}", mesh.corner_garments[t]),
+        );
+    }
     if let Some(t) = mesh
         .triangle_parts
         .iter()
@@ -1070,6 +1291,78 @@ fn validate_mesh(mesh: &MeshTopology) -> Result<()> {
             "triangle_parts",
             "part indices in 1..=24".into(),
             format!("triangle {t} = {}", mesh.triangle_parts[t]),
+        );
+    }
+    Ok(())
+}
+
+/// Checks the frame's clothing, backplate and light tint against what the renderer holds.
+/// `backplate` is the image size when the renderer can show backplates.
+fn validate_materials(
+    frame: &FrameInput,
+    dressable: bool,
+    backplate: Option<(u32, u32)>,
+) -> Result<()> {
+    let invalid = |field, expected: String, found: String| {
+        Err(RenderError::InvalidFrame {
+            field,
+            expected,
+            found,
+        })
+    };
+    if let Some(clothing) = frame.clothing {
+        if !dressable {
+            return invalid(
+                "clothing",
+                "none: the mesh has no garment coordinates".into(),
+                "an outfit".into(),
+            );
+        }
+        for (slot, (_, fabric)) in ["top", "bottom", "shoes"]
+            .iter()
+            .zip(clothing.slots())
+            .filter_map(|(n, s)| Some((n, s?)))
+        {
+            if let Err((field, expected, found)) = clothing::validate_fabric(fabric) {
+                return invalid(
+                    "clothing",
+                    format!("{slot} fabric {field}: {expected}"),
+                    found,
+                );
+            }
+        }
+    }
+    if let Some(plate) = frame.backplate {
+        let Some((width, height)) = backplate else {
+            return invalid(
+                "backplate",
+                "none: the environment library has no backgrounds".into(),
+                format!("a {}x{} plate", plate.width, plate.height),
+            );
+        };
+        let bytes = plate.width as usize * plate.height as usize * 4;
+        if (plate.width, plate.height) != (width, height) || plate.rgba.len() != bytes {
+            return invalid(
+                "backplate",
+                format!("{width}x{height} RGBA8 (the image size)"),
+                format!(
+                    "{}x{} with {} bytes",
+                    plate.width,
+                    plate.height,
+                    plate.rgba.len()
+                ),
+            );
+        }
+    }
+    if frame
+        .light_tint
+        .iter()
+        .any(|c| !(c.is_finite() && *c >= 0.0))
+    {
+        return invalid(
+            "light_tint",
+            "finite linear RGB factors >= 0".into(),
+            format!("{:?}", frame.light_tint),
         );
     }
     Ok(())
@@ -1261,6 +1554,7 @@ mod tests {
             triangles: vec![[0, 1, 2]],
             corner_uvs: vec![[[0.0; 2]; 3]],
             triangle_parts: vec![25],
+            corner_garments: Vec::new(),
         };
         let err = validate_mesh(&mesh).unwrap_err().to_string();
         assert!(

@@ -73,6 +73,9 @@ fn frame(vertices: &[[f32; 3]], environment: usize, rotation: f32) -> FrameInput
         exposure: 1.0,
         skin_tone: [0.6, 0.45, 0.35],
         roughness: 0.45,
+        clothing: None,
+        backplate: None,
+        light_tint: [1.0; 3],
     }
 }
 
@@ -315,11 +318,12 @@ fn bad_frames_are_errors_not_panics() {
     let short = &scene.vertices[..10];
     let err = renderer.render(&frame(short, 0, 0.0)).unwrap_err();
     assert!(err.to_string().contains("vertices_cam"), "{err}");
+    let count = EnvironmentLibrary::procedural().len();
     let err = renderer
-        .render(&frame(&scene.vertices, 3, 0.0))
+        .render(&frame(&scene.vertices, count, 0.0))
         .unwrap_err();
     assert!(
-        err.to_string().contains("environment") && err.to_string().contains("< 3"),
+        err.to_string().contains("environment") && err.to_string().contains(&format!("< {count}")),
         "{err}"
     );
     let mut bad = frame(&scene.vertices, 0, 0.0);

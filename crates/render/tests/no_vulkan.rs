@@ -17,6 +17,7 @@ fn missing_vulkan_driver_gives_the_install_hint() {
         triangles: vec![[0, 1, 2]],
         corner_uvs: vec![[[0.0; 2]; 3]],
         triangle_parts: vec![1],
+        corner_garments: Vec::new(),
     };
     let result = Renderer::new(
         16,

@@ -24,6 +24,7 @@ impl Scene {
                 triangles: Vec::new(),
                 corner_uvs: Vec::new(),
                 triangle_parts: Vec::new(),
+                corner_garments: Vec::new(),
             },
             vertices: Vec::new(),
             objects: Vec::new(),
