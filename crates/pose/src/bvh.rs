@@ -108,6 +108,10 @@ impl Bvh {
     }
 }
 
+/// Deepest joint chain a BVH may have. Motion-capture skeletons are a few tens of joints deep
+/// (root to fingertip); this leaves ample room while bounding the parser's recursion.
+const MAX_JOINT_DEPTH: usize = 256;
+
 /// Reads and parses a BVH file.
 pub fn read_bvh(path: impl AsRef<Path>) -> Result<Bvh, PoseError> {
     let path = path.as_ref();
@@ -240,7 +244,7 @@ impl<'a> Parser<'a> {
     fn parse(mut self) -> Result<Bvh, PoseError> {
         self.expect("HIERARCHY", "file start")?;
         let root = self.expect("ROOT", "hierarchy")?;
-        self.joint(root, None)?;
+        self.joint(root, None, 0)?;
         let motion = self.expect("MOTION", "after the hierarchy")?;
         if self.channel_count == 0 {
             return Err(self.error(motion.line, "hierarchy", "at least one channel", "none"));
@@ -279,10 +283,24 @@ impl<'a> Parser<'a> {
         })
     }
 
-    /// Parses one ROOT or JOINT block after its keyword token.
-    fn joint(&mut self, keyword: Token<'a>, parent: Option<usize>) -> Result<(), PoseError> {
+    /// Parses one ROOT or JOINT block after its keyword token; `depth` counts its ancestors.
+    fn joint(
+        &mut self,
+        keyword: Token<'a>,
+        parent: Option<usize>,
+        depth: usize,
+    ) -> Result<(), PoseError> {
         let name = self.name(keyword)?;
         let block = format!("joint {name:?}");
+        // Each level is one recursion: a bound keeps a malicious file from overflowing the stack.
+        if depth > MAX_JOINT_DEPTH {
+            return Err(self.error(
+                keyword.line,
+                &block,
+                &format!("joints nested at most {MAX_JOINT_DEPTH} deep"),
+                "a deeper chain",
+            ));
+        }
         self.expect("{", &block)?;
         let offset = self.offset(&name)?;
         let index = self.joints.len();
@@ -299,7 +317,9 @@ impl<'a> Parser<'a> {
             match token.text {
                 "}" => return Ok(()),
                 t if t.eq_ignore_ascii_case("CHANNELS") => self.channels(index, token)?,
-                t if t.eq_ignore_ascii_case("JOINT") => self.joint(token, Some(index))?,
+                t if t.eq_ignore_ascii_case("JOINT") => {
+                    self.joint(token, Some(index), depth + 1)?
+                }
                 t if t.eq_ignore_ascii_case("End") => {
                     self.expect("Site", &block)?;
                     self.expect("{", &format!("End Site of {block}"))?;
@@ -444,6 +464,33 @@ Frame Time: 0.0333333
 
     fn parse(text: &str) -> Result<Bvh, PoseError> {
         parse_bvh(text, Path::new("clip.bvh"))
+    }
+
+    /// Found with tests/corpus/bvh/deep_nesting.bvh (tests/robustness.rs): 50,000 nested joints overflowed
+    /// the stack (an abort). Now a chain past the limit is an error at the joint's line, and one
+    /// at the limit still parses.
+    #[test]
+    fn joint_chains_deeper_than_the_limit_are_an_error_not_a_stack_overflow() {
+        let nested = |depth: usize| {
+            let mut text =
+                String::from("HIERARCHY\nROOT r\n{\nOFFSET 0 0 0\nCHANNELS 1 Zrotation\n");
+            text.push_str(&"JOINT j\n{\nOFFSET 0 1 0\n".repeat(depth));
+            text.push_str(&"}\n".repeat(depth + 1));
+            text.push_str("MOTION\nFrames: 1\nFrame Time: 0.1\n0\n");
+            text
+        };
+        let at_limit = parse(&nested(MAX_JOINT_DEPTH)).unwrap();
+        assert_eq!(at_limit.joints.len(), MAX_JOINT_DEPTH + 1);
+        for depth in [MAX_JOINT_DEPTH + 1, 50_000] {
+            let err = parse(&nested(depth)).unwrap_err().to_string();
+            // The first joint past the limit: ROOT's block is 5 lines, each JOINT 3 more.
+            let line = 5 + 3 * MAX_JOINT_DEPTH + 1;
+            assert!(
+                err.starts_with(&format!("clip.bvh:{line}: joint \"j\"")),
+                "{err}"
+            );
+            assert!(err.contains("nested at most 256 deep"), "{err}");
+        }
     }
 
     #[test]
