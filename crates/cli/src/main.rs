@@ -3,6 +3,7 @@
 //! The binary only parses arguments, resolves inputs and reports errors; every command's work
 //! lives in the library crates.
 
+mod bench_cmd;
 mod body_cmd;
 mod check_cmd;
 mod dataset_cmd;
@@ -32,6 +33,8 @@ struct Cli {
 enum Command {
     /// Generate a dataset from a recipe (see manifests/ for the full PDHuman and a tiny CI recipe).
     Generate(generate_cmd::GenerateArgs),
+    /// Measure end-to-end and per-stage generator throughput, renderer frame rates and peak memory.
+    Bench(bench_cmd::BenchArgs),
     /// Join the shard directories of `generate --shard K/N` into one dataset.
     Merge(dataset_cmd::MergeArgs),
     /// Print the paper's statistics table (per protocol: samples, tau, mean f, FoV, T_z).
@@ -69,6 +72,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Generate(args) => generate_cmd::run(&args),
+        Command::Bench(args) => bench_cmd::run(&args),
         Command::Merge(args) => dataset_cmd::run_merge(&args),
         Command::Stats(args) => dataset_cmd::run_stats(&args),
         Command::Check(args) => check_cmd::run_check(&args),

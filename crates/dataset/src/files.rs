@@ -39,9 +39,12 @@ fn check_len(what: &'static str, width: u32, height: u32, per_px: usize, found: 
     }
 }
 
-/// PNG settings chosen for throughput while staying lossless (see `docs/PERFORMANCE.md`).
+/// PNG settings chosen by measurement on rendered 512x512 frames (`docs/PERFORMANCE.md`): the
+/// fast deflate with the Paeth filter gives the same size as adaptive filtering (161 KiB RGB,
+/// 122 KiB IUV) in 13% less time, and 2.5x smaller files than no filter; zlib's default level
+/// saves a further 20% of bytes but costs 15-35x the time.
 fn png_encoder(out: &mut Vec<u8>) -> PngEncoder<&mut Vec<u8>> {
-    PngEncoder::new_with_quality(out, CompressionType::Fast, FilterType::Adaptive)
+    PngEncoder::new_with_quality(out, CompressionType::Fast, FilterType::Paeth)
 }
 
 /// 8-bit sRGB RGB PNG from `width * height * 3` bytes.
@@ -91,12 +94,15 @@ pub fn quantize_unit(x: f32) -> u16 {
 /// Single-channel float32 EXR (`channel` is "Z" for depth, "Y" for distortion).
 ///
 /// Scan lines in increasing order and single-threaded compression keep the bytes deterministic;
-/// the generator parallelises across samples instead.
+/// the generator parallelises across samples instead. RLE (lossless, read by every OpenEXR
+/// reader) was chosen by measurement on rendered 512x512 depth and distortion images
+/// (`docs/PERFORMANCE.md`): 2.0 ms and 156 KiB per image against ZIP16's 6.7 ms and 133 KiB, so
+/// the two EXRs of a sample cost 9 ms less CPU for 17% more bytes.
 pub fn encode_exr_channel(values: &[f32], width: u32, height: u32, channel: &'static str) -> Result<Vec<u8>, FileError> {
     use exr::prelude::*;
     check_len(channel, width, height, 1, values.len())?;
     let encoding = Encoding {
-        compression: Compression::ZIP16,
+        compression: Compression::RLE,
         blocks: Blocks::ScanLines,
         line_order: LineOrder::Increasing,
     };

@@ -16,6 +16,8 @@
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
 
 use pdhuman_body::BodyModel;
 use pdhuman_camera::{CameraSampler, CropBox, WeakPerspective};
@@ -38,6 +40,62 @@ use crate::seed::sample_seed;
 
 /// Samples drawn, rendered and written together.
 pub const BATCH_SIZE: usize = 32;
+
+/// Time spent in each stage by this process's generator runs, for `pdhuman bench`. Draw, encode
+/// and write are summed over the threads that did them (stages overlap, so the sum exceeds the
+/// wall time); render is the wall time of the loop that submits frames and collects their images.
+pub static STAGE_TIMES: StageTimes = StageTimes::new();
+
+/// Nanosecond counters per stage; see [`STAGE_TIMES`].
+#[derive(Debug)]
+pub struct StageTimes {
+    draw: AtomicU64,
+    render: AtomicU64,
+    encode: AtomicU64,
+    write: AtomicU64,
+}
+
+/// A reading of [`StageTimes`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageReading {
+    /// Sampling, the forward pass (skinning) and the pre-render tests, including redraws.
+    pub draw: Duration,
+    /// Frame preparation, rendering and readback.
+    pub render: Duration,
+    /// PNG and EXR encoding.
+    pub encode: Duration,
+    /// Hashing, writing, fsync and rename.
+    pub write: Duration,
+}
+
+impl StageTimes {
+    const fn new() -> Self {
+        StageTimes { draw: AtomicU64::new(0), render: AtomicU64::new(0), encode: AtomicU64::new(0), write: AtomicU64::new(0) }
+    }
+
+    /// The totals so far; subtract two readings to time one run.
+    pub fn read(&self) -> StageReading {
+        let get = |c: &AtomicU64| Duration::from_nanos(c.load(Ordering::Relaxed));
+        StageReading { draw: get(&self.draw), render: get(&self.render), encode: get(&self.encode), write: get(&self.write) }
+    }
+
+    fn add(counter: &AtomicU64, since: Instant) {
+        counter.fetch_add(since.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    }
+}
+
+impl std::ops::Sub for StageReading {
+    type Output = StageReading;
+    /// The time between two readings (saturating, so a reading taken out of order gives zero).
+    fn sub(self, earlier: StageReading) -> StageReading {
+        StageReading {
+            draw: self.draw.saturating_sub(earlier.draw),
+            render: self.render.saturating_sub(earlier.render),
+            encode: self.encode.saturating_sub(earlier.encode),
+            write: self.write.saturating_sub(earlier.write),
+        }
+    }
+}
 
 /// What a dataset is made from.
 pub struct Inputs<'a> {
@@ -345,10 +403,12 @@ fn draw_batch<'a>(
     batch
         .par_iter()
         .map(|&index| {
+            let started = Instant::now();
             let seed = sample_seed(inputs.recipe.seed, split, index);
             let mut stream = SampleStream::new(inputs.model, cameras, inputs.poses, settings, seed);
             let draw = stream.next_draw(records_only).map_err(|source| GenerateError::Draw { split: split.into(), index, source })?;
             let (appearance, backplate) = draw_look(inputs, &mut stream, records_only, split, index)?;
+            StageTimes::add(&STAGE_TIMES.draw, started);
             Ok(Pending { index, seed, stream, draw, appearance, backplate })
         })
         .collect()
@@ -423,6 +483,7 @@ fn render_batch<'a>(
 ) -> Result<Vec<Accepted<'a>>, GenerateError> {
     let mut accepted = Vec::with_capacity(queue.len());
     while !queue.is_empty() {
+        let rendering = Instant::now();
         let mut in_flight: BTreeMap<u64, Pending<'a>> = BTreeMap::new();
         let mut finished = Vec::with_capacity(queue.len());
         for pending in queue.drain(..) {
@@ -438,6 +499,7 @@ fn render_batch<'a>(
             let pending = in_flight.remove(&tag).expect("the renderer returns the tags it was given");
             finished.push((pending, images));
         }
+        StageTimes::add(&STAGE_TIMES.render, rendering);
         for (mut pending, images) in finished {
             let t_z = pending.draw.t_z();
             let distortion = labels::distortion_image(&images.depth, t_z);
@@ -450,6 +512,7 @@ fn render_batch<'a>(
             match verdict {
                 Ok(bbox) => accepted.push(Accepted { pending, images: Some(images), distortion, tau: Some(tau), bbox }),
                 Err(reason) => {
+                    let redrawing = Instant::now();
                     pending.stream.reject(reason);
                     let index = pending.index;
                     pending.draw = pending
@@ -457,6 +520,7 @@ fn render_batch<'a>(
                         .next_draw(false)
                         .map_err(|source| GenerateError::Draw { split: split.into(), index, source })?;
                     (pending.appearance, pending.backplate) = draw_look(inputs, &mut pending.stream, false, split, index)?;
+                    StageTimes::add(&STAGE_TIMES.draw, redrawing);
                     queue.push(pending);
                 }
             }
@@ -562,6 +626,7 @@ fn write_images(
     recipe: &Recipe,
 ) -> Result<SampleFiles, GenerateError> {
     let (w, h) = (images.width, images.height);
+    let encoding = Instant::now();
     let (rgb_bytes, rgb_ext) = match recipe.image.rgb_format {
         RgbFormat::Png => (files::encode_rgb_png(&images.rgb, w, h)?, "png"),
         RgbFormat::Jpeg => (files::encode_rgb_jpeg(&images.rgb, w, h, recipe.image.jpeg_quality)?, "jpg"),
@@ -572,12 +637,40 @@ fn write_images(
         (ImageKind::Depth, "exr", files::encode_exr_channel(&images.depth, w, h, "Z")?),
         (ImageKind::Distortion, "exr", files::encode_exr_channel(distortion, w, h, "Y")?),
     ];
+    StageTimes::add(&STAGE_TIMES.encode, encoding);
+    let writing = Instant::now();
     let mut refs = Vec::with_capacity(4);
     for (kind, ext, bytes) in encoded {
         let path = layout::image_path(split, kind, id, ext);
         files::write_atomic(&out_dir.join(&path), &bytes)?;
         refs.push(FileRef { path, sha256: files::sha256_hex(&bytes) });
     }
+    StageTimes::add(&STAGE_TIMES.write, writing);
     let [rgb, iuv, depth, distortion] = <[FileRef; 4]>::try_from(refs).expect("four images were written");
     Ok(SampleFiles { rgb, iuv, depth, distortion })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stage_readings_subtract_per_stage_and_saturate() {
+        let ms = Duration::from_millis;
+        let later = StageReading { draw: ms(5), render: ms(40), encode: ms(7), write: ms(3) };
+        let earlier = StageReading { draw: ms(2), render: ms(10), encode: ms(9), write: ms(3) };
+        let expected = StageReading { draw: ms(3), render: ms(30), encode: ms(0), write: ms(0) };
+        assert_eq!(later - earlier, expected);
+    }
+
+    #[test]
+    fn stage_counters_accumulate_elapsed_time() {
+        let counters = StageTimes::new();
+        let since = Instant::now() - Duration::from_millis(20);
+        StageTimes::add(&counters.encode, since);
+        StageTimes::add(&counters.encode, since);
+        let reading = counters.read();
+        assert!(reading.encode >= Duration::from_millis(40), "{reading:?}");
+        assert_eq!((reading.draw, reading.render, reading.write), (Duration::ZERO, Duration::ZERO, Duration::ZERO));
+    }
 }

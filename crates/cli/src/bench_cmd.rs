@@ -1,0 +1,194 @@
+//! `pdhuman bench`: end-to-end and per-stage throughput of the generator on this machine.
+//!
+//! The end-to-end figure is a real `generate` run (every file, record and fsync) into a scratch
+//! directory; the per-stage figures are the generator's own stage counters for that run. Skinning
+//! and the renderer alone are then timed in isolation, so a slow stage can be told apart from
+//! contention between stages.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use pdhuman_body::{BodyModel, SmplParams};
+use pdhuman_dataset::generate::{Inputs, RunOptions, STAGE_TIMES, Shard, generate};
+use pdhuman_dataset::progress::ProgressMode;
+use pdhuman_dataset::scene;
+use pdhuman_recipe::Recipe;
+use pdhuman_render::{FrameInput, Renderer};
+
+use crate::CacheArgs;
+use crate::inputs::load_body;
+
+#[derive(Args, Debug)]
+#[command(after_long_help = "\
+Examples:
+  pdhuman bench                               # 200 samples at 512x512 from manifests/pdhuman.toml
+  pdhuman bench --count 1000 --size 256
+  LP_NUM_THREADS=1 RAYON_NUM_THREADS=1 pdhuman bench   # compare thread splits
+
+The machine's load average is printed with the figures: on a shared machine, compare runs made
+under the same load, and prefer the CPU-time figures.")]
+pub struct BenchArgs {
+    /// The recipe whose camera, body and appearance settings are measured.
+    #[arg(long, value_name = "FILE", default_value = "manifests/pdhuman.toml")]
+    recipe: PathBuf,
+    /// Training samples to generate end to end.
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    count: u64,
+    /// Image width and height in pixels (overrides the recipe's).
+    #[arg(long, value_name = "S", default_value_t = 512)]
+    size: u32,
+    /// Frames for the isolated renderer figures.
+    #[arg(long, value_name = "N", default_value_t = 60)]
+    frames: u32,
+    /// Scratch directory for the dataset (must not exist; removed afterwards)
+    /// [default: a new directory under the system temp directory].
+    #[arg(long, value_name = "DIR")]
+    scratch: Option<PathBuf>,
+    #[command(flatten)]
+    cache: CacheArgs,
+}
+
+pub fn run(args: &BenchArgs) -> Result<ExitCode> {
+    if args.count == 0 || args.frames == 0 || args.size == 0 {
+        bail!("--count, --frames and --size must be at least 1");
+    }
+    let mut recipe = Recipe::from_path(&args.recipe)?;
+    recipe.image.width = args.size;
+    recipe.image.height = args.size;
+    recipe.splits.train.count = args.count;
+    let scratch = args
+        .scratch
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join(format!("pdhuman-bench-{}", std::process::id())));
+    if scratch.exists() {
+        bail!("--scratch {}: the directory already exists; name a new one (it is removed afterwards)", scratch.display());
+    }
+
+    let body = load_body(&recipe, None, &args.cache)?;
+    let environments = scene::environments(&recipe).context("loading the recipe's environment maps")?;
+    let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir).context("loading the recipe's pose sources")?;
+    let mesh = scene::mesh_topology(&body.model);
+    let skin = scene::skin_albedo(&body.model);
+    let mut renderer = Renderer::new(args.size, args.size, &mesh, &skin, &environments)?;
+
+    println!("machine: {} CPUs, load average {}", cpu_count(), load_average());
+    println!("adapter: {} ({})", renderer.adapter().name, renderer.adapter().driver_info);
+    println!("recipe: {} at {}x{}, {} train samples", args.recipe.display(), args.size, args.size, args.count);
+
+    let options = RunOptions {
+        out_dir: scratch.clone(),
+        splits: vec!["train"],
+        shard: Shard::WHOLE,
+        resume: false,
+        force: false,
+        progress: ProgressMode::Quiet,
+    };
+    let inputs = Inputs { recipe: &recipe, model: &body.model, body: body.info.clone(), poses: &poses, environments: &environments };
+    let before = STAGE_TIMES.read();
+    let started = Instant::now();
+    let generated = generate(&inputs, &options, Some(&mut renderer));
+    let wall = started.elapsed();
+    let stages = STAGE_TIMES.read() - before;
+    let removed = std::fs::remove_dir_all(&scratch);
+    generated?;
+    removed.with_context(|| format!("removing the scratch dataset {}", scratch.display()))?;
+
+    let per_sample = |d: Duration| format!("{:8.2} ms", d.as_secs_f64() * 1e3 / args.count as f64);
+    println!("end to end: {:.2} samples/s ({} samples in {:.1} s)", args.count as f64 / wall.as_secs_f64(), args.count, wall.as_secs_f64());
+    println!("per sample (draw, encode and write are summed over threads; stages overlap):");
+    println!("  sample/draw (incl. skinning)  {}", per_sample(stages.draw));
+    println!("  render + readback (wall)      {}", per_sample(stages.render));
+    println!("  encode (PNG, EXR)             {}", per_sample(stages.encode));
+    println!("  write (sha256, fsync, rename) {}", per_sample(stages.write));
+
+    let skinning = time_skinning(&body.model, 50)?;
+    println!("  skinning alone (forward pass) {:8.2} ms", skinning.as_secs_f64() * 1e3);
+
+    let posed = standing_body(&body.model)?;
+    let frame = standing_frame(&posed, args.size);
+    renderer.render(&frame)?; // shader variants are compiled on first use
+    let started = Instant::now();
+    for _ in 0..args.frames {
+        renderer.draw(&frame)?;
+    }
+    let render_only = started.elapsed();
+    let started = Instant::now();
+    for tag in 0..u64::from(args.frames) {
+        renderer.submit(&frame, tag)?;
+    }
+    while renderer.collect()?.is_some() {}
+    let with_readback = started.elapsed();
+    let fps = |d: Duration| f64::from(args.frames) / d.as_secs_f64();
+    println!("renderer alone ({} frames of a standing body filling ~80% of the height):", args.frames);
+    println!("  render only                   {:8.1} frames/s", fps(render_only));
+    println!("  render + readback, pipelined  {:8.1} frames/s", fps(with_readback));
+    println!("peak memory (VmHWM): {}", peak_memory());
+    println!("load average after: {}", load_average());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Mean wall time of one forward pass (shape and pose blend shapes, joints, skinning) with a
+/// non-trivial pose, on one thread.
+fn time_skinning(model: &BodyModel, passes: u32) -> Result<Duration> {
+    let mut body_pose = [[0.0; 3]; 23];
+    for (j, rotation) in body_pose.iter_mut().enumerate() {
+        *rotation = [0.1 * (j % 3) as f64, -0.05 * (j % 5) as f64, 0.08];
+    }
+    let params = SmplParams { betas: vec![0.5; model.num_betas()], global_orient: [0.0, 0.3, 0.0], body_pose, transl: [0.0; 3] };
+    let started = Instant::now();
+    for _ in 0..passes {
+        std::hint::black_box(model.forward(std::hint::black_box(&params))?);
+    }
+    Ok(started.elapsed() / passes)
+}
+
+/// The body in its rest pose, 2.5 m in front of a level camera looking along world -Z:
+/// `X_cam = (x, -y, 2.5 - z)`.
+fn standing_body(model: &BodyModel) -> Result<Vec<[f32; 3]>> {
+    let params = SmplParams { betas: vec![0.0; model.num_betas()], global_orient: [0.0; 3], body_pose: [[0.0; 3]; 23], transl: [0.0; 3] };
+    let world = model.forward(&params)?;
+    Ok(world.vertices.iter().map(|v| [v[0] as f32, -v[1] as f32, (2.5 - v[2]) as f32]).collect())
+}
+
+fn standing_frame(vertices: &[[f32; 3]], size: u32) -> FrameInput<'_> {
+    // A 1.7 m body at 2.5 m spans 0.68 f pixels: f = 1.2 S fills about 80% of the image height.
+    let f = 1.2 * size as f32;
+    FrameInput {
+        vertices_cam: vertices,
+        fx: f,
+        fy: f,
+        cx: size as f32 / 2.0,
+        cy: size as f32 / 2.0,
+        camera_to_world: [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],
+        environment: 0,
+        environment_rotation_deg: 30.0,
+        exposure: 1.0,
+        skin_tone: [0.6, 0.45, 0.35],
+        roughness: 0.45,
+        clothing: None,
+        backplate: None,
+        light_tint: [1.0; 3],
+    }
+}
+
+fn cpu_count() -> usize {
+    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+}
+
+/// The 1, 5 and 15 minute load averages, or "unknown" off Linux.
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
+}
+
+/// The process's peak resident set (VmHWM in /proc/self/status), or "unknown" off Linux.
+fn peak_memory() -> String {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|status| status.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l["VmHWM:".len()..].trim().to_string()))
+        .unwrap_or_else(|| "unknown".into())
+}
