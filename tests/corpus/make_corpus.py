@@ -32,7 +32,8 @@ def zip_of(members, compression=zipfile.ZIP_STORED):
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", compression) as z:
         for name, data in members.items():
-            z.writestr(name, data)
+            # A fixed timestamp keeps the files byte-identical from run to run.
+            z.writestr(zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0)), data, compress_type=compression)
     return buf.getvalue()
 
 
@@ -165,8 +166,8 @@ put("environment", "unsupported.png", b"\x89PNG\r\n\x1a\n")
 put("wheel", "not_a_zip.whl", b"PK\x03\x04 but nothing else\n")
 put("wheel", "wrong_version.whl", zip_of({"anny-0.6.2.dist-info/METADATA": "Name: anny\nVersion: 0.5.0\n"}))
 put("wheel", "metadata_only.whl", zip_of({"anny-0.6.2.dist-info/METADATA": "Name: anny\nVersion: 0.6.2\n"}))
-put("wheel", "truncated.whl", zip_of({"anny-0.6.2.dist-info/METADATA": "Name: anny\nVersion: 0.6.2\n" + "x" * 4000},
-                                    zipfile.ZIP_DEFLATED)[:300])
+whole = zip_of({"anny-0.6.2.dist-info/METADATA": "Name: anny\nVersion: 0.6.2\n" + "x" * 4000}, zipfile.ZIP_DEFLATED)
+put("wheel", "truncated.whl", whole[: len(whole) // 2])
 # METADATA's central-directory entry claims 10^12 uncompressed bytes: refused without allocating.
 w = bytearray(zip_of({"anny-0.6.2.dist-info/METADATA": "Name: anny\nVersion: 0.6.2\n"}))
 cd = w.rfind(b"PK\x01\x02")
