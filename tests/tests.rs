@@ -5,4 +5,5 @@ mod check;
 mod cli;
 mod export;
 mod generate;
+mod robustness;
 mod util;
