@@ -14,9 +14,9 @@ struct Frame {
     skin_tone: vec4<f32>,    // linear RGB albedo of the skin, w unused
     env: vec4<f32>,          // cos(rotation), sin(rotation), coarsest mip level, skin roughness
     env_index: vec4<u32>,    // x: environment layer
-    // Garment slots 0 top, 1 bottom, 2 shoes (clothing.rs): region parameters, then fabric
-    // (1 when worn, 1 / pattern period in metres, roughness, unused).
-    garments: array<Garment, 3>,
+    // Garment slots 0 top, 1 bottom, 2 shoes, 3 hair (clothing.rs): region parameters, then
+    // fabric (1 when worn, 1 / pattern period in metres, roughness, unused).
+    garments: array<Garment, 4>,
     light: vec4<f32>,        // rgb: tint on the environment's light, w: 1 = backplate background
 }
 
@@ -41,8 +41,11 @@ struct Garment {
 const PI: f32 = 3.14159265358979;
 // Normal-incidence Fresnel reflectance of skin (refractive index about 1.4).
 const SKIN_F0: f32 = 0.028;
-// Of cloth fibres (refractive index about 1.5).
+// Of cloth fibres and hair (refractive index about 1.5).
 const CLOTH_F0: f32 = 0.04;
+// clothing.rs HAIRLINE_SLOPE: the hairline rises this much per metre towards the face.
+const HAIRLINE_SLOPE: f32 = 1.1;
+const BARE_SKIN: u32 = 4u;
 
 // One triangle corner: static part and UV, then the posed vertex (camera frame) and its smooth
 // normal, expanded per corner on the CPU each frame.
@@ -189,9 +192,10 @@ fn body_vs(corner: Corner, garment: GarmentAttributes) -> ShadeVarying {
     return out;
 }
 
-// The garment slot covering a surface point, or 3 for bare skin. Rules in docs/CLOTHING.md:
-// shoes cover the legs below their top; the top covers the torso above its hem and the arms up
-// to the sleeve end, minus the neck opening; the bottom covers below the waist down to its hem.
+// The garment slot covering a surface point, or BARE_SKIN. Rules in docs/CLOTHING.md: shoes
+// cover the legs below their top; hair the head above the hairline; the top covers the torso
+// above its hem and the arms up to the sleeve end, minus the neck opening; the bottom covers
+// below the waist down to its hem.
 fn garment_slot(region: vec3<f32>, from_neck: vec3<f32>) -> u32 {
     let torso_height = region.x;
     let arm = region.y;
@@ -199,6 +203,10 @@ fn garment_slot(region: vec3<f32>, from_neck: vec3<f32>) -> u32 {
     let shoes = frame.garments[2];
     if (shoes.fabric.x > 0.5 && leg >= shoes.region.x) {
         return 2u;
+    }
+    let hair = frame.garments[3];
+    if (hair.fabric.x > 0.5 && from_neck.y > hair.region.x + HAIRLINE_SLOPE * from_neck.z) {
+        return 3u;
     }
     let top = frame.garments[0];
     let drop = top.region.w;
@@ -211,7 +219,7 @@ fn garment_slot(region: vec3<f32>, from_neck: vec3<f32>) -> u32 {
     if (bottom.fabric.x > 0.5 && torso_height <= bottom.region.x && leg <= bottom.region.y) {
         return 1u;
     }
-    return 3u;
+    return BARE_SKIN;
 }
 
 @fragment
@@ -226,9 +234,9 @@ fn body_fs(v: ShadeVarying) -> @location(0) vec4<f32> {
     let skin = textureSample(albedo_map, albedo_sampler, vec2<f32>(v.uv.x, 1.0 - v.uv.y)).rgb * frame.skin_tone.rgb;
     // Sampled before branching: implicit derivatives need uniform control flow.
     let slot = garment_slot(v.region, v.from_neck);
-    let layer = min(slot, 2u);
+    let layer = min(slot, 3u);
     let cloth = textureSample(pattern_tiles, pattern_sampler, v.pattern * frame.garments[layer].fabric.y, layer).rgb;
-    let dressed = slot < 3u;
+    let dressed = slot < BARE_SKIN;
     let albedo = select(skin, cloth, dressed);
     let roughness = select(frame.env.w, frame.garments[layer].fabric.z, dressed);
     let f0 = select(SKIN_F0, CLOTH_F0, dressed);

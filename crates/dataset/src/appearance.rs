@@ -9,7 +9,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use pdhuman_render::{Backplate, BackplateView, Bottom, Clothing, Fabric, Pattern, Shoes, Top};
+use pdhuman_render::{
+    Backplate, BackplateView, Bottom, Clothing, Fabric, Hair, Pattern, Shoes, Top,
+};
 
 /// Linear-RGB skin albedos from light to dark (roughly the Fitzpatrick scale I–VI, measured
 /// skin reflectances converted to linear sRGB). Each draw blends two neighbours so tones are
@@ -66,6 +68,15 @@ const BOTTOM_COLOURS: [[u8; 3]; 14] = [
     [90, 30, 40],    // burgundy
     [176, 136, 80],  // camel
 ];
+const HAIR_COLOURS: [[u8; 3]; 7] = [
+    [20, 17, 15],    // black
+    [45, 30, 20],    // dark brown
+    [85, 60, 40],    // brown
+    [130, 95, 60],   // light brown
+    [200, 165, 110], // blonde
+    [120, 50, 25],   // auburn
+    [150, 148, 145], // grey
+];
 const SHOE_COLOURS: [[u8; 3]; 7] = [
     [240, 240, 238], // white
     [26, 26, 26],    // black
@@ -100,6 +111,8 @@ pub struct Appearance {
     pub roughness: f64,
     pub background: Option<BackgroundChoice>,
     pub outfit: Option<Outfit>,
+    /// Short hair painted on the scalp (type `hair`, region `hairline_m`); `None` is bald.
+    pub hair: Option<Garment>,
 }
 
 /// A background photograph and the part of it the frame shows.
@@ -199,6 +212,14 @@ pub fn draw_appearance(rng: &mut ChaCha8Rng, settings: &AppearanceSettings) -> A
     };
     let background = (use_photo && settings.background_count > 0).then_some(background);
     let outfit = draw_outfit(rng);
+    let bald = rng.random::<f64>() < 0.08;
+    let hairline_m = rng.random_range(0.13..0.17);
+    let hair_fabric = draw_fabric(rng, &HAIR_COLOURS, [0.0, 0.0, 0.0, 1.0], [0.35, 0.55]);
+    let hair = Garment {
+        kind: "hair".into(),
+        region: region(&[("hairline_m", hairline_m)]),
+        fabric: hair_fabric,
+    };
     Appearance {
         environment,
         environment_rotation_deg,
@@ -208,13 +229,26 @@ pub fn draw_appearance(rng: &mut ChaCha8Rng, settings: &AppearanceSettings) -> A
         roughness,
         background,
         outfit: settings.clothing.then_some(outfit),
+        hair: (!bald).then_some(hair),
     }
 }
 
 impl Appearance {
-    /// The outfit as the renderer paints it.
+    /// The outfit and hair as the renderer paints them; `None` when there is neither.
     pub fn clothing(&self) -> Option<Clothing> {
-        self.outfit.as_ref().map(Outfit::clothing)
+        if self.outfit.is_none() && self.hair.is_none() {
+            return None;
+        }
+        let mut clothing = self
+            .outfit
+            .as_ref()
+            .map(Outfit::clothing)
+            .unwrap_or_default();
+        clothing.hair = self.hair.as_ref().map(|h| Hair {
+            hairline_m: h.at("hairline_m"),
+            fabric: h.fabric.fabric(),
+        });
+        Some(clothing)
     }
 }
 
@@ -238,7 +272,7 @@ fn draw_outfit(rng: &mut ChaCha8Rng) -> Outfit {
     let long_sleeves = rng.random::<f64>() < 0.45;
     let short_end = rng.random_range(0.3..0.65);
     let long_end = rng.random_range(1.85..2.0);
-    let hem = rng.random_range(-0.08..0.15);
+    let hem = rng.random_range(0.02..0.2);
     let scoop = rng.random::<f64>() < 0.3;
     let neck_radius_m = rng.random_range(0.075..0.1);
     let drop = rng.random_range(0.0..1.0);
@@ -430,6 +464,7 @@ impl Outfit {
                 top: s.at("top"),
                 fabric: s.fabric.fabric(),
             }),
+            hair: None,
         }
     }
 

@@ -607,6 +607,7 @@ fn finish_sample(inputs: &Inputs, out_dir: &Path, split: &'static str, accepted:
             }),
             light_tint: (images.is_some() || a.background.is_none()).then(|| light_tint(pending.backplate.as_ref())),
             clothing: a.outfit.clone(),
+            hair: a.hair.clone(),
         },
         rejections: pending.stream.rejections.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
     })

@@ -115,6 +115,8 @@ pub struct AppearanceRecord {
     pub light_tint: Option<[f64; 3]>,
     /// The painted outfit; `None` when the recipe has `clothing = false`.
     pub clothing: Option<crate::appearance::Outfit>,
+    /// Hair painted on the scalp; `None` is bald.
+    pub hair: Option<crate::appearance::Garment>,
 }
 
 /// A background photograph as shown: its id and the crop (`BackplateView`).

@@ -12,6 +12,9 @@ pub const TILE_SIZE: usize = 64;
 /// Mip levels of a tile, down to 1x1: distant fabric averages instead of aliasing.
 pub const TILE_MIP_LEVELS: u32 = TILE_SIZE.ilog2() + 1;
 
+/// Garment slots the shader knows: top, bottom, shoes, hair.
+pub const GARMENT_SLOTS: usize = 4;
+
 /// Where a triangle corner sits for the garment rules. The body model's rest pose defines every
 /// value, so garments move with the skin in every pose.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -91,18 +94,33 @@ pub struct Shoes {
     pub fabric: Fabric,
 }
 
-/// One frame's outfit; where no garment covers, the skin shows. Where garments overlap, shoes
-/// cover trousers and the top covers the waistband.
+/// Hair painted on the scalp: the head above a hairline that rises from the nape to the
+/// forehead (`from_neck.y > hairline_m + HAIRLINE_SLOPE * from_neck.z`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hair {
+    /// Height of the hairline above the neck joint, metres, over the neck joint's plane
+    /// (about 0.15 m: above the ears).
+    pub hairline_m: f32,
+    pub fabric: Fabric,
+}
+
+/// How much the hairline rises per metre towards the face (so it sits low on the nape and high
+/// on the forehead); the shader's constant of the same name.
+pub const HAIRLINE_SLOPE: f32 = 1.1;
+
+/// One frame's outfit and hair; where nothing covers, the skin shows. Where garments overlap,
+/// shoes cover trousers and the top covers the waistband.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Clothing {
     pub top: Option<Top>,
     pub bottom: Option<Bottom>,
     pub shoes: Option<Shoes>,
+    pub hair: Option<Hair>,
 }
 
 impl Clothing {
     /// The garments in the shader's slot order, and each one's region parameters.
-    pub(crate) fn slots(&self) -> [Option<([f32; 4], &Fabric)>; 3] {
+    pub(crate) fn slots(&self) -> [Option<([f32; 4], &Fabric)>; GARMENT_SLOTS] {
         [
             self.top.as_ref().map(|t| {
                 (
@@ -116,6 +134,9 @@ impl Clothing {
             self.shoes
                 .as_ref()
                 .map(|s| ([s.top, 0.0, 0.0, 0.0], &s.fabric)),
+            self.hair
+                .as_ref()
+                .map(|h| ([h.hairline_m, 0.0, 0.0, 0.0], &h.fabric)),
         ]
     }
 }

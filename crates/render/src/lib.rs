@@ -39,7 +39,7 @@ pub mod environment;
 mod renderer;
 
 pub use background::{Background, BackgroundError, BackgroundLibrary, Backplate, BackplateView};
-pub use clothing::{Bottom, Clothing, Fabric, GarmentCorner, Pattern, Shoes, Top};
+pub use clothing::{Bottom, Clothing, Fabric, GarmentCorner, Hair, Pattern, Shoes, Top};
 pub use device::AdapterSummary;
 pub use environment::{Environment, EnvironmentError, EnvironmentLibrary, EnvironmentMap};
 pub use renderer::{FRAMES_IN_FLIGHT, NEAR_PLANE_M, Renderer};

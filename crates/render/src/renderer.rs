@@ -7,7 +7,7 @@ use std::time::Duration;
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-use crate::clothing::{self, TILE_MIP_LEVELS, TILE_SIZE};
+use crate::clothing::{self, GARMENT_SLOTS, TILE_MIP_LEVELS, TILE_SIZE};
 use crate::device::Gpu;
 use crate::{
     AdapterSummary, EnvironmentLibrary, FrameInput, GarmentCorner, MeshTopology, RenderError,
@@ -45,8 +45,8 @@ struct FrameUniforms {
     skin_tone: [f32; 4],
     env: [f32; 4],
     env_index: [u32; 4],
-    /// Per garment slot (top, bottom, shoes): region parameters, then fabric parameters.
-    garments: [[[f32; 4]; 2]; 3],
+    /// Per garment slot (top, bottom, shoes, hair): region parameters, then fabric parameters.
+    garments: [[[f32; 4]; 2]; GARMENT_SLOTS],
     /// Light tint (rgb) and 1 when a backplate replaces the environment background.
     light: [f32; 4],
 }
@@ -137,7 +137,7 @@ pub struct Renderer {
     normal_scratch: Vec<[f32; 3]>,
     corner_scratch: Vec<PosedCorner>,
     /// The prepared frame's pattern tile mip chains per garment slot (`None`: slot unused).
-    tile_scratch: [Option<Vec<Vec<u8>>>; 3],
+    tile_scratch: [Option<Vec<Vec<u8>>>; GARMENT_SLOTS],
 }
 
 impl Renderer {
@@ -186,7 +186,7 @@ impl Renderer {
             corner_scratch: vec![PosedCorner::zeroed(); parts.corner_count as usize],
             in_flight: VecDeque::new(),
             ready: VecDeque::new(),
-            tile_scratch: [None, None, None],
+            tile_scratch: Default::default(),
             corners: parts.corners,
             posed_corners: parts.posed_corners,
             garment_corners: parts.garment_corners,
@@ -289,7 +289,7 @@ impl Renderer {
             size: wgpu::Extent3d {
                 width: TILE_SIZE as u32,
                 height: TILE_SIZE as u32,
-                depth_or_array_layers: 3,
+                depth_or_array_layers: GARMENT_SLOTS as u32,
             },
             mip_level_count: TILE_MIP_LEVELS,
             sample_count: 1,
@@ -656,9 +656,9 @@ impl Renderer {
 
     /// Bakes the frame's pattern tiles into the scratch slots and returns each slot's uniforms:
     /// region parameters, then (1 when worn, 1 / period, roughness, 0).
-    fn prepare_garments(&mut self, frame: &FrameInput) -> [[[f32; 4]; 2]; 3] {
+    fn prepare_garments(&mut self, frame: &FrameInput) -> [[[f32; 4]; 2]; GARMENT_SLOTS] {
         let slots = frame.clothing.map(|c| c.slots()).unwrap_or_default();
-        let mut uniforms = [[[0.0; 4]; 2]; 3];
+        let mut uniforms = [[[0.0; 4]; 2]; GARMENT_SLOTS];
         for ((slot, tiles), out) in slots.iter().zip(&mut self.tile_scratch).zip(&mut uniforms) {
             *tiles = slot.map(|(_, fabric)| clothing::tile_mips(&clothing::pattern_tile(fabric)));
             if let Some((region, fabric)) = slot {
@@ -1318,7 +1318,7 @@ fn validate_materials(
                 "an outfit".into(),
             );
         }
-        for (slot, (_, fabric)) in ["top", "bottom", "shoes"]
+        for (slot, (_, fabric)) in ["top", "bottom", "shoes", "hair"]
             .iter()
             .zip(clothing.slots())
             .filter_map(|(n, s)| Some((n, s?)))

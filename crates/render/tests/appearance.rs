@@ -1,0 +1,338 @@
+//! Clothing and backplates on a real Vulkan device (lavapipe on CPU-only machines): a garment
+//! changes the RGB image where it covers the body and nothing else, never the labels; a
+//! background photograph shows behind the body. Without a Vulkan adapter these fail with the
+//! install hint, unless `PDHUMAN_SKIP_GPU_TESTS=1`.
+
+use pdhuman_render::{
+    BackgroundLibrary, BackplateView, Bottom, Clothing, EnvironmentLibrary, Fabric, FrameInput,
+    GarmentCorner, MeshTopology, Pattern, RenderError, RenderedImages, Renderer, SkinAlbedo, Top,
+};
+
+const SIZE: u32 = 96;
+
+/// A 1 m square facing the camera 2 m away, split at mid-height into a "chest" half (torso
+/// height 0.6) and a "thigh" half (leg coordinate 0.5, torso height -0.2), as two quads.
+fn two_band_quad() -> (MeshTopology, Vec<[f32; 3]>) {
+    // Camera frame: x right, y down, z forward. Rows: top y = -0.5, middle 0, bottom 0.5.
+    let vertices = vec![
+        [-0.5, -0.5, 2.0],
+        [0.5, -0.5, 2.0],
+        [-0.5, 0.0, 2.0],
+        [0.5, 0.0, 2.0],
+        [-0.5, 0.5, 2.0],
+        [0.5, 0.5, 2.0],
+    ];
+    let triangles = vec![[0, 1, 2], [1, 3, 2], [2, 3, 4], [3, 5, 4]];
+    let chest = |x: f32, y: f32| GarmentCorner {
+        pattern: [x, -y],
+        torso_height: 0.6,
+        arm: -1.0,
+        leg: -1.0,
+        from_neck: [x, -0.3, 0.12],
+    };
+    let thigh = |x: f32, y: f32| GarmentCorner {
+        pattern: [x, -y],
+        torso_height: -0.2,
+        arm: -1.0,
+        leg: 0.5,
+        from_neck: [x, -0.8, 0.1],
+    };
+    let corner_garments = triangles
+        .iter()
+        .enumerate()
+        .map(|(t, tri): (usize, &[u32; 3])| {
+            tri.map(|v| {
+                let [x, y, _] = vertices[v as usize];
+                if t < 2 { chest(x, y) } else { thigh(x, y) }
+            })
+        })
+        .collect();
+    let mesh = MeshTopology {
+        vertex_count: vertices.len(),
+        corner_uvs: triangles
+            .iter()
+            .map(|_| [[0.1, 0.2], [0.3, 0.4], [0.5, 0.6]])
+            .collect(),
+        triangle_parts: vec![7, 7, 2, 2],
+        triangles,
+        corner_garments,
+    };
+    (mesh, vertices)
+}
+
+fn open_renderer(mesh: &MeshTopology, library: &EnvironmentLibrary) -> Option<Renderer> {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        // SAFETY: set before any wgpu instance exists in this test, and every test sets the
+        // same value.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", "/tmp") };
+    }
+    match Renderer::new(SIZE, SIZE, mesh, &SkinAlbedo::default(), library) {
+        Ok(r) => Some(r),
+        Err(e @ RenderError::NoVulkanAdapter { .. })
+            if std::env::var("PDHUMAN_SKIP_GPU_TESTS").as_deref() == Ok("1") =>
+        {
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+        Err(e) => panic!("{e}"),
+    }
+}
+
+fn frame<'a>(vertices: &'a [[f32; 3]], clothing: Option<&'a Clothing>) -> FrameInput<'a> {
+    FrameInput {
+        vertices_cam: vertices,
+        fx: 80.0,
+        fy: 80.0,
+        cx: 48.0,
+        cy: 48.0,
+        camera_to_world: [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],
+        // The overcast sky: soft light, no sun highlight on the square.
+        environment: 1,
+        environment_rotation_deg: 0.0,
+        exposure: 1.0,
+        skin_tone: [0.6, 0.45, 0.35],
+        roughness: 0.5,
+        clothing,
+        backplate: None,
+        light_tint: [1.0; 3],
+    }
+}
+
+fn solid(colour: [f32; 3]) -> Fabric {
+    Fabric {
+        base: colour,
+        accent: colour,
+        pattern: Pattern::Solid,
+        period_m: 0.1,
+        roughness: 0.9,
+    }
+}
+
+fn top(colour: [f32; 3]) -> Top {
+    Top {
+        hem: 0.1,
+        sleeve_end: 0.5,
+        neck_radius_m: 0.09,
+        neck_drop_m: 0.0,
+        fabric: solid(colour),
+    }
+}
+
+/// Mean RGB over the pixels (i, j) of a box.
+fn mean_rgb(
+    images: &RenderedImages,
+    cols: std::ops::Range<u32>,
+    rows: std::ops::Range<u32>,
+) -> [f64; 3] {
+    let mut sum = [0.0; 3];
+    let mut n = 0.0;
+    for j in rows {
+        for i in cols.clone() {
+            let p = ((j * images.width + i) * 3) as usize;
+            for k in 0..3 {
+                sum[k] += f64::from(images.rgb[p + k]);
+            }
+            n += 1.0;
+        }
+    }
+    sum.map(|s| s / n)
+}
+
+// The square spans pixels 28..68; the chest band rows 28..48, the thigh band rows 48..68.
+const CHEST: (std::ops::Range<u32>, std::ops::Range<u32>) = (34..62, 32..44);
+const THIGH: (std::ops::Range<u32>, std::ops::Range<u32>) = (34..62, 52..64);
+
+#[test]
+fn garments_colour_their_region_only_and_never_the_labels() {
+    let (mesh, vertices) = two_band_quad();
+    let Some(mut renderer) = open_renderer(&mesh, &EnvironmentLibrary::procedural()) else {
+        return;
+    };
+    let bare = renderer.render(&frame(&vertices, None)).unwrap();
+    let red = Clothing {
+        top: Some(top([0.7, 0.05, 0.05])),
+        ..Default::default()
+    };
+    let blue = Clothing {
+        top: Some(top([0.05, 0.1, 0.7])),
+        ..Default::default()
+    };
+    let red_top = renderer.render(&frame(&vertices, Some(&red))).unwrap();
+    let blue_top = renderer.render(&frame(&vertices, Some(&blue))).unwrap();
+
+    let chest = |images: &RenderedImages| mean_rgb(images, CHEST.0.clone(), CHEST.1.clone());
+    let thigh = |images: &RenderedImages| mean_rgb(images, THIGH.0.clone(), THIGH.1.clone());
+    let (r, b) = (chest(&red_top), chest(&blue_top));
+    assert!(r[0] > r[2] + 60.0, "a red top is red on the chest: {r:?}");
+    assert!(b[2] > b[0] + 60.0, "a blue top is blue on the chest: {b:?}");
+    // The thigh is below the hem: bare skin, the same in all three frames.
+    assert_eq!(thigh(&red_top), thigh(&bare));
+    assert_eq!(thigh(&blue_top), thigh(&bare));
+    // Labels are the body surface whatever it wears.
+    for dressed in [&red_top, &blue_top] {
+        assert_eq!(dressed.part, bare.part);
+        assert_eq!(dressed.uv, bare.uv);
+        assert_eq!(dressed.depth, bare.depth);
+    }
+    assert!(bare.part.iter().filter(|&&p| p == 7).count() > 300);
+
+    // Trousers (hem below the thigh band) cover the thigh, and the top still covers the chest.
+    let dressed = Clothing {
+        bottom: Some(Bottom {
+            waist: 0.2,
+            hem: 1.9,
+            fabric: solid([0.02, 0.5, 0.05]),
+        }),
+        ..red
+    };
+    let images = renderer.render(&frame(&vertices, Some(&dressed))).unwrap();
+    let t = thigh(&images);
+    assert!(
+        t[1] > t[0] + 40.0 && t[1] > t[2] + 40.0,
+        "green trousers on the thigh: {t:?}"
+    );
+    assert_eq!(chest(&images), r);
+    // Shorts ending above the band leave it bare.
+    let shorts = Clothing {
+        bottom: Some(Bottom {
+            hem: 0.3,
+            ..dressed.bottom.unwrap()
+        }),
+        ..dressed
+    };
+    let images = renderer.render(&frame(&vertices, Some(&shorts))).unwrap();
+    assert_eq!(thigh(&images), thigh(&bare));
+}
+
+#[test]
+fn stripes_alternate_on_the_body() {
+    let (mesh, vertices) = two_band_quad();
+    let Some(mut renderer) = open_renderer(&mesh, &EnvironmentLibrary::procedural()) else {
+        return;
+    };
+    // 0.2 m period on a 1 m square 2 m away (40 px): 8 px per period, half of it accent.
+    let fabric = Fabric {
+        base: [0.05, 0.05, 0.05],
+        accent: [0.9, 0.9, 0.9],
+        pattern: Pattern::Stripes {
+            across: true,
+            accent_fraction: 0.5,
+        },
+        period_m: 0.2,
+        roughness: 0.9,
+    };
+    let clothing = Clothing {
+        top: Some(Top {
+            fabric,
+            ..top([0.0; 3])
+        }),
+        ..Default::default()
+    };
+    let images = renderer.render(&frame(&vertices, Some(&clothing))).unwrap();
+    // Down one column of the chest band the brightness swings between the two colours.
+    let column: Vec<f64> = (30..46)
+        .map(|j| mean_rgb(&images, 48..49, j..j + 1)[1])
+        .collect();
+    let (lo, hi) = column
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    assert!(hi - lo > 100.0, "no stripes down the chest: {column:?}");
+}
+
+#[test]
+fn a_background_photograph_shows_behind_the_body() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("green.png");
+    image::RgbImage::from_pixel(64, 32, image::Rgb([30, 200, 60]))
+        .save(&path)
+        .unwrap();
+    let backgrounds = BackgroundLibrary::from_files(std::slice::from_ref(&path)).unwrap();
+    let library = EnvironmentLibrary::procedural().with_backgrounds(backgrounds.clone());
+    let (mesh, vertices) = two_band_quad();
+    let Some(mut renderer) = open_renderer(&mesh, &library) else {
+        return;
+    };
+    let view = BackplateView {
+        zoom: 1.0,
+        centre: [0.5, 0.5],
+        mirrored: false,
+    };
+    let plate = backgrounds
+        .get(0)
+        .unwrap()
+        .backplate(SIZE, SIZE, &view)
+        .unwrap();
+    let without = renderer.render(&frame(&vertices, None)).unwrap();
+    let input = FrameInput {
+        backplate: Some(&plate),
+        ..frame(&vertices, None)
+    };
+    let images = renderer.render(&input).unwrap();
+    // Every background pixel is the photograph, exactly; the body is unchanged and not green.
+    for (p, &part) in images.part.iter().enumerate() {
+        if part == 0 {
+            assert_eq!(&images.rgb[3 * p..3 * p + 3], &[30, 200, 60], "pixel {p}");
+        }
+    }
+    assert_eq!(
+        mean_rgb(&images, CHEST.0.clone(), CHEST.1.clone()),
+        mean_rgb(&without, CHEST.0.clone(), CHEST.1.clone())
+    );
+    assert_eq!(images.part, without.part);
+    // A plate of the wrong size is an error naming the field.
+    let small = backgrounds.get(0).unwrap().backplate(8, 8, &view).unwrap();
+    let err = renderer
+        .render(&FrameInput {
+            backplate: Some(&small),
+            ..frame(&vertices, None)
+        })
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("backplate") && err.to_string().contains("96x96"),
+        "{err}"
+    );
+}
+
+#[test]
+fn clothing_on_an_undressable_mesh_is_an_error() {
+    let (mut mesh, vertices) = two_band_quad();
+    mesh.corner_garments.clear();
+    let Some(mut renderer) = open_renderer(&mesh, &EnvironmentLibrary::procedural()) else {
+        return;
+    };
+    let clothing = Clothing {
+        top: Some(top([0.5; 3])),
+        ..Default::default()
+    };
+    let err = renderer
+        .render(&frame(&vertices, Some(&clothing)))
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            RenderError::InvalidFrame {
+                field: "clothing",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let mut bad = top([0.5; 3]);
+    bad.fabric.period_m = -1.0;
+    let (mesh, vertices) = two_band_quad();
+    let Some(mut renderer) = open_renderer(&mesh, &EnvironmentLibrary::procedural()) else {
+        return;
+    };
+    let clothing = Clothing {
+        top: Some(bad),
+        ..Default::default()
+    };
+    let err = renderer
+        .render(&frame(&vertices, Some(&clothing)))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("top fabric period_m") && err.contains("-1"),
+        "{err}"
+    );
+}

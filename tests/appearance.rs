@@ -1,0 +1,181 @@
+//! Variety of the default recipe: 500 records-only training samples of `manifests/pdhuman.toml`
+//! use many library poses inside their joint limits, skin from light to dark, every garment type
+//! and every environment; and the same sample id always looks the same.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use pdhuman_dataset::appearance::{GARMENT_TYPES, PATTERNS, SKIN_TONES};
+use pdhuman_pose::{BODY_LIMITS, JOINT_NAMES};
+use serde_json::Value;
+
+use crate::util::*;
+
+const COUNT: usize = 500;
+
+fn generate_records(dir: &Path, count: usize) -> Vec<Value> {
+    let out = dir.display().to_string();
+    let recipe = recipe("pdhuman.toml");
+    let count = count.to_string();
+    run_ok(&[
+        "generate",
+        "--recipe",
+        &recipe,
+        "--out",
+        &out,
+        "--records-only",
+        "--split",
+        "train",
+        "--count",
+        &count,
+        "--quiet",
+    ]);
+    records(dir, "train")
+}
+
+/// The two `[x, y, z]` anatomical Euler solutions (degrees) of `R = Rz(z) Ry(y) Rx(x)` for an
+/// axis-angle rotation, computed here from Rodrigues' formula (independent of the pose crate).
+fn euler_solutions(axis_angle: [f64; 3]) -> [[f64; 3]; 2] {
+    let angle = axis_angle.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let [x, y, z] = if angle > 0.0 {
+        axis_angle.map(|c| c / angle)
+    } else {
+        [1.0, 0.0, 0.0]
+    };
+    let (s, c) = angle.sin_cos();
+    let t = 1.0 - c;
+    let r = [
+        [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+        [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
+        [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
+    ];
+    let ey = (-r[2][0]).clamp(-1.0, 1.0).asin();
+    let ex = r[2][1].atan2(r[2][2]);
+    let ez = r[1][0].atan2(r[0][0]);
+    let first = [ex, ey, ez].map(f64::to_degrees);
+    let wrap = |a: f64| (a + 540.0).rem_euclid(360.0) - 180.0;
+    [
+        first,
+        [wrap(first[0] + 180.0), wrap(180.0 - first[1]), wrap(first[2] + 180.0)],
+    ]
+}
+
+/// Whether body-pose slot `slot` (SMPL joint slot + 1) has an Euler decomposition inside its
+/// limits, right-side joints un-mirrored as docs/POSES.md describes.
+fn within_limits(slot: usize, axis_angle: [f64; 3], tolerance_deg: f64) -> bool {
+    let limits = BODY_LIMITS[slot];
+    let right = JOINT_NAMES[slot + 1].starts_with("right_");
+    euler_solutions(axis_angle).iter().any(|e| {
+        let e = if right { [e[0], -e[1], -e[2]] } else { *e };
+        [limits.x, limits.y, limits.z]
+            .iter()
+            .zip(e)
+            .all(|(range, v)| range[0] - tolerance_deg <= v && v <= range[1] + tolerance_deg)
+    })
+}
+
+fn triple(value: &Value) -> [f64; 3] {
+    std::array::from_fn(|k| value[k].as_f64().unwrap())
+}
+
+#[test]
+fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
+    let dir = tempfile::tempdir().unwrap();
+    let records = generate_records(dir.path(), COUNT);
+    assert_eq!(records.len(), COUNT);
+
+    // Poses: at least 40 distinct library poses, each joint inside its limits.
+    let mut poses = BTreeSet::new();
+    for r in &records {
+        let source = r["body"]["pose_source"].as_str().unwrap();
+        let name = source.strip_prefix("library:").and_then(|s| s.split('#').next());
+        poses.insert(
+            name.unwrap_or_else(|| panic!("not a library pose: {source}"))
+                .to_string(),
+        );
+        for (slot, joint) in r["body"]["body_pose"].as_array().unwrap().iter().enumerate() {
+            let aa = triple(joint);
+            assert!(
+                within_limits(slot, aa, 0.01),
+                "{}: {} = {aa:?} outside {:?} ({source})",
+                r["id"],
+                JOINT_NAMES[slot + 1],
+                BODY_LIMITS[slot]
+            );
+        }
+    }
+    assert!(poses.len() >= 40, "only {} library poses: {poses:?}", poses.len());
+
+    // Skin from light to dark: both ends of the palette are reached within a tenth of a step.
+    let positions: Vec<f64> = records
+        .iter()
+        .map(|r| r["appearance"]["skin_tone_position"].as_f64().unwrap())
+        .collect();
+    let last = (SKIN_TONES.len() - 1) as f64;
+    assert!(
+        positions.iter().any(|&p| p < 0.1) && positions.iter().any(|&p| p > last - 0.1),
+        "{positions:?}"
+    );
+    let luminance = |r: &Value| triple(&r["appearance"]["skin_tone"]).iter().sum::<f64>();
+    let lightest = records.iter().map(luminance).fold(0.0, f64::max);
+    let darkest = records.iter().map(luminance).fold(f64::INFINITY, f64::min);
+    assert!(
+        lightest > 4.0 * darkest,
+        "skin luminance spans only {darkest}..{lightest}"
+    );
+
+    // Clothing: every garment type and every pattern is worn.
+    let mut types = BTreeMap::new();
+    let mut patterns = BTreeSet::new();
+    for r in &records {
+        let clothing = &r["appearance"]["clothing"];
+        for slot in ["top", "bottom", "shoes"] {
+            if clothing[slot].is_null() {
+                continue;
+            }
+            *types
+                .entry(clothing[slot]["type"].as_str().unwrap().to_string())
+                .or_insert(0) += 1;
+            patterns.insert(clothing[slot]["fabric"]["pattern"].as_str().unwrap().to_string());
+        }
+        assert!(r["appearance"]["background"].is_null());
+        assert_eq!(triple(&r["appearance"]["light_tint"]), [1.0; 3]);
+    }
+    for kind in GARMENT_TYPES {
+        assert!(types.contains_key(kind), "{kind} never worn: {types:?}");
+    }
+    for pattern in PATTERNS {
+        assert!(patterns.contains(pattern), "{pattern} never used: {patterns:?}");
+    }
+
+    // Environments: every one listed in dataset.json lights some sample.
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("dataset.json")).unwrap()).unwrap();
+    let listed: BTreeSet<String> = manifest["assets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|a| a["kind"] == "environment")
+        .map(|a| a["id"].as_str().unwrap().to_string())
+        .collect();
+    assert!(listed.len() >= 10, "{listed:?}");
+    let used: BTreeSet<String> = records
+        .iter()
+        .map(|r| r["appearance"]["environment"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(used, listed);
+}
+
+/// The same sample id gives the same pose, shape, clothes and environment whatever else the run
+/// makes: sample 7 of a 10-sample run equals sample 7 of a 20-sample run.
+#[test]
+fn a_sample_id_always_looks_the_same() {
+    let small = tempfile::tempdir().unwrap();
+    let large = tempfile::tempdir().unwrap();
+    let a = generate_records(small.path(), 10);
+    let b = generate_records(large.path(), 20);
+    for key in ["body", "appearance", "camera"] {
+        assert_eq!(a[7][key], b[7][key], "{key} of sample 7 differs");
+    }
+    assert_ne!(a[7]["appearance"], a[8]["appearance"]);
+}
