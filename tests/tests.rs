@@ -1,6 +1,7 @@
 //! End-to-end tests: the `pdhuman` binary on real inputs (the open body from the anny wheel,
 //! Mesa lavapipe), checked against independent readers (numpy, the image and exr crates).
 
+mod appearance;
 mod check;
 mod cli;
 mod export;
