@@ -180,9 +180,8 @@ pub fn generate(inputs: &Inputs, options: &RunOptions, mut renderer: Option<&mut
     let mut manifest = initial_manifest(inputs, options, renderer.as_deref())?;
     prepare_directory(&options.out_dir, &manifest, options)?;
     let lock = lock_directory(&options.out_dir)?;
-    if options.resume {
-        crate::journal::remove_temp_files(&options.out_dir)?;
-    }
+    // Whatever an interrupted run left half-written is never part of a dataset.
+    crate::journal::remove_temp_files(&options.out_dir)?;
     write_manifest(&options.out_dir, &manifest)?;
 
     let cameras = CameraSampler::new(&inputs.recipe.camera.ranges)
@@ -248,8 +247,11 @@ fn prepare_directory(dir: &Path, manifest: &DatasetManifest, options: &RunOption
     if options.force {
         return Ok(());
     }
-    // A lock file alone is what a run killed before its first write leaves behind.
-    let empty = fs::read_dir(dir).map_err(io)?.all(|e| e.is_ok_and(|e| e.file_name() == layout::LOCK_FILE));
+    // A lock file and half-written temporary files are what a run killed before its first
+    // rename leaves behind: such a directory still counts as empty.
+    let empty = fs::read_dir(dir)
+        .map_err(io)?
+        .all(|e| e.is_ok_and(|e| e.file_name() == layout::LOCK_FILE || files::is_temp_file(&e.path())));
     if empty {
         return Ok(());
     }
