@@ -49,8 +49,23 @@ def decode_png16_rgb(path):
     return np.frombuffer(bytes(out), dtype=">u2").reshape(height, width, 3).astype(np.uint16)
 
 
+def unrle(block):
+    """OpenEXR's run-length code: a signed count byte; n < 0 copies -n literal bytes, n >= 0
+    repeats the next byte n + 1 times."""
+    out, i = bytearray(), 0
+    while i < len(block):
+        n = struct.unpack("b", block[i : i + 1])[0]
+        if n < 0:
+            out += block[i + 1 : i + 1 - n]
+            i += 1 - n
+        else:
+            out += block[i + 1 : i + 2] * (n + 1)
+            i += 2
+    return bytes(out)
+
+
 def decode_exr_single_f32(path):
-    """Minimal EXR decoder for one float32 channel in scanlines, uncompressed, ZIPS or ZIP."""
+    """Minimal EXR decoder for one float32 channel in scanlines, uncompressed, RLE, ZIPS or ZIP."""
     data = open(path, "rb").read()
     assert struct.unpack("<I", data[:4])[0] == 20000630
     pos, attrs = 8, {}
@@ -69,7 +84,7 @@ def decode_exr_single_f32(path):
     xmin, ymin, xmax, ymax = struct.unpack("<iiii", attrs["dataWindow"])
     width, height = xmax - xmin + 1, ymax - ymin + 1
     compression = attrs["compression"][0]
-    lines = {0: 1, 2: 1, 3: 16}[compression]
+    lines = {0: 1, 1: 1, 2: 1, 3: 16}[compression]
     chunks = (height + lines - 1) // lines
     offsets = struct.unpack(f"<{chunks}Q", data[pos : pos + 8 * chunks])
     image = np.zeros((height, width), dtype=np.float32)
@@ -79,7 +94,8 @@ def decode_exr_single_f32(path):
         n = min(lines, ymax + 1 - y)
         expected = n * width * 4
         if compression != 0 and size < expected:
-            d = np.frombuffer(zlib.decompress(block), dtype=np.uint8).astype(np.int64)
+            unpacked = unrle(block) if compression == 1 else zlib.decompress(block)
+            d = np.frombuffer(unpacked, dtype=np.uint8).astype(np.int64)
             # Undo the predictor (each byte stored as its difference to the previous + 128) ...
             t = ((d[0] + np.concatenate([[0], np.cumsum(d[1:] - 128)])) % 256).astype(np.uint8)
             # ... then the split into even bytes (first half) and odd bytes (second half).
