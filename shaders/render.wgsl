@@ -43,8 +43,6 @@ const PI: f32 = 3.14159265358979;
 const SKIN_F0: f32 = 0.028;
 // Of cloth fibres and hair (refractive index about 1.5).
 const CLOTH_F0: f32 = 0.04;
-// clothing.rs HAIRLINE_SLOPE: the hairline rises this much per metre towards the face.
-const HAIRLINE_SLOPE: f32 = 1.1;
 const BARE_SKIN: u32 = 4u;
 
 // One triangle corner: static part and UV, then the posed vertex (camera frame) and its smooth
@@ -205,7 +203,7 @@ fn garment_slot(region: vec3<f32>, from_neck: vec3<f32>) -> u32 {
         return 2u;
     }
     let hair = frame.garments[3];
-    if (hair.fabric.x > 0.5 && from_neck.y > hair.region.x + HAIRLINE_SLOPE * from_neck.z) {
+    if (hair.fabric.x > 0.5 && from_neck.y > hair.region.x + hair.region.y * from_neck.z) {
         return 3u;
     }
     let top = frame.garments[0];

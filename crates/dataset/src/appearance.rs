@@ -213,8 +213,8 @@ pub fn draw_appearance(rng: &mut ChaCha8Rng, settings: &AppearanceSettings) -> A
     let background = (use_photo && settings.background_count > 0).then_some(background);
     let outfit = draw_outfit(rng);
     let bald = rng.random::<f64>() < 0.08;
-    let hairline_m = rng.random_range(0.13..0.17);
-    let hair_fabric = draw_fabric(rng, &HAIR_COLOURS, [0.0, 0.0, 0.0, 1.0], [0.35, 0.55]);
+    let hairline_m = rng.random_range(0.09..0.12);
+    let hair_fabric = draw_fabric(rng, &HAIR_COLOURS, [0.0, 0.0, 0.0, 1.0], [0.5, 0.7]);
     let hair = Garment {
         kind: "hair".into(),
         region: region(&[("hairline_m", hairline_m)]),

@@ -99,14 +99,14 @@ pub struct Shoes {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hair {
     /// Height of the hairline above the neck joint, metres, over the neck joint's plane
-    /// (about 0.15 m: above the ears).
+    /// (about 0.1 m: 7 cm up on the nape at the back of the head, 19 cm at the forehead).
     pub hairline_m: f32,
     pub fabric: Fabric,
 }
 
-/// How much the hairline rises per metre towards the face (so it sits low on the nape and high
-/// on the forehead); the shader's constant of the same name.
-pub const HAIRLINE_SLOPE: f32 = 1.1;
+/// How much the hairline rises per metre towards the face, so it sits low on the nape and high
+/// on the forehead.
+pub const HAIRLINE_SLOPE: f32 = 0.7;
 
 /// One frame's outfit and hair; where nothing covers, the skin shows. Where garments overlap,
 /// shoes cover trousers and the top covers the waistband.
@@ -136,7 +136,7 @@ impl Clothing {
                 .map(|s| ([s.top, 0.0, 0.0, 0.0], &s.fabric)),
             self.hair
                 .as_ref()
-                .map(|h| ([h.hairline_m, 0.0, 0.0, 0.0], &h.fabric)),
+                .map(|h| ([h.hairline_m, HAIRLINE_SLOPE, 0.0, 0.0], &h.fabric)),
         ]
     }
 }
