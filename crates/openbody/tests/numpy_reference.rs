@@ -4,33 +4,17 @@
 //! Needs the anny 0.6.2 wheel (PDHUMAN_ANNY_WHEEL, else ~/.cache/pdhuman/anny-0.6.2-py3-none-any.whl)
 //! and python3 with numpy. The python side runs once per test binary (about 15 s).
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 use std::sync::OnceLock;
 
+use common::wheel_path;
 use nalgebra::{Matrix4, Rotation3, Vector3};
 use pdhuman_openbody::{AnnyModel, Phenotype, Wheel};
 use pdhuman_pyio::NpzReader;
 use rand::{Rng, SeedableRng};
-
-fn wheel_path() -> PathBuf {
-    if let Some(path) = std::env::var_os("PDHUMAN_ANNY_WHEEL") {
-        return PathBuf::from(path);
-    }
-    let home = std::env::var_os("HOME")
-        .map(PathBuf::from)
-        .unwrap_or_default();
-    let path = home
-        .join(".cache/pdhuman")
-        .join(pdhuman_openbody::WHEEL_FILE_NAME);
-    assert!(
-        path.is_file(),
-        "the anny wheel is missing at {}: run `python3 -m pip download anny==0.6.2 --no-deps -d ~/.cache/pdhuman` \
-         or set PDHUMAN_ANNY_WHEEL to the .whl",
-        path.display()
-    );
-    path
-}
 
 struct Case {
     name: &'static str,

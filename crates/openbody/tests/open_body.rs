@@ -2,33 +2,17 @@
 //! the wheel/cache API. Needs the anny 0.6.2 wheel (PDHUMAN_ANNY_WHEEL, else
 //! ~/.cache/pdhuman/anny-0.6.2-py3-none-any.whl).
 
+mod common;
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use common::wheel_path;
 use pdhuman_body::{BodyModel, NUM_BODY_JOINTS};
 use pdhuman_openbody::{
     OPEN_BODY_FILE, OpenBody, OpenBodyError, Wheel, ensure_open_body, resolve_wheel,
 };
-
-fn wheel_path() -> PathBuf {
-    if let Some(path) = std::env::var_os("PDHUMAN_ANNY_WHEEL") {
-        return PathBuf::from(path);
-    }
-    let home = std::env::var_os("HOME")
-        .map(PathBuf::from)
-        .unwrap_or_default();
-    let path = home
-        .join(".cache/pdhuman")
-        .join(pdhuman_openbody::WHEEL_FILE_NAME);
-    assert!(
-        path.is_file(),
-        "the anny wheel is missing at {}: run `python3 -m pip download anny==0.6.2 --no-deps -d ~/.cache/pdhuman` \
-         or set PDHUMAN_ANNY_WHEEL to the .whl",
-        path.display()
-    );
-    path
-}
 
 struct Fixture {
     body: OpenBody,
