@@ -13,6 +13,15 @@ pub struct Origin {
     pub member: Option<String>,
 }
 
+/// Reads a whole file; the returned origin names it, for errors while decoding the bytes.
+pub(crate) fn read_file(path: &Path) -> Result<(Vec<u8>, Origin)> {
+    let origin = Origin::file(path);
+    match std::fs::read(path) {
+        Ok(bytes) => Ok((bytes, origin)),
+        Err(source) => Err(PyIoError::Io { origin, action: "read", source }),
+    }
+}
+
 impl Origin {
     /// A whole file.
     pub fn file(path: impl AsRef<Path>) -> Self {

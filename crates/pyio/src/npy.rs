@@ -36,12 +36,7 @@ impl NpyArray {
     /// Reads a `.npy` file.
     pub fn read_npy(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let origin = Origin::file(path);
-        let bytes = std::fs::read(path).map_err(|source| PyIoError::Io {
-            origin: origin.clone(),
-            action: "read",
-            source,
-        })?;
+        let (bytes, origin) = crate::error::read_file(path)?;
         Self::from_npy_bytes(&bytes, &origin)
     }
 

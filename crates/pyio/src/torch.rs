@@ -20,12 +20,7 @@ use crate::pickle::{self, PyValue, vm};
 /// storage dtype and in C order; `OrderedDict`s become [`PyValue::Dict`].
 pub fn load_torch(path: impl AsRef<Path>) -> Result<PyValue> {
     let path = path.as_ref();
-    let origin = Origin::file(path);
-    let bytes = std::fs::read(path).map_err(|source| PyIoError::Io {
-        origin: origin.clone(),
-        action: "read",
-        source,
-    })?;
+    let (bytes, origin) = crate::error::read_file(path)?;
     load_torch_from_bytes(&bytes, &origin)
 }
 

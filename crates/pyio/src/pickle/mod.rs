@@ -17,12 +17,7 @@ pub use value::PyValue;
 /// `str` values are decoded as latin-1 (like `pickle.load(f, encoding="latin1")`).
 pub fn load_pickle(path: impl AsRef<Path>) -> Result<PyValue> {
     let path = path.as_ref();
-    let origin = Origin::file(path);
-    let bytes = std::fs::read(path).map_err(|source| PyIoError::Io {
-        origin: origin.clone(),
-        action: "read",
-        source,
-    })?;
+    let (bytes, origin) = crate::error::read_file(path)?;
     load_pickle_from_bytes(&bytes, &origin)
 }
 
