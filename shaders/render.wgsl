@@ -17,7 +17,7 @@ struct Frame {
     // Garment slots 0 top, 1 bottom, 2 shoes, 3 hair (clothing.rs): region parameters, then
     // fabric (1 when worn, 1 / pattern period in metres, roughness, unused).
     garments: array<Garment, 4>,
-    light: vec4<f32>,        // rgb: tint on the environment's light, w: 1 = backplate background
+    light: vec4<f32>,        // rgb: tint on the environment's light, w unused
 }
 
 struct Garment {
@@ -35,7 +35,7 @@ struct Garment {
 // One tile (one pattern period) per garment slot, sRGB, with mips.
 @group(0) @binding(6) var pattern_tiles: texture_2d_array<f32>;
 @group(0) @binding(7) var pattern_sampler: sampler;
-// The frame-sized background photograph, when light.w is 1.
+// The frame-sized background photograph, drawn by backplate_fs.
 @group(0) @binding(8) var backplate: texture_2d<f32>;
 
 const PI: f32 = 3.14159265358979;
@@ -140,12 +140,20 @@ fn background_vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
     return vec4<f32>(xy, 0.0, 1.0);
 }
 
+// The background has two pipelines, chosen per frame on the CPU, rather than one shader that
+// branches on a uniform flag: lavapipe (Mesa 22/23) recompiles, and never frees, a shader whose
+// branch conditions depend on uniforms alone, each time its pipeline is bound (uniform inlining).
+// That cost about 0.5 MiB and a JIT compile per draw. No condition in this file may depend on
+// uniforms alone; tests/gpu.rs measures the memory of a long run to hold that.
+
+// The photograph is already an image: shown pixel for pixel, no exposure or tone curve.
 @fragment
-fn background_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
-    if (frame.light.w > 0.5) {
-        // The photograph is already an image: shown pixel for pixel, no exposure or tone curve.
-        return vec4<f32>(textureLoad(backplate, vec2<i32>(pixel.xy), 0).rgb, 1.0);
-    }
+fn backplate_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
+    return vec4<f32>(textureLoad(backplate, vec2<i32>(pixel.xy), 0).rgb, 1.0);
+}
+
+@fragment
+fn environment_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
     let k = frame.intrinsics;
     let d = vec3<f32>((pixel.x - k.z) / k.x, (pixel.y - k.w) / k.y, 1.0);
     // A pixel subtends about 1 / (f (1 + r^2)) radians at radius r = |d.xy| from the axis; pick
@@ -193,28 +201,29 @@ fn body_vs(corner: Corner, garment: GarmentAttributes) -> ShadeVarying {
 // The garment slot covering a surface point, or BARE_SKIN. Rules in docs/CLOTHING.md: shoes
 // cover the legs below their top; hair the head above the hairline; the top covers the torso
 // above its hem and the arms up to the sleeve end, minus the neck opening; the bottom covers
-// below the waist down to its hem.
+// below the waist down to its hem. The conditions use `&`, not `&&`: a short-circuit `&&` would
+// branch on the uniform "worn" flag alone (see the background shaders).
 fn garment_slot(region: vec3<f32>, from_neck: vec3<f32>) -> u32 {
     let torso_height = region.x;
     let arm = region.y;
     let leg = region.z;
     let shoes = frame.garments[2];
-    if (shoes.fabric.x > 0.5 && leg >= shoes.region.x) {
+    if ((shoes.fabric.x > 0.5) & (leg >= shoes.region.x)) {
         return 2u;
     }
     let hair = frame.garments[3];
-    if (hair.fabric.x > 0.5 && from_neck.y > hair.region.x + hair.region.y * from_neck.z) {
+    if ((hair.fabric.x > 0.5) & (from_neck.y > hair.region.x + hair.region.y * from_neck.z)) {
         return 3u;
     }
     let top = frame.garments[0];
     let drop = top.region.w;
     let neck_centre = vec3<f32>(0.0, -drop, 0.6 * drop);
-    let in_neck_opening = from_neck.y > 0.0 || length(from_neck - neck_centre) < top.region.z;
-    if (top.fabric.x > 0.5 && torso_height >= top.region.x && arm <= top.region.y && !in_neck_opening) {
+    let in_neck_opening = (from_neck.y > 0.0) | (length(from_neck - neck_centre) < top.region.z);
+    if ((top.fabric.x > 0.5) & (torso_height >= top.region.x) & (arm <= top.region.y) & !in_neck_opening) {
         return 0u;
     }
     let bottom = frame.garments[1];
-    if (bottom.fabric.x > 0.5 && torso_height <= bottom.region.x && leg <= bottom.region.y) {
+    if ((bottom.fabric.x > 0.5) & (torso_height <= bottom.region.x) & (leg <= bottom.region.y)) {
         return 1u;
     }
     return BARE_SKIN;

@@ -47,7 +47,7 @@ struct FrameUniforms {
     env_index: [u32; 4],
     /// Per garment slot (top, bottom, shoes, hair): region parameters, then fabric parameters.
     garments: [[[f32; 4]; 2]; GARMENT_SLOTS],
-    /// Light tint (rgb) and 1 when a backplate replaces the environment background.
+    /// Light tint (rgb), w unused.
     light: [f32; 4],
 }
 
@@ -84,6 +84,8 @@ struct PosedCorner {
 /// A render target that is read back, with its padded row pitch.
 struct Readable {
     texture: wgpu::Texture,
+    /// Created once: the passes attach the same views every frame.
+    view: wgpu::TextureView,
     bytes_per_pixel: u32,
     padded_bytes_per_row: u32,
 }
@@ -123,7 +125,10 @@ pub struct Renderer {
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     label_pipeline: wgpu::RenderPipeline,
-    background_pipeline: wgpu::RenderPipeline,
+    /// The two backgrounds are two pipelines, not one shader branching on a flag: see the
+    /// note above `backplate_fs` in render.wgsl.
+    environment_pipeline: wgpu::RenderPipeline,
+    backplate_pipeline: wgpu::RenderPipeline,
     body_pipeline: wgpu::RenderPipeline,
     /// RGB (resolved), part, UV, z: the targets copied to staging buffers.
     readables: [Readable; 4],
@@ -196,7 +201,8 @@ impl Renderer {
             uniforms: parts.uniforms,
             bind_group: parts.bind_group,
             label_pipeline: resources.label_pipeline,
-            background_pipeline: resources.background_pipeline,
+            environment_pipeline: resources.environment_pipeline,
+            backplate_pipeline: resources.backplate_pipeline,
             body_pipeline: resources.body_pipeline,
             readables: resources.readables,
             label_depth: resources.label_depth,
@@ -478,7 +484,7 @@ impl Renderer {
         let uniforms = self.prepare_frame(frame)?;
         let submission = self.gpu.scoped("frame submission", || {
             self.write_frame(&uniforms, frame);
-            let encoder = self.encode(None);
+            let encoder = self.encode(frame.backplate.is_some(), None);
             Ok(self.gpu.queue.submit([encoder.finish()]))
         })?;
         self.wait(submission, "rendering")
@@ -499,7 +505,7 @@ impl Renderer {
         let uniforms = self.prepare_frame(frame)?;
         let (submission, mapped) = self.gpu.scoped("frame submission", || {
             self.write_frame(&uniforms, frame);
-            let encoder = self.encode(Some(slot));
+            let encoder = self.encode(frame.backplate.is_some(), Some(slot));
             let submission = self.gpu.queue.submit([encoder.finish()]);
             let (sender, mapped) = mpsc::channel();
             for buffer in &self.staging[slot].buffers {
@@ -649,7 +655,7 @@ impl Renderer {
                 frame.light_tint[0],
                 frame.light_tint[1],
                 frame.light_tint[2],
-                if frame.backplate.is_some() { 1.0 } else { 0.0 },
+                0.0,
             ],
         })
     }
@@ -721,8 +727,9 @@ impl Renderer {
             .write_buffer(&self.uniforms, 0, bytemuck::bytes_of(uniforms));
     }
 
-    /// Records both passes and, with a staging slot, the copies of every readable target.
-    fn encode(&self, readback_slot: Option<usize>) -> wgpu::CommandEncoder {
+    /// Records both passes, the background from the backplate or the environment, and, with a
+    /// staging slot, the copies of every readable target.
+    fn encode(&self, backplate: bool, readback_slot: Option<usize>) -> wgpu::CommandEncoder {
         let mut encoder = self
             .gpu
             .device
@@ -730,8 +737,6 @@ impl Renderer {
                 label: Some("frame"),
             });
         let [rgb, part, uv, z] = &self.readables;
-        let view = |r: &Readable| r.texture.create_view(&Default::default());
-        let (rgb_view, part_view, uv_view, z_view) = (view(rgb), view(part), view(uv), view(z));
         let clear = |view| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
@@ -757,7 +762,7 @@ impl Renderer {
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("labels"),
-                color_attachments: &[clear(&part_view), clear(&uv_view), clear(&z_view)],
+                color_attachments: &[clear(&part.view), clear(&uv.view), clear(&z.view)],
                 depth_stencil_attachment: depth(&self.label_depth),
                 timestamp_writes: None,
                 occlusion_query_set: None,
@@ -775,7 +780,7 @@ impl Renderer {
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
                     view: &self.rgb_msaa,
                     depth_slice: None,
-                    resolve_target: Some(&rgb_view),
+                    resolve_target: Some(&rgb.view),
                     ops: wgpu::Operations {
                         // The background covers every pixel, so nothing needs clearing to a value.
                         load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
@@ -788,7 +793,11 @@ impl Renderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.set_pipeline(&self.background_pipeline);
+            pass.set_pipeline(if backplate {
+                &self.backplate_pipeline
+            } else {
+                &self.environment_pipeline
+            });
             pass.draw(0..3, 0..1);
             pass.set_pipeline(&self.body_pipeline);
             pass.set_vertex_buffer(0, self.corners.slice(..));
@@ -842,7 +851,10 @@ struct Buffers {
 /// Pipelines, targets and staging buffers that depend on the image size.
 struct Resources {
     label_pipeline: wgpu::RenderPipeline,
-    background_pipeline: wgpu::RenderPipeline,
+    /// The two backgrounds are two pipelines, not one shader branching on a flag: see the
+    /// note above `backplate_fs` in render.wgsl.
+    environment_pipeline: wgpu::RenderPipeline,
+    backplate_pipeline: wgpu::RenderPipeline,
     body_pipeline: wgpu::RenderPipeline,
     readables: [Readable; 4],
     label_depth: wgpu::TextureView,
@@ -942,15 +954,19 @@ impl Resources {
             depth_state(true, wgpu::CompareFunction::Greater),
             1,
         );
-        let background_pipeline = pipeline(
-            "background",
-            "background_vs",
-            "background_fs",
-            &[],
-            &[target(RGB_FORMAT)],
-            depth_state(false, wgpu::CompareFunction::Always),
-            MSAA_SAMPLES,
-        );
+        let background = |label, fs| {
+            pipeline(
+                label,
+                "background_vs",
+                fs,
+                &[],
+                &[target(RGB_FORMAT)],
+                depth_state(false, wgpu::CompareFunction::Always),
+                MSAA_SAMPLES,
+            )
+        };
+        let environment_pipeline = background("environment background", "environment_fs");
+        let backplate_pipeline = background("backplate background", "backplate_fs");
         let body_pipeline = pipeline(
             "body",
             "body_vs",
@@ -980,8 +996,10 @@ impl Resources {
         let readable_usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
         let readable = |label, format: wgpu::TextureFormat| {
             let bytes_per_pixel = format.block_copy_size(None).unwrap_or(4);
+            let texture = texture(label, format, 1, readable_usage);
             Readable {
-                texture: texture(label, format, 1, readable_usage),
+                view: texture.create_view(&Default::default()),
+                texture,
                 bytes_per_pixel,
                 padded_bytes_per_row: (width * bytes_per_pixel)
                     .next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT),
@@ -1012,7 +1030,8 @@ impl Resources {
             .collect();
         Resources {
             label_pipeline,
-            background_pipeline,
+            environment_pipeline,
+            backplate_pipeline,
             body_pipeline,
             label_depth: view(texture("label depth", DEPTH_FORMAT, 1, attachment)),
             rgb_msaa: view(texture("rgb msaa", RGB_FORMAT, MSAA_SAMPLES, attachment)),

@@ -3,120 +3,13 @@
 //! background photograph shows behind the body. Without a Vulkan adapter these fail with the
 //! install hint, unless `PDHUMAN_SKIP_GPU_TESTS=1`.
 
+mod quad;
+
 use pdhuman_render::{
     BackgroundLibrary, BackplateView, Bottom, Clothing, EnvironmentLibrary, Fabric, FrameInput,
-    GarmentCorner, MeshTopology, Pattern, RenderError, RenderedImages, Renderer, SkinAlbedo, Top,
+    Pattern, RenderError, RenderedImages, Top,
 };
-
-const SIZE: u32 = 96;
-
-/// A 1 m square facing the camera 2 m away, split at mid-height into a "chest" half (torso
-/// height 0.6) and a "thigh" half (leg coordinate 0.5, torso height -0.2), as two quads.
-fn two_band_quad() -> (MeshTopology, Vec<[f32; 3]>) {
-    // Camera frame: x right, y down, z forward. Rows: top y = -0.5, middle 0, bottom 0.5.
-    let vertices = vec![
-        [-0.5, -0.5, 2.0],
-        [0.5, -0.5, 2.0],
-        [-0.5, 0.0, 2.0],
-        [0.5, 0.0, 2.0],
-        [-0.5, 0.5, 2.0],
-        [0.5, 0.5, 2.0],
-    ];
-    let triangles = vec![[0, 1, 2], [1, 3, 2], [2, 3, 4], [3, 5, 4]];
-    let chest = |x: f32, y: f32| GarmentCorner {
-        pattern: [x, -y],
-        torso_height: 0.6,
-        arm: -1.0,
-        leg: -1.0,
-        from_neck: [x, -0.3, 0.12],
-    };
-    let thigh = |x: f32, y: f32| GarmentCorner {
-        pattern: [x, -y],
-        torso_height: -0.2,
-        arm: -1.0,
-        leg: 0.5,
-        from_neck: [x, -0.8, 0.1],
-    };
-    let corner_garments = triangles
-        .iter()
-        .enumerate()
-        .map(|(t, tri): (usize, &[u32; 3])| {
-            tri.map(|v| {
-                let [x, y, _] = vertices[v as usize];
-                if t < 2 { chest(x, y) } else { thigh(x, y) }
-            })
-        })
-        .collect();
-    let mesh = MeshTopology {
-        vertex_count: vertices.len(),
-        corner_uvs: triangles
-            .iter()
-            .map(|_| [[0.1, 0.2], [0.3, 0.4], [0.5, 0.6]])
-            .collect(),
-        triangle_parts: vec![7, 7, 2, 2],
-        triangles,
-        corner_garments,
-    };
-    (mesh, vertices)
-}
-
-fn open_renderer(mesh: &MeshTopology, library: &EnvironmentLibrary) -> Option<Renderer> {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        // SAFETY: set before any wgpu instance exists in this test, and every test sets the
-        // same value.
-        unsafe { std::env::set_var("XDG_RUNTIME_DIR", "/tmp") };
-    }
-    match Renderer::new(SIZE, SIZE, mesh, &SkinAlbedo::default(), library) {
-        Ok(r) => Some(r),
-        Err(e @ RenderError::NoVulkanAdapter { .. })
-            if std::env::var("PDHUMAN_SKIP_GPU_TESTS").as_deref() == Ok("1") =>
-        {
-            eprintln!("skipping GPU test: {e}");
-            None
-        }
-        Err(e) => panic!("{e}"),
-    }
-}
-
-fn frame<'a>(vertices: &'a [[f32; 3]], clothing: Option<&'a Clothing>) -> FrameInput<'a> {
-    FrameInput {
-        vertices_cam: vertices,
-        fx: 80.0,
-        fy: 80.0,
-        cx: 48.0,
-        cy: 48.0,
-        camera_to_world: [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],
-        // The overcast sky: soft light, no sun highlight on the square.
-        environment: 1,
-        environment_rotation_deg: 0.0,
-        exposure: 1.0,
-        skin_tone: [0.6, 0.45, 0.35],
-        roughness: 0.5,
-        clothing,
-        backplate: None,
-        light_tint: [1.0; 3],
-    }
-}
-
-fn solid(colour: [f32; 3]) -> Fabric {
-    Fabric {
-        base: colour,
-        accent: colour,
-        pattern: Pattern::Solid,
-        period_m: 0.1,
-        roughness: 0.9,
-    }
-}
-
-fn top(colour: [f32; 3]) -> Top {
-    Top {
-        hem: 0.1,
-        sleeve_end: 0.5,
-        neck_radius_m: 0.09,
-        neck_drop_m: 0.0,
-        fabric: solid(colour),
-    }
-}
+use quad::{SIZE, frame, open_renderer, solid, top, two_band_quad};
 
 /// Mean RGB over the pixels (i, j) of a box.
 fn mean_rgb(
