@@ -56,7 +56,11 @@ fn euler_solutions(axis_angle: [f64; 3]) -> [[f64; 3]; 2] {
     let wrap = |a: f64| (a + 540.0).rem_euclid(360.0) - 180.0;
     [
         first,
-        [wrap(first[0] + 180.0), wrap(180.0 - first[1]), wrap(first[2] + 180.0)],
+        [
+            wrap(first[0] + 180.0),
+            wrap(180.0 - first[1]),
+            wrap(first[2] + 180.0),
+        ],
     ]
 }
 
@@ -88,12 +92,19 @@ fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
     let mut poses = BTreeSet::new();
     for r in &records {
         let source = r["body"]["pose_source"].as_str().unwrap();
-        let name = source.strip_prefix("library:").and_then(|s| s.split('#').next());
+        let name = source
+            .strip_prefix("library:")
+            .and_then(|s| s.split('#').next());
         poses.insert(
             name.unwrap_or_else(|| panic!("not a library pose: {source}"))
                 .to_string(),
         );
-        for (slot, joint) in r["body"]["body_pose"].as_array().unwrap().iter().enumerate() {
+        for (slot, joint) in r["body"]["body_pose"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .enumerate()
+        {
             let aa = triple(joint);
             assert!(
                 within_limits(slot, aa, 0.01),
@@ -104,7 +115,11 @@ fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
             );
         }
     }
-    assert!(poses.len() >= 40, "only {} library poses: {poses:?}", poses.len());
+    assert!(
+        poses.len() >= 40,
+        "only {} library poses: {poses:?}",
+        poses.len()
+    );
 
     // Skin from light to dark: both ends of the palette are reached within a tenth of a step.
     let positions: Vec<f64> = records
@@ -136,7 +151,12 @@ fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
             *types
                 .entry(clothing[slot]["type"].as_str().unwrap().to_string())
                 .or_insert(0) += 1;
-            patterns.insert(clothing[slot]["fabric"]["pattern"].as_str().unwrap().to_string());
+            patterns.insert(
+                clothing[slot]["fabric"]["pattern"]
+                    .as_str()
+                    .unwrap()
+                    .to_string(),
+            );
         }
         assert!(r["appearance"]["background"].is_null());
         assert_eq!(triple(&r["appearance"]["light_tint"]), [1.0; 3]);
@@ -145,12 +165,16 @@ fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
         assert!(types.contains_key(kind), "{kind} never worn: {types:?}");
     }
     for pattern in PATTERNS {
-        assert!(patterns.contains(pattern), "{pattern} never used: {patterns:?}");
+        assert!(
+            patterns.contains(pattern),
+            "{pattern} never used: {patterns:?}"
+        );
     }
 
     // Environments: every one listed in dataset.json lights some sample.
     let manifest: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("dataset.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("dataset.json")).unwrap())
+            .unwrap();
     let listed: BTreeSet<String> = manifest["assets"]
         .as_array()
         .unwrap()

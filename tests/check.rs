@@ -48,27 +48,45 @@ fn check(dir: &Path, extra: &[&str]) -> (i32, Value) {
     args.extend_from_slice(extra);
     let out = run(&args);
     let code = out.status.code().expect("pdhuman check exits with a code");
-    let report = serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("pdhuman check printed no JSON report ({e}):\n{}", stderr(&out)));
+    let report = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "pdhuman check printed no JSON report ({e}):\n{}",
+            stderr(&out)
+        )
+    });
     (code, report)
 }
 
 fn result<'a>(report: &'a Value, name: &str) -> &'a Value {
-    report["checks"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap_or_else(|| panic!("no check {name}"))
+    report["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == name)
+        .unwrap_or_else(|| panic!("no check {name}"))
 }
 
 /// The check `name` failed, and its worst offender is `sample`.
 fn assert_caught(report: &Value, name: &str, sample: &str) {
     let c = result(report, name);
-    assert!(c["failed"].as_u64().unwrap() > 0, "{name} should fail:\n{report:#}");
-    assert_eq!(c["worst"]["sample"], sample, "{name} names the mutated sample:\n{c:#}");
+    assert!(
+        c["failed"].as_u64().unwrap() > 0,
+        "{name} should fail:\n{report:#}"
+    );
+    assert_eq!(
+        c["worst"]["sample"], sample,
+        "{name} names the mutated sample:\n{c:#}"
+    );
 }
 
 /// Rewrites one record of a split's journal.
 fn edit_record(root: &Path, split: &str, index: usize, edit: impl FnOnce(&mut Value)) {
     let mut recs = records(root, split);
     edit(&mut recs[index]);
-    let text: String = recs.iter().map(|r| format!("{}\n", serde_json::to_string(r).unwrap())).collect();
+    let text: String = recs
+        .iter()
+        .map(|r| format!("{}\n", serde_json::to_string(r).unwrap()))
+        .collect();
     std::fs::write(root.join("samples").join(format!("{split}.jsonl")), text).unwrap();
 }
 
@@ -78,7 +96,9 @@ fn replace_image(root: &Path, split: &str, index: usize, kind: &str, bytes: &[u8
     let path = rec["files"][kind]["path"].as_str().unwrap().to_string();
     std::fs::write(root.join(&path), bytes).unwrap();
     let sha = pdhuman_check::files::sha256_hex(bytes);
-    edit_record(root, split, index, |r| r["files"][kind]["sha256"] = Value::from(sha));
+    edit_record(root, split, index, |r| {
+        r["files"][kind]["sha256"] = Value::from(sha)
+    });
 }
 
 fn image_bytes(root: &Path, split: &str, index: usize, kind: &str) -> Vec<u8> {
@@ -108,7 +128,10 @@ fn records_only_datasets_skip_the_image_checks_and_pass_the_others() {
     let (code, report) = check(tmp.path(), &[]);
     assert_eq!(code, 0, "{report:#}");
     for name in ["images", "zolly_parity"] {
-        assert!(result(&report, name)["skipped"].is_string(), "{name} is skipped");
+        assert!(
+            result(&report, name)["skipped"].is_string(),
+            "{name} is skipped"
+        );
     }
     assert_eq!(report["passed"], 7);
 }
@@ -128,7 +151,13 @@ fn a_scaled_distortion_image_fails_the_image_check() {
     let bytes = image_bytes(root, "test", 0, "distortion");
     let values = pdhuman_check::files::decode_exr(&bytes, "Y", [128, 128]).unwrap();
     let scaled: Vec<f32> = values.iter().map(|v| v * 1.01).collect();
-    replace_image(root, "test", 0, "distortion", &pdhuman_dataset::files::encode_exr_channel(&scaled, 128, 128, "Y").unwrap());
+    replace_image(
+        root,
+        "test",
+        0,
+        "distortion",
+        &pdhuman_dataset::files::encode_exr_channel(&scaled, 128, 128, "Y").unwrap(),
+    );
     let (code, report) = check(root, &[]);
     assert_eq!(code, 1);
     assert_caught(&report, "images", "test/00000000");
@@ -168,23 +197,40 @@ fn one_flipped_part_index_fails_the_image_check() {
     // A body pixel inside a region of one part, so no edge can explain the change.
     let (x, y) = (2..126)
         .flat_map(|y| (2..126).map(move |x| (x, y)))
-        .find(|&(x, y)| part(x, y) > 0 && (y - 2..=y + 2).all(|v| (x - 2..=x + 2).all(|u| part(u, v) == part(x, y))))
+        .find(|&(x, y)| {
+            part(x, y) > 0
+                && (y - 2..=y + 2).all(|v| (x - 2..=x + 2).all(|u| part(u, v) == part(x, y)))
+        })
         .expect("a body region of 5x5 pixels of one part");
     let mut parts: Vec<u8> = (0..128 * 128).map(|i| iuv[3 * i] as u8).collect();
-    let uv: Vec<[f32; 2]> = (0..128 * 128).map(|i| [iuv[3 * i + 1], iuv[3 * i + 2]].map(|c| f32::from(c) / 65535.0)).collect();
+    let uv: Vec<[f32; 2]> = (0..128 * 128)
+        .map(|i| [iuv[3 * i + 1], iuv[3 * i + 2]].map(|c| f32::from(c) / 65535.0))
+        .collect();
     parts[y * 128 + x] = parts[y * 128 + x] % 24 + 1;
-    replace_image(root, "train", 3, "iuv", &pdhuman_dataset::files::encode_iuv_png(&parts, &uv, 128, 128).unwrap());
+    replace_image(
+        root,
+        "train",
+        3,
+        "iuv",
+        &pdhuman_dataset::files::encode_iuv_png(&parts, &uv, 128, 128).unwrap(),
+    );
     let (code, report) = check(root, &["--full"]);
     assert_eq!(code, 1);
     assert_caught(&report, "images", "train/00000003");
-    assert_eq!(result(&report, "images")["worst"]["pixel"], serde_json::json!([x, y]));
+    assert_eq!(
+        result(&report, "images")["worst"]["pixel"],
+        serde_json::json!([x, y])
+    );
 }
 
 #[test]
 fn a_deleted_file_fails_the_schema_check() {
     let tmp = copy();
     let root = tmp.path();
-    let rgb = records(root, "test")[1]["files"]["rgb"]["path"].as_str().unwrap().to_string();
+    let rgb = records(root, "test")[1]["files"]["rgb"]["path"]
+        .as_str()
+        .unwrap()
+        .to_string();
     std::fs::remove_file(root.join(rgb)).unwrap();
     let (code, report) = check(root, &[]);
     assert_eq!(code, 1);
@@ -215,7 +261,11 @@ fn a_sample_dropped_from_a_protocol_fails_the_protocol_check() {
         .expect("ci-tiny's test split has a sample with tau >= 1.4");
     let mut lines: Vec<&str> = text.lines().collect();
     let dropped = lines.remove(0).to_string();
-    std::fs::write(&file, lines.iter().map(|l| format!("{l}\n")).collect::<String>()).unwrap();
+    std::fs::write(
+        &file,
+        lines.iter().map(|l| format!("{l}\n")).collect::<String>(),
+    )
+    .unwrap();
     let (code, report) = check(root, &[]);
     assert_eq!(code, 1);
     assert_caught(&report, "protocols", &format!("test/{dropped}"));
@@ -247,7 +297,8 @@ fn a_changed_smpl_parameter_in_humandata_fails_the_humandata_check() {
                     *array = NpyArray::from_f32(array.shape(), values).unwrap();
                 }
             }
-            let refs: Vec<(&str, &NpyArray)> = entries.iter().map(|(k, a)| (k.as_str(), a)).collect();
+            let refs: Vec<(&str, &NpyArray)> =
+                entries.iter().map(|(k, a)| (k.as_str(), a)).collect();
             writer.add_pickled_dict(&name, &refs).unwrap();
         } else {
             writer.add(&name, &reader.get(&name).unwrap()).unwrap();

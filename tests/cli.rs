@@ -7,10 +7,20 @@ use crate::util::*;
 fn assert_clear_error(args: &[&str], needles: &[&str]) {
     let out = run(args);
     let err = stderr(&out);
-    assert_eq!(out.status.code(), Some(2), "pdhuman {args:?} should fail with exit code 2:\n{err}");
-    assert!(!err.contains("panicked"), "pdhuman {args:?} panicked:\n{err}");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "pdhuman {args:?} should fail with exit code 2:\n{err}"
+    );
+    assert!(
+        !err.contains("panicked"),
+        "pdhuman {args:?} panicked:\n{err}"
+    );
     for needle in needles {
-        assert!(err.contains(needle), "pdhuman {args:?}: expected {needle:?} in:\n{err}");
+        assert!(
+            err.contains(needle),
+            "pdhuman {args:?}: expected {needle:?} in:\n{err}"
+        );
     }
 }
 
@@ -18,18 +28,48 @@ fn assert_clear_error(args: &[&str], needles: &[&str]) {
 fn bad_recipes_name_the_file_and_the_field() {
     let tmp = temp_dir();
     let cases = [
-        ("unknown.toml", "name = \"x\"\n[camera]\nfov = [10, 140]\n", vec!["unknown.toml", "fov", "fov_deg"]),
-        ("fov.toml", "name = \"x\"\n[camera]\nfov_deg = [10, 190]\n", vec!["fov.toml", "camera.fov_deg"]),
-        ("minmax.toml", "name = \"x\"\n[camera]\ndistance_m = [5, 1]\n", vec!["minmax.toml", "camera.distance_m"]),
-        ("count.toml", "name = \"x\"\n[splits.train]\ncount = 0\n", vec!["count.toml", "splits.train.count"]),
+        (
+            "unknown.toml",
+            "name = \"x\"\n[camera]\nfov = [10, 140]\n",
+            vec!["unknown.toml", "fov", "fov_deg"],
+        ),
+        (
+            "fov.toml",
+            "name = \"x\"\n[camera]\nfov_deg = [10, 190]\n",
+            vec!["fov.toml", "camera.fov_deg"],
+        ),
+        (
+            "minmax.toml",
+            "name = \"x\"\n[camera]\ndistance_m = [5, 1]\n",
+            vec!["minmax.toml", "camera.distance_m"],
+        ),
+        (
+            "count.toml",
+            "name = \"x\"\n[splits.train]\ncount = 0\n",
+            vec!["count.toml", "splits.train.count"],
+        ),
         ("syntax.toml", "name = \"x\n", vec!["syntax.toml"]),
-        ("missing.toml", "name = \"x\"\n[body]\nmodel = \"no/such/model.npz\"\n", vec!["missing.toml", "body.model"]),
+        (
+            "missing.toml",
+            "name = \"x\"\n[body]\nmodel = \"no/such/model.npz\"\n",
+            vec!["missing.toml", "body.model"],
+        ),
     ];
     for (file, text, needles) in cases {
         let path = tmp.path().join(file);
         std::fs::write(&path, text).unwrap();
         let out = tmp.path().join("out");
-        assert_clear_error(&["generate", "--recipe", &path_str(&path), "--out", &path_str(&out), "--quiet"], &needles);
+        assert_clear_error(
+            &[
+                "generate",
+                "--recipe",
+                &path_str(&path),
+                "--out",
+                &path_str(&out),
+                "--quiet",
+            ],
+            &needles,
+        );
         assert!(!out.exists(), "{file}: nothing is written for a bad recipe");
     }
 }
@@ -65,7 +105,16 @@ bad = dict(good); del bad["weights"]; np.savez(os.path.join(d, "missing.npz"), *
         let out = tmp.path().join(format!("out-{file}"));
         let recipe = recipe("ci-tiny.toml");
         assert_clear_error(
-            &["generate", "--recipe", &recipe, "--out", &path_str(&out), "--body", &format!("{dir}/{file}"), "--quiet"],
+            &[
+                "generate",
+                "--recipe",
+                &recipe,
+                "--out",
+                &path_str(&out),
+                "--body",
+                &format!("{dir}/{file}"),
+                "--quiet",
+            ],
             &needles,
         );
     }
@@ -76,7 +125,13 @@ fn body_info_describes_the_open_body() {
     let out = run_ok(&["body", "build-open"]);
     let path = String::from_utf8(out.stdout).unwrap().trim().to_string();
     let info = String::from_utf8(run_ok(&["body", "info", &path]).stdout).unwrap();
-    for needle in ["vertices:   13718", "triangles:  27420", "betas:      10", "left_shoulder", "sha256:"] {
+    for needle in [
+        "vertices:   13718",
+        "triangles:  27420",
+        "betas:      10",
+        "left_shoulder",
+        "sha256:",
+    ] {
         assert!(info.contains(needle), "{needle:?} in:\n{info}");
     }
 }
@@ -88,7 +143,13 @@ fn help_teaches_each_command() {
         assert!(!out.stdout.is_empty(), "{cmd} --help prints help");
     }
     let help = String::from_utf8(run_ok(&["generate", "--help"]).stdout).unwrap();
-    for needle in ["--recipe", "--shard", "--resume", "--records-only", "SLURM_ARRAY_TASK_ID"] {
+    for needle in [
+        "--recipe",
+        "--shard",
+        "--resume",
+        "--records-only",
+        "SLURM_ARRAY_TASK_ID",
+    ] {
         assert!(help.contains(needle), "{needle} in generate --help");
     }
 }

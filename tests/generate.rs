@@ -7,7 +7,10 @@ use crate::util::*;
 fn image_paths(root: &Path, split: &str) -> Vec<[String; 4]> {
     records(root, split)
         .iter()
-        .map(|r| ["rgb", "iuv", "depth", "distortion"].map(|k| r["files"][k]["path"].as_str().unwrap().to_string()))
+        .map(|r| {
+            ["rgb", "iuv", "depth", "distortion"]
+                .map(|k| r["files"][k]["path"].as_str().unwrap().to_string())
+        })
         .collect()
 }
 
@@ -22,10 +25,22 @@ fn read_exr_channel(path: &Path) -> (String, usize, usize, Vec<f32>) {
         .from_file(path)
         .unwrap();
     let layer = &image.layer_data[0];
-    assert_eq!(layer.channel_data.list.len(), 1, "{} has one channel", path.display());
+    assert_eq!(
+        layer.channel_data.list.len(),
+        1,
+        "{} has one channel",
+        path.display()
+    );
     let channel = &layer.channel_data.list[0];
-    let FlatSamples::F32(values) = &channel.sample_data else { panic!("{} is not f32", path.display()) };
-    (channel.name.to_string(), layer.size.0, layer.size.1, values.clone())
+    let FlatSamples::F32(values) = &channel.sample_data else {
+        panic!("{} is not f32", path.display())
+    };
+    (
+        channel.name.to_string(),
+        layer.size.0,
+        layer.size.1,
+        values.clone(),
+    )
 }
 
 #[test]
@@ -36,13 +51,21 @@ fn tiny_dataset_has_the_contract_files_and_exact_labels() {
     for split in ["train", "test"] {
         let recs = records(root, split);
         assert_eq!(recs.len(), 4, "{split} holds the recipe's 4 samples");
-        for (i, (rec, [rgb, iuv, depth, distortion])) in recs.iter().zip(image_paths(root, split)).enumerate() {
+        for (i, (rec, [rgb, iuv, depth, distortion])) in
+            recs.iter().zip(image_paths(root, split)).enumerate()
+        {
             assert_eq!(rec["index"], i as u64);
             assert_eq!(rec["id"], format!("{i:08}"));
             let rgb = image::open(root.join(&rgb)).unwrap();
-            assert_eq!((rgb.width(), rgb.height(), rgb.color()), (128, 128, image::ColorType::Rgb8));
+            assert_eq!(
+                (rgb.width(), rgb.height(), rgb.color()),
+                (128, 128, image::ColorType::Rgb8)
+            );
             let iuv = image::open(root.join(&iuv)).unwrap();
-            assert_eq!((iuv.width(), iuv.height(), iuv.color()), (128, 128, image::ColorType::Rgb16));
+            assert_eq!(
+                (iuv.width(), iuv.height(), iuv.color()),
+                (128, 128, image::ColorType::Rgb16)
+            );
             let (zname, zw, zh, z) = read_exr_channel(&root.join(&depth));
             assert_eq!((zname.as_str(), zw, zh), ("Z", 128, 128));
             let (dname, dw, dh, d) = read_exr_channel(&root.join(&distortion));
@@ -55,21 +78,33 @@ fn tiny_dataset_has_the_contract_files_and_exact_labels() {
             for (k, (&zk, &dk)) in z.iter().zip(&d).enumerate() {
                 let part = iuv.as_raw()[3 * k];
                 assert_eq!(part > 0, zk > 0.0, "mask and depth agree at pixel {k}");
-                let expected = if zk > 0.0 { (t_z / f64::from(zk)) as f32 } else { 0.0 };
+                let expected = if zk > 0.0 {
+                    (t_z / f64::from(zk)) as f32
+                } else {
+                    0.0
+                };
                 assert_eq!(dk, expected, "{split} {i} pixel {k}");
                 max = max.max(dk);
             }
             assert_eq!(rec["tau"].as_f64().unwrap() as f32, max);
             let tau = rec["tau"].as_f64().unwrap();
-            let (lo, hi) = if split == "test" { (1.4, 5.0) } else { (1.0, 5.0) };
-            assert!((lo..hi).contains(&tau), "{split} tau {tau} passes the recipe filter");
+            let (lo, hi) = if split == "test" {
+                (1.4, 5.0)
+            } else {
+                (1.0, 5.0)
+            };
+            assert!(
+                (lo..hi).contains(&tau),
+                "{split} tau {tau} passes the recipe filter"
+            );
         }
     }
     // Protocol files hold exactly the test samples with tau >= each threshold; p1 is the whole
     // test split, as in PDHuman.
     let recs = records(root, "test");
     for (k, threshold) in [1.4, 1.8, 2.2, 2.6, 3.0].iter().enumerate() {
-        let listed = std::fs::read_to_string(root.join(format!("protocols/test_p{}.txt", k + 1))).unwrap();
+        let listed =
+            std::fs::read_to_string(root.join(format!("protocols/test_p{}.txt", k + 1))).unwrap();
         let expected: String = recs
             .iter()
             .filter(|r| r["tau"].as_f64().unwrap() >= *threshold)
@@ -80,10 +115,16 @@ fn tiny_dataset_has_the_contract_files_and_exact_labels() {
             assert_eq!(listed.lines().count(), recs.len());
         }
     }
-    let manifest: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(root.join("dataset.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("dataset.json")).unwrap()).unwrap();
     assert_eq!(manifest["complete"], true);
     assert_eq!(manifest["body"]["kind"], "open");
-    assert_eq!(manifest["renderer"]["backend"].as_str().map(str::to_lowercase), Some("vulkan".to_string()));
+    assert_eq!(
+        manifest["renderer"]["backend"]
+            .as_str()
+            .map(str::to_lowercase),
+        Some("vulkan".to_string())
+    );
 }
 
 #[test]
@@ -92,12 +133,19 @@ fn the_same_recipe_and_seed_give_byte_identical_datasets() {
     generate_tiny(a.path(), &[]);
     generate_tiny(b.path(), &[]);
     let ha = tree_hashes(a.path());
-    assert!(ha.len() > 40, "a full dataset was written ({} files)", ha.len());
+    assert!(
+        ha.len() > 40,
+        "a full dataset was written ({} files)",
+        ha.len()
+    );
     assert_same_tree(b.path(), a.path());
     // A different seed gives different samples.
     let c = temp_dir();
     generate_tiny(c.path(), &["--seed", "1"]);
-    assert_ne!(tree_hashes(c.path())["samples/train.jsonl"], ha["samples/train.jsonl"]);
+    assert_ne!(
+        tree_hashes(c.path())["samples/train.jsonl"],
+        ha["samples/train.jsonl"]
+    );
 }
 
 #[test]
@@ -148,17 +196,39 @@ fn shards_merged_equal_the_single_run_and_mismatched_shards_are_refused() {
     generate_tiny(s0.path(), &["--shard", "0/2"]);
     generate_tiny(s1.path(), &["--shard", "1/2"]);
     let out = merged.path().join("m");
-    run_ok(&["merge", "--out", &path_str(&out), &path_str(s0.path()), &path_str(s1.path())]);
+    run_ok(&[
+        "merge",
+        "--out",
+        &path_str(&out),
+        &path_str(s0.path()),
+        &path_str(s1.path()),
+    ]);
     assert_same_tree(&out, whole.path());
 
     // A shard made with another seed does not belong to the same dataset.
     let other = temp_dir();
     generate_tiny(other.path(), &["--shard", "1/2", "--seed", "9"]);
-    let refused = run(&["merge", "--out", &path_str(&merged.path().join("x")), &path_str(s0.path()), &path_str(other.path())]);
+    let refused = run(&[
+        "merge",
+        "--out",
+        &path_str(&merged.path().join("x")),
+        &path_str(s0.path()),
+        &path_str(other.path()),
+    ]);
     assert!(!refused.status.success());
-    assert!(stderr(&refused).contains("seed") || stderr(&refused).contains("recipe"), "{}", stderr(&refused));
+    assert!(
+        stderr(&refused).contains("seed") || stderr(&refused).contains("recipe"),
+        "{}",
+        stderr(&refused)
+    );
     // Both halves of the same shard are not a whole either.
-    let twice = run(&["merge", "--out", &path_str(&merged.path().join("y")), &path_str(s0.path()), &path_str(s0.path())]);
+    let twice = run(&[
+        "merge",
+        "--out",
+        &path_str(&merged.path().join("y")),
+        &path_str(s0.path()),
+        &path_str(s0.path()),
+    ]);
     assert!(!twice.status.success());
 }
 
@@ -180,9 +250,23 @@ fn a_run_killed_mid_way_resumes_to_the_same_bytes() {
     let (reference, killed) = (temp_dir(), temp_dir());
     let recipe = recipe("ci-tiny.toml");
     let args = |dir: &Path| {
-        vec!["generate".to_string(), "--recipe".into(), recipe.clone(), "--out".into(), path_str(dir), "--quiet".into(), "--count".into(), "48".into()]
+        vec![
+            "generate".to_string(),
+            "--recipe".into(),
+            recipe.clone(),
+            "--out".into(),
+            path_str(dir),
+            "--quiet".into(),
+            "--count".into(),
+            "48".into(),
+        ]
     };
-    run_ok(&args(reference.path()).iter().map(String::as_str).collect::<Vec<_>>());
+    run_ok(
+        &args(reference.path())
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
     let mut child = pdhuman().args(args(killed.path())).spawn().unwrap();
     // Kill as soon as the first batch of records is durable, well before the run ends.
     let journal = killed.path().join("samples/train.jsonl");
@@ -193,7 +277,10 @@ fn a_run_killed_mid_way_resumes_to_the_same_bytes() {
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
     let manifest = std::fs::read_to_string(killed.path().join("dataset.json")).unwrap();
-    assert!(manifest.contains("\"complete\": false"), "the run was interrupted before it finished");
+    assert!(
+        manifest.contains("\"complete\": false"),
+        "the run was interrupted before it finished"
+    );
     let mut resume = args(killed.path());
     resume.push("--resume".into());
     run_ok(&resume.iter().map(String::as_str).collect::<Vec<_>>());
@@ -206,7 +293,10 @@ fn records_only_mode_writes_records_without_images() {
     generate_tiny(tmp.path(), &["--records-only"]);
     let recs = records(tmp.path(), "train");
     assert_eq!(recs.len(), 4);
-    assert!(recs.iter().all(|r| r["files"].is_null() && r["tau"].is_null()));
+    assert!(
+        recs.iter()
+            .all(|r| r["files"].is_null() && r["tau"].is_null())
+    );
     assert!(!tmp.path().join("images").exists());
     let manifest = std::fs::read_to_string(tmp.path().join("dataset.json")).unwrap();
     assert!(manifest.contains("\"mode\": \"records-only\""));
@@ -217,16 +307,37 @@ fn a_non_empty_directory_that_is_not_this_dataset_is_refused() {
     let tmp = temp_dir();
     std::fs::write(tmp.path().join("notes.txt"), b"mine").unwrap();
     let recipe = recipe("ci-tiny.toml");
-    let out = run(&["generate", "--recipe", &recipe, "--out", &path_str(tmp.path()), "--quiet"]);
+    let out = run(&[
+        "generate",
+        "--recipe",
+        &recipe,
+        "--out",
+        &path_str(tmp.path()),
+        "--quiet",
+    ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("not empty"), "{}", stderr(&out));
-    assert_eq!(std::fs::read(tmp.path().join("notes.txt")).unwrap(), b"mine");
+    assert_eq!(
+        std::fs::read(tmp.path().join("notes.txt")).unwrap(),
+        b"mine"
+    );
     // Finished dataset + same command without --resume: refused, nothing touched.
     let done = temp_dir();
     generate_tiny(done.path(), &[]);
     let before = tree_hashes(done.path());
-    let again = run(&["generate", "--recipe", &recipe, "--out", &path_str(done.path()), "--quiet"]);
-    assert!(!again.status.success() && stderr(&again).contains("--resume"), "{}", stderr(&again));
+    let again = run(&[
+        "generate",
+        "--recipe",
+        &recipe,
+        "--out",
+        &path_str(done.path()),
+        "--quiet",
+    ]);
+    assert!(
+        !again.status.success() && stderr(&again).contains("--resume"),
+        "{}",
+        stderr(&again)
+    );
     assert_eq!(tree_hashes(done.path()), before);
 }
 
@@ -236,17 +347,31 @@ fn a_second_generate_on_the_same_directory_is_refused_while_the_first_runs() {
     let tmp = temp_dir();
     let recipe = recipe("ci-tiny.toml");
     let dir = path_str(tmp.path());
-    let mut first = pdhuman().args(["generate", "--recipe", &recipe, "--out", &dir, "--quiet", "--count", "64"]).spawn().unwrap();
+    let mut first = pdhuman()
+        .args([
+            "generate", "--recipe", &recipe, "--out", &dir, "--quiet", "--count", "64",
+        ])
+        .spawn()
+        .unwrap();
     let lock = tmp.path().join(".pdhuman.lock");
     let deadline = Instant::now() + Duration::from_secs(120);
     while !lock.exists() && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(5));
     }
-    let second = run(&["generate", "--recipe", &recipe, "--out", &dir, "--quiet", "--count", "64", "--resume"]);
+    let second = run(&[
+        "generate", "--recipe", &recipe, "--out", &dir, "--quiet", "--count", "64", "--resume",
+    ]);
     let first_status = first.wait().unwrap();
     assert!(first_status.success());
-    assert!(!second.status.success(), "the second run must not write while the first holds the lock");
-    assert!(stderr(&second).contains("another pdhuman generate"), "{}", stderr(&second));
+    assert!(
+        !second.status.success(),
+        "the second run must not write while the first holds the lock"
+    );
+    assert!(
+        stderr(&second).contains("another pdhuman generate"),
+        "{}",
+        stderr(&second)
+    );
     assert!(!lock.exists(), "a finished run removes its lock file");
 }
 
@@ -256,7 +381,10 @@ fn visible_joints_project_onto_the_body_mask() {
     generate_tiny(tmp.path(), &[]);
     let mut visible = 0;
     for split in ["train", "test"] {
-        for (rec, [_, iuv, _, _]) in records(tmp.path(), split).iter().zip(image_paths(tmp.path(), split)) {
+        for (rec, [_, iuv, _, _]) in records(tmp.path(), split)
+            .iter()
+            .zip(image_paths(tmp.path(), split))
+        {
             let iuv = image::open(tmp.path().join(iuv)).unwrap().into_rgb16();
             for (j, uv) in rec["joints2d"].as_array().unwrap().iter().enumerate() {
                 if !rec["joints_visible"][j].as_bool().unwrap() {
@@ -267,15 +395,24 @@ fn visible_joints_project_onto_the_body_mask() {
                 // Some pixel centre within 2 px of the projection shows the body.
                 let near_mask = (0..iuv.height()).any(|y| {
                     (0..iuv.width()).any(|x| {
-                        let d = ((f64::from(x) + 0.5 - u).powi(2) + (f64::from(y) + 0.5 - v).powi(2)).sqrt();
+                        let d = ((f64::from(x) + 0.5 - u).powi(2)
+                            + (f64::from(y) + 0.5 - v).powi(2))
+                        .sqrt();
                         d <= 2.0 + std::f64::consts::FRAC_1_SQRT_2 && iuv.get_pixel(x, y)[0] > 0
                     })
                 });
-                assert!(near_mask, "{split} {} joint {j} at ({u:.1}, {v:.1}) is visible but off the mask", rec["id"]);
+                assert!(
+                    near_mask,
+                    "{split} {} joint {j} at ({u:.1}, {v:.1}) is visible but off the mask",
+                    rec["id"]
+                );
             }
         }
     }
-    assert!(visible > 50, "the tiny dataset has visible joints to check ({visible})");
+    assert!(
+        visible > 50,
+        "the tiny dataset has visible joints to check ({visible})"
+    );
 }
 
 #[test]
@@ -290,9 +427,19 @@ fn a_corrupt_environment_map_fails_before_any_sample_is_written() {
     let recipe_path = tmp.path().join("envs.toml");
     std::fs::write(&recipe_path, recipe_text).unwrap();
     let out = tmp.path().join("out");
-    let result = run(&["generate", "--recipe", &path_str(&recipe_path), "--out", &path_str(&out), "--quiet"]);
+    let result = run(&[
+        "generate",
+        "--recipe",
+        &path_str(&recipe_path),
+        "--out",
+        &path_str(&out),
+        "--quiet",
+    ]);
     assert_eq!(result.status.code(), Some(2));
     let err = stderr(&result);
-    assert!(err.contains("studio.exr") && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("studio.exr") && !err.contains("panicked"),
+        "{err}"
+    );
     assert!(!out.join("samples").exists(), "no sample was written");
 }

@@ -268,5 +268,4 @@ mod tests {
         let err = Camera::look_at(k, CENTRE, &bad).unwrap_err();
         assert!(err.to_string().contains("`distance_m`"), "{err}");
     }
-
 }

@@ -59,24 +59,42 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     recipe.image.width = args.size;
     recipe.image.height = args.size;
     recipe.splits.train.count = args.count;
-    let scratch = args
-        .scratch
-        .clone()
-        .unwrap_or_else(|| std::env::temp_dir().join(format!("pdhuman-bench-{}", std::process::id())));
+    let scratch = args.scratch.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("pdhuman-bench-{}", std::process::id()))
+    });
     if scratch.exists() {
-        bail!("--scratch {}: the directory already exists; name a new one (it is removed afterwards)", scratch.display());
+        bail!(
+            "--scratch {}: the directory already exists; name a new one (it is removed afterwards)",
+            scratch.display()
+        );
     }
 
     let body = load_body(&recipe, None, &args.cache)?;
-    let environments = scene::environments(&recipe).context("loading the recipe's environment maps")?;
-    let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir).context("loading the recipe's pose sources")?;
+    let environments =
+        scene::environments(&recipe).context("loading the recipe's environment maps")?;
+    let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
+        .context("loading the recipe's pose sources")?;
     let mesh = scene::mesh_topology(&body.model);
     let skin = scene::skin_albedo(&body.model);
     let mut renderer = Renderer::new(args.size, args.size, &mesh, &skin, &environments)?;
 
-    println!("machine: {} CPUs, load average {}", cpu_count(), load_average());
-    println!("adapter: {} ({})", renderer.adapter().name, renderer.adapter().driver_info);
-    println!("recipe: {} at {}x{}, {} train samples", args.recipe.display(), args.size, args.size, args.count);
+    println!(
+        "machine: {} CPUs, load average {}",
+        cpu_count(),
+        load_average()
+    );
+    println!(
+        "adapter: {} ({})",
+        renderer.adapter().name,
+        renderer.adapter().driver_info
+    );
+    println!(
+        "recipe: {} at {}x{}, {} train samples",
+        args.recipe.display(),
+        args.size,
+        args.size,
+        args.count
+    );
 
     let options = RunOptions {
         out_dir: scratch.clone(),
@@ -86,7 +104,13 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         force: false,
         progress: ProgressMode::Quiet,
     };
-    let inputs = Inputs { recipe: &recipe, model: &body.model, body: body.info.clone(), poses: &poses, environments: &environments };
+    let inputs = Inputs {
+        recipe: &recipe,
+        model: &body.model,
+        body: body.info.clone(),
+        poses: &poses,
+        environments: &environments,
+    };
     let before = STAGE_TIMES.read();
     let started = Instant::now();
     let generated = generate(&inputs, &options, Some(&mut renderer));
@@ -97,15 +121,35 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     removed.with_context(|| format!("removing the scratch dataset {}", scratch.display()))?;
 
     let per_sample = |d: Duration| format!("{:8.2} ms", d.as_secs_f64() * 1e3 / args.count as f64);
-    println!("end to end: {:.2} samples/s ({} samples in {:.1} s)", args.count as f64 / wall.as_secs_f64(), args.count, wall.as_secs_f64());
+    println!(
+        "end to end: {:.2} samples/s ({} samples in {:.1} s)",
+        args.count as f64 / wall.as_secs_f64(),
+        args.count,
+        wall.as_secs_f64()
+    );
     println!("per sample (draw, encode and write are summed over threads; stages overlap):");
-    println!("  sample/draw (incl. skinning)  {}", per_sample(stages.draw));
-    println!("  render + readback (wall)      {}", per_sample(stages.render));
-    println!("  encode (PNG, EXR)             {}", per_sample(stages.encode));
-    println!("  write (sha256, fsync, rename) {}", per_sample(stages.write));
+    println!(
+        "  sample/draw (incl. skinning)  {}",
+        per_sample(stages.draw)
+    );
+    println!(
+        "  render + readback (wall)      {}",
+        per_sample(stages.render)
+    );
+    println!(
+        "  encode (PNG, EXR)             {}",
+        per_sample(stages.encode)
+    );
+    println!(
+        "  write (sha256, fsync, rename) {}",
+        per_sample(stages.write)
+    );
 
     let skinning = time_skinning(&body.model, 50)?;
-    println!("  skinning alone (forward pass) {:8.2} ms", skinning.as_secs_f64() * 1e3);
+    println!(
+        "  skinning alone (forward pass) {:8.2} ms",
+        skinning.as_secs_f64() * 1e3
+    );
 
     let posed = standing_body(&body.model)?;
     let frame = standing_frame(&posed, args.size);
@@ -122,9 +166,18 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     while renderer.collect()?.is_some() {}
     let with_readback = started.elapsed();
     let fps = |d: Duration| f64::from(args.frames) / d.as_secs_f64();
-    println!("renderer alone ({} frames of a standing body filling ~80% of the height):", args.frames);
-    println!("  render only                   {:8.1} frames/s", fps(render_only));
-    println!("  render + readback, pipelined  {:8.1} frames/s", fps(with_readback));
+    println!(
+        "renderer alone ({} frames of a standing body filling ~80% of the height):",
+        args.frames
+    );
+    println!(
+        "  render only                   {:8.1} frames/s",
+        fps(render_only)
+    );
+    println!(
+        "  render + readback, pipelined  {:8.1} frames/s",
+        fps(with_readback)
+    );
     println!("peak memory (VmHWM): {}", peak_memory());
     println!("load average after: {}", load_average());
     Ok(ExitCode::SUCCESS)
@@ -137,7 +190,12 @@ fn time_skinning(model: &BodyModel, passes: u32) -> Result<Duration> {
     for (j, rotation) in body_pose.iter_mut().enumerate() {
         *rotation = [0.1 * (j % 3) as f64, -0.05 * (j % 5) as f64, 0.08];
     }
-    let params = SmplParams { betas: vec![0.5; model.num_betas()], global_orient: [0.0, 0.3, 0.0], body_pose, transl: [0.0; 3] };
+    let params = SmplParams {
+        betas: vec![0.5; model.num_betas()],
+        global_orient: [0.0, 0.3, 0.0],
+        body_pose,
+        transl: [0.0; 3],
+    };
     let started = Instant::now();
     for _ in 0..passes {
         std::hint::black_box(model.forward(std::hint::black_box(&params))?);
@@ -148,9 +206,18 @@ fn time_skinning(model: &BodyModel, passes: u32) -> Result<Duration> {
 /// The body in its rest pose, 2.5 m in front of a level camera looking along world -Z:
 /// `X_cam = (x, -y, 2.5 - z)`.
 fn standing_body(model: &BodyModel) -> Result<Vec<[f32; 3]>> {
-    let params = SmplParams { betas: vec![0.0; model.num_betas()], global_orient: [0.0; 3], body_pose: [[0.0; 3]; 23], transl: [0.0; 3] };
+    let params = SmplParams {
+        betas: vec![0.0; model.num_betas()],
+        global_orient: [0.0; 3],
+        body_pose: [[0.0; 3]; 23],
+        transl: [0.0; 3],
+    };
     let world = model.forward(&params)?;
-    Ok(world.vertices.iter().map(|v| [v[0] as f32, -v[1] as f32, (2.5 - v[2]) as f32]).collect())
+    Ok(world
+        .vertices
+        .iter()
+        .map(|v| [v[0] as f32, -v[1] as f32, (2.5 - v[2]) as f32])
+        .collect())
 }
 
 fn standing_frame(vertices: &[[f32; 3]], size: u32) -> FrameInput<'_> {
@@ -175,7 +242,9 @@ fn standing_frame(vertices: &[[f32; 3]], size: u32) -> FrameInput<'_> {
 }
 
 fn cpu_count() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
 }
 
 /// The 1, 5 and 15 minute load averages, or "unknown" off Linux.
@@ -189,6 +258,11 @@ fn load_average() -> String {
 fn peak_memory() -> String {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|status| status.lines().find(|l| l.starts_with("VmHWM:")).map(|l| l["VmHWM:".len()..].trim().to_string()))
+        .and_then(|status| {
+            status
+                .lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .map(|l| l["VmHWM:".len()..].trim().to_string())
+        })
         .unwrap_or_else(|| "unknown".into())
 }

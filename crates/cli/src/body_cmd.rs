@@ -32,10 +32,18 @@ pub fn run(command: &BodyCommand) -> Result<ExitCode> {
             let path = match out {
                 None => crate::inputs::open_body_file(cache)?,
                 Some(out) => {
-                    let cache_dir = cache.cache_dir.clone().unwrap_or_else(pdhuman_openbody::default_cache_dir);
-                    let wheel = pdhuman_openbody::resolve_wheel(cache.wheel.as_deref(), &cache_dir)?;
-                    let body = pdhuman_openbody::build_open_body(&wheel, &mut crate::inputs::report_stage)?;
-                    body.save_npz(out).with_context(|| format!("writing {}", out.display()))?;
+                    let cache_dir = cache
+                        .cache_dir
+                        .clone()
+                        .unwrap_or_else(pdhuman_openbody::default_cache_dir);
+                    let wheel =
+                        pdhuman_openbody::resolve_wheel(cache.wheel.as_deref(), &cache_dir)?;
+                    let body = pdhuman_openbody::build_open_body(
+                        &wheel,
+                        &mut crate::inputs::report_stage,
+                    )?;
+                    body.save_npz(out)
+                        .with_context(|| format!("writing {}", out.display()))?;
                     out.clone()
                 }
             };
@@ -49,11 +57,22 @@ pub fn run(command: &BodyCommand) -> Result<ExitCode> {
             println!("vertices:   {}", model.num_vertices());
             println!("triangles:  {}", model.num_faces());
             println!("betas:      {}", model.num_betas());
-            println!("uvs:        {}", if model.uvs().is_some() { "yes" } else { "no" });
-            println!("pose blend shapes: {}", if model.has_pose_blend_shapes() { "yes" } else { "no" });
+            println!(
+                "uvs:        {}",
+                if model.uvs().is_some() { "yes" } else { "no" }
+            );
+            println!(
+                "pose blend shapes: {}",
+                if model.has_pose_blend_shapes() {
+                    "yes"
+                } else {
+                    "no"
+                }
+            );
             println!("joints:");
             for (j, name) in SMPL_JOINT_NAMES.iter().enumerate() {
-                let parent = model.parents()[j].map_or("-".to_string(), |p| SMPL_JOINT_NAMES[p].to_string());
+                let parent =
+                    model.parents()[j].map_or("-".to_string(), |p| SMPL_JOINT_NAMES[p].to_string());
                 println!("  {j:2} {name:<16} parent {parent}");
             }
         }

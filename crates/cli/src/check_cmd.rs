@@ -64,14 +64,21 @@ pub fn run_check(args: &CheckArgs) -> Result<ExitCode> {
             args.dir.display()
         ),
     };
-    let options = CheckOptions { full: args.full, samples: args.samples };
+    let options = CheckOptions {
+        full: args.full,
+        samples: args.samples,
+    };
     let report = check_dataset(&dataset, &body_path, options)?;
     if args.json {
         println!("{}", report.to_json());
     } else {
         print!("{}", report.to_text());
     }
-    Ok(if report.ok() { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(if report.ok() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }
 
 /// Prints the dolly-zoom table for `--body FILE` or the open body.
@@ -80,7 +87,8 @@ pub fn run_dollyzoom(args: &DollyzoomArgs) -> Result<ExitCode> {
         Some(path) => path.clone(),
         None => crate::inputs::open_body_file(&args.cache)?,
     };
-    let model = BodyModel::load(&path).with_context(|| format!("loading the body model {}", path.display()))?;
+    let model = BodyModel::load(&path)
+        .with_context(|| format!("loading the body model {}", path.display()))?;
     let rows = dolly_zoom_table(&model)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);

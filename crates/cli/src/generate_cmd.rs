@@ -94,29 +94,52 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
     }
     let shard = parse_shard(args.shard.as_deref())?;
     let body = load_body(&recipe, args.body.as_deref(), &args.cache)?;
-    let environments = scene::environments(&recipe).context("loading the recipe's environment maps")?;
-    let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir).context("loading the recipe's pose sources")?;
+    let environments =
+        scene::environments(&recipe).context("loading the recipe's environment maps")?;
+    let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
+        .context("loading the recipe's pose sources")?;
     let mut renderer = if args.records_only {
         None
     } else {
         let mesh = scene::mesh_topology(&body.model);
         let skin = scene::skin_albedo(&body.model);
-        Some(Renderer::new(recipe.image.width, recipe.image.height, &mesh, &skin, &environments)?)
+        Some(Renderer::new(
+            recipe.image.width,
+            recipe.image.height,
+            &mesh,
+            &skin,
+            &environments,
+        )?)
     };
-    let inputs = Inputs { recipe: &recipe, model: &body.model, body: body.info, poses: &poses, environments: &environments };
+    let inputs = Inputs {
+        recipe: &recipe,
+        model: &body.model,
+        body: body.info,
+        poses: &poses,
+        environments: &environments,
+    };
     let options = RunOptions {
         out_dir: args.out.clone(),
         splits,
         shard,
         resume: args.resume,
         force: args.force,
-        progress: if args.quiet { ProgressMode::Quiet } else { ProgressMode::Auto },
+        progress: if args.quiet {
+            ProgressMode::Quiet
+        } else {
+            ProgressMode::Auto
+        },
     };
     let summary = generate(&inputs, &options, renderer.as_mut())?;
     if !args.quiet {
         for (split, s) in &summary.manifest.splits {
             let rejected: u64 = s.rejections.values().sum();
-            eprintln!("{split}: {} samples in {} ({rejected} draws rejected: {:?})", s.done, args.out.display(), s.rejections);
+            eprintln!(
+                "{split}: {} samples in {} ({rejected} draws rejected: {:?})",
+                s.done,
+                args.out.display(),
+                s.rejections
+            );
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -124,21 +147,36 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
 
 /// `K/N`, or `auto/N` with K from the job scheduler's environment.
 fn parse_shard(text: Option<&str>) -> Result<Shard> {
-    let Some(text) = text else { return Ok(Shard::WHOLE) };
+    let Some(text) = text else {
+        return Ok(Shard::WHOLE);
+    };
     let usage = || format!("--shard {text:?}: expected K/N with 0 <= K < N, e.g. 3/64, or auto/N");
     let (k, n) = text.split_once('/').with_context(usage)?;
-    let count: u64 = n.trim().parse().ok().filter(|&n| n > 0).with_context(usage)?;
+    let count: u64 = n
+        .trim()
+        .parse()
+        .ok()
+        .filter(|&n| n > 0)
+        .with_context(usage)?;
     let index: u64 = if k.trim() == "auto" {
         let (var, value) = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"]
             .iter()
             .find_map(|var| std::env::var(var).ok().map(|v| (*var, v)))
-            .context("--shard auto/N: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set")?;
-        value.trim().parse().with_context(|| format!("{var}={value:?} is not a shard number"))?
+            .context(
+                "--shard auto/N: neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set",
+            )?;
+        value
+            .trim()
+            .parse()
+            .with_context(|| format!("{var}={value:?} is not a shard number"))?
     } else {
         k.trim().parse().ok().with_context(usage)?
     };
     if index >= count {
-        bail!("--shard {text}: shard {index} does not exist; shards are numbered 0..{}", count - 1);
+        bail!(
+            "--shard {text}: shard {index} does not exist; shards are numbered 0..{}",
+            count - 1
+        );
     }
     Ok(Shard { index, count })
 }
@@ -149,7 +187,13 @@ mod tests {
 
     #[test]
     fn shard_specs_parse_and_bad_ones_are_errors() {
-        assert_eq!(parse_shard(Some("3/64")).unwrap(), Shard { index: 3, count: 64 });
+        assert_eq!(
+            parse_shard(Some("3/64")).unwrap(),
+            Shard {
+                index: 3,
+                count: 64
+            }
+        );
         assert_eq!(parse_shard(None).unwrap(), Shard::WHOLE);
         for bad in ["3", "64/64", "a/2", "1/0", "-1/4"] {
             assert!(parse_shard(Some(bad)).is_err(), "{bad}");

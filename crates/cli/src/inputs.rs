@@ -18,8 +18,15 @@ pub struct LoadedBody {
 /// The open body's file in the cache, built from the anny wheel on first use (a few seconds;
 /// the stages are reported on stderr).
 pub fn open_body_file(cache: &CacheArgs) -> Result<PathBuf> {
-    let cache_dir = cache.cache_dir.clone().unwrap_or_else(pdhuman_openbody::default_cache_dir);
-    Ok(pdhuman_openbody::ensure_open_body(&cache_dir, cache.wheel.as_deref(), &mut report_stage)?)
+    let cache_dir = cache
+        .cache_dir
+        .clone()
+        .unwrap_or_else(pdhuman_openbody::default_cache_dir);
+    Ok(pdhuman_openbody::ensure_open_body(
+        &cache_dir,
+        cache.wheel.as_deref(),
+        &mut report_stage,
+    )?)
 }
 
 /// Prints one progress line per stage of a long set-up step.
@@ -28,16 +35,24 @@ pub fn report_stage(stage: &str) {
 }
 
 /// Loads `--body FILE` if given, else the recipe's body (the open body or a file).
-pub fn load_body(recipe: &Recipe, body_override: Option<&Path>, cache: &CacheArgs) -> Result<LoadedBody> {
+pub fn load_body(
+    recipe: &Recipe,
+    body_override: Option<&Path>,
+    cache: &CacheArgs,
+) -> Result<LoadedBody> {
     let (path, kind) = match (body_override, &recipe.body.model) {
         (Some(path), _) => (path.to_path_buf(), "file"),
         (None, RecipeBody::File(path)) => (path.resolved.clone(), "file"),
         (None, RecipeBody::Open) => (open_body_file(cache)?, "open"),
     };
-    let model = BodyModel::load(&path).with_context(|| format!("loading the body model {}", path.display()))?;
+    let model = BodyModel::load(&path)
+        .with_context(|| format!("loading the body model {}", path.display()))?;
     let info = BodyInfo {
         kind: kind.to_string(),
-        file_name: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        file_name: path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         sha256: model.sha256().unwrap_or_default().to_string(),
     };
     Ok(LoadedBody { model, info })

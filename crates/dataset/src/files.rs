@@ -18,24 +18,51 @@ use sha2::{Digest, Sha256};
 pub enum FileError {
     /// A buffer's length does not match the image size it was given with.
     #[error("{what}: expected {expected} values for a {width}x{height} image, found {found}")]
-    SizeMismatch { what: &'static str, width: u32, height: u32, expected: usize, found: usize },
+    SizeMismatch {
+        what: &'static str,
+        width: u32,
+        height: u32,
+        expected: usize,
+        found: usize,
+    },
     /// The PNG or JPEG encoder failed.
     #[error("encoding {what}: {source}")]
-    Image { what: &'static str, source: image::ImageError },
+    Image {
+        what: &'static str,
+        source: image::ImageError,
+    },
     /// The EXR encoder failed.
     #[error("encoding {what} EXR: {source}")]
-    Exr { what: &'static str, source: exr::error::Error },
+    Exr {
+        what: &'static str,
+        source: exr::error::Error,
+    },
     /// Writing, syncing or renaming the file failed (full disk, read-only directory, ...).
     #[error("writing {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }
 
-fn check_len(what: &'static str, width: u32, height: u32, per_px: usize, found: usize) -> Result<(), FileError> {
+fn check_len(
+    what: &'static str,
+    width: u32,
+    height: u32,
+    per_px: usize,
+    found: usize,
+) -> Result<(), FileError> {
     let expected = width as usize * height as usize * per_px;
     if expected == found {
         Ok(())
     } else {
-        Err(FileError::SizeMismatch { what, width, height, expected, found })
+        Err(FileError::SizeMismatch {
+            what,
+            width,
+            height,
+            expected,
+            found,
+        })
     }
 }
 
@@ -53,28 +80,48 @@ pub fn encode_rgb_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, Fi
     let mut out = Vec::new();
     png_encoder(&mut out)
         .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
-        .map_err(|source| FileError::Image { what: "rgb png", source })?;
+        .map_err(|source| FileError::Image {
+            what: "rgb png",
+            source,
+        })?;
     Ok(out)
 }
 
 /// Baseline JPEG RGB, for recipes that ask for smaller RGB files.
-pub fn encode_rgb_jpeg(rgb: &[u8], width: u32, height: u32, quality: u8) -> Result<Vec<u8>, FileError> {
+pub fn encode_rgb_jpeg(
+    rgb: &[u8],
+    width: u32,
+    height: u32,
+    quality: u8,
+) -> Result<Vec<u8>, FileError> {
     check_len("rgb", width, height, 3, rgb.len())?;
     let mut out = Vec::new();
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality)
         .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
-        .map_err(|source| FileError::Image { what: "rgb jpeg", source })?;
+        .map_err(|source| FileError::Image {
+            what: "rgb jpeg",
+            source,
+        })?;
     Ok(out)
 }
 
 /// 16-bit RGB PNG of the contract's IUV image: R = part index, G = round(U * 65535),
 /// B = round(V * 65535), all zero on background (part 0).
-pub fn encode_iuv_png(part: &[u8], uv: &[[f32; 2]], width: u32, height: u32) -> Result<Vec<u8>, FileError> {
+pub fn encode_iuv_png(
+    part: &[u8],
+    uv: &[[f32; 2]],
+    width: u32,
+    height: u32,
+) -> Result<Vec<u8>, FileError> {
     check_len("iuv part", width, height, 1, part.len())?;
     check_len("iuv uv", width, height, 1, uv.len())?;
     let mut samples = Vec::with_capacity(part.len() * 6);
     for (&p, &[u, v]) in part.iter().zip(uv) {
-        let (g, b) = if p == 0 { (0, 0) } else { (quantize_unit(u), quantize_unit(v)) };
+        let (g, b) = if p == 0 {
+            (0, 0)
+        } else {
+            (quantize_unit(u), quantize_unit(v))
+        };
         for value in [u16::from(p), g, b] {
             samples.extend_from_slice(&value.to_ne_bytes());
         }
@@ -82,7 +129,10 @@ pub fn encode_iuv_png(part: &[u8], uv: &[[f32; 2]], width: u32, height: u32) -> 
     let mut out = Vec::new();
     png_encoder(&mut out)
         .write_image(&samples, width, height, image::ExtendedColorType::Rgb16)
-        .map_err(|source| FileError::Image { what: "iuv png", source })?;
+        .map_err(|source| FileError::Image {
+            what: "iuv png",
+            source,
+        })?;
     Ok(out)
 }
 
@@ -98,7 +148,12 @@ pub fn quantize_unit(x: f32) -> u16 {
 /// reader) was chosen by measurement on rendered 512x512 depth and distortion images
 /// (`docs/PERFORMANCE.md`): 2.0 ms and 156 KiB per image against ZIP16's 6.7 ms and 133 KiB, so
 /// the two EXRs of a sample cost 9 ms less CPU for 17% more bytes.
-pub fn encode_exr_channel(values: &[f32], width: u32, height: u32, channel: &'static str) -> Result<Vec<u8>, FileError> {
+pub fn encode_exr_channel(
+    values: &[f32],
+    width: u32,
+    height: u32,
+    channel: &'static str,
+) -> Result<Vec<u8>, FileError> {
     use exr::prelude::*;
     check_len(channel, width, height, 1, values.len())?;
     let encoding = Encoding {
@@ -110,13 +165,21 @@ pub fn encode_exr_channel(values: &[f32], width: u32, height: u32, channel: &'st
         channel,
         FlatSamples::F32(values.to_vec()),
     )]));
-    let layer = Layer::new((width as usize, height as usize), LayerAttributes::default(), encoding, channels);
+    let layer = Layer::new(
+        (width as usize, height as usize),
+        LayerAttributes::default(),
+        encoding,
+        channels,
+    );
     let mut out = std::io::Cursor::new(Vec::new());
     Image::from_layer(layer)
         .write()
         .non_parallel()
         .to_buffered(&mut out)
-        .map_err(|source| FileError::Exr { what: channel, source })?;
+        .map_err(|source| FileError::Exr {
+            what: channel,
+            source,
+        })?;
     Ok(out.into_inner())
 }
 
@@ -128,7 +191,10 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 /// Writes `bytes` to `path` through a temporary sibling and a rename, after an fsync, so `path`
 /// either holds the complete new content or is untouched. Creates missing parent directories.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    let io = |source| FileError::Io { path: path.to_path_buf(), source };
+    let io = |source| FileError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
     if let Some(parent) = path.parent() {
         fs::create_dir_all(parent).map_err(io)?;
     }
@@ -148,12 +214,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
 
 /// Whether `path` is a temporary file of [`write_atomic`].
 pub fn is_temp_file(path: &Path) -> bool {
-    path.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with('.') && n.ends_with(".tmp"))
+    path.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with('.') && n.ends_with(".tmp"))
 }
 
 /// `dir/name` → `dir/.name.tmp`: hidden, and never matching a final file name.
 fn temp_sibling(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!(".{name}.tmp"))
 }
 
@@ -191,7 +262,15 @@ mod tests {
     fn exr_round_trips_exact_floats_in_the_named_channel() {
         use exr::prelude::*;
         let (w, h) = (4, 3);
-        let values: Vec<f32> = (0..12).map(|i| if i % 5 == 0 { 0.0 } else { 1.0 / (i as f32 + 0.37) }).collect();
+        let values: Vec<f32> = (0..12)
+            .map(|i| {
+                if i % 5 == 0 {
+                    0.0
+                } else {
+                    1.0 / (i as f32 + 0.37)
+                }
+            })
+            .collect();
         let bytes = encode_exr_channel(&values, w, h, "Z").unwrap();
         let image = read()
             .no_deep_data()
@@ -227,13 +306,19 @@ mod tests {
         write_atomic(&path, b"first").unwrap();
         write_atomic(&path, b"second").unwrap();
         assert_eq!(fs::read(&path).unwrap(), b"second");
-        let names: Vec<_> = fs::read_dir(path.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = fs::read_dir(path.parent().unwrap())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.bin")]);
     }
 
     #[test]
     fn sha256_matches_a_known_digest() {
         // sha256("abc") from FIPS 180-2.
-        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+        assert_eq!(
+            sha256_hex(b"abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
     }
 }

@@ -18,22 +18,41 @@ use crate::record::SampleRecord;
 #[non_exhaustive]
 pub enum FinishError {
     #[error("reading {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("{path} line {line}: not a sample record: {source}")]
-    Record { path: PathBuf, line: usize, source: serde_json::Error },
+    Record {
+        path: PathBuf,
+        line: usize,
+        source: serde_json::Error,
+    },
     #[error(transparent)]
     File(#[from] FileError),
     #[error("writing HumanData {path}: {source}")]
-    HumanData { path: PathBuf, source: pdhuman_pyio::PyIoError },
+    HumanData {
+        path: PathBuf,
+        source: pdhuman_pyio::PyIoError,
+    },
 }
 
 /// Reads every record of a split's journal, in file order.
 pub fn read_records(root: &Path, split: &str) -> Result<Vec<SampleRecord>, FinishError> {
     let path = layout::samples_path(root, split);
-    let text = std::fs::read_to_string(&path).map_err(|source| FinishError::Io { path: path.clone(), source })?;
+    let text = std::fs::read_to_string(&path).map_err(|source| FinishError::Io {
+        path: path.clone(),
+        source,
+    })?;
     text.lines()
         .enumerate()
-        .map(|(i, line)| serde_json::from_str(line).map_err(|source| FinishError::Record { path: path.clone(), line: i + 1, source }))
+        .map(|(i, line)| {
+            serde_json::from_str(line).map_err(|source| FinishError::Record {
+                path: path.clone(),
+                line: i + 1,
+                source,
+            })
+        })
         .collect()
 }
 
@@ -64,33 +83,68 @@ pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(),
             .collect();
         let protocols = build_protocols(&entries, &thresholds);
         for protocol in &protocols {
-            files::write_atomic(&layout::protocol_list_path(root, split, protocol.k), member_list(protocol).as_bytes())?;
+            files::write_atomic(
+                &layout::protocol_list_path(root, split, protocol.k),
+                member_list(protocol).as_bytes(),
+            )?;
         }
-        write_humandata(&layout::humandata_path(root, split, None), &records.iter().collect::<Vec<_>>())?;
-        let by_id: BTreeMap<&str, &SampleRecord> = records.iter().map(|r| (r.id.as_str(), r)).collect();
+        write_humandata(
+            &layout::humandata_path(root, split, None),
+            &records.iter().collect::<Vec<_>>(),
+        )?;
+        let by_id: BTreeMap<&str, &SampleRecord> =
+            records.iter().map(|r| (r.id.as_str(), r)).collect();
         for protocol in &protocols {
-            let members: Vec<&SampleRecord> = protocol.members.iter().filter_map(|id| by_id.get(id.as_str()).copied()).collect();
-            write_humandata(&layout::humandata_path(root, split, Some(protocol.k)), &members)?;
+            let members: Vec<&SampleRecord> = protocol
+                .members
+                .iter()
+                .filter_map(|id| by_id.get(id.as_str()).copied())
+                .collect();
+            write_humandata(
+                &layout::humandata_path(root, split, Some(protocol.k)),
+                &members,
+            )?;
         }
-        all.insert(split.clone(), SplitProtocols { samples: records.len(), thresholds, protocols });
+        all.insert(
+            split.clone(),
+            SplitProtocols {
+                samples: records.len(),
+                thresholds,
+                protocols,
+            },
+        );
     }
     let mut json = serde_json::to_string_pretty(&all).expect("protocol statistics are plain data");
     json.push('\n');
     files::write_atomic(&layout::protocols_json_path(root), json.as_bytes())?;
-    manifest.complete = manifest.splits.values().all(|s| s.done == s.range[1] - s.range[0]);
-    files::write_atomic(&root.join(layout::DATASET_JSON), manifest.to_json().as_bytes())?;
+    manifest.complete = manifest
+        .splits
+        .values()
+        .all(|s| s.done == s.range[1] - s.range[0]);
+    files::write_atomic(
+        &root.join(layout::DATASET_JSON),
+        manifest.to_json().as_bytes(),
+    )?;
     Ok(())
 }
 
 fn protocol_thresholds(manifest: &DatasetManifest, split: &str) -> Vec<f64> {
     manifest.recipe["splits"][split]["protocols"]
         .as_array()
-        .map(|values| values.iter().filter_map(serde_json::Value::as_f64).collect())
+        .map(|values| {
+            values
+                .iter()
+                .filter_map(serde_json::Value::as_f64)
+                .collect()
+        })
         .unwrap_or_default()
 }
 
 fn write_humandata(path: &Path, records: &[&SampleRecord]) -> Result<(), FinishError> {
-    let bytes = encode_humandata(records).map_err(|source| FinishError::HumanData { path: path.to_path_buf(), source })?;
+    let bytes = encode_humandata(records).map_err(|source| FinishError::HumanData {
+        path: path.to_path_buf(),
+        source,
+    })?;
     files::write_atomic(path, &bytes)?;
     Ok(())
 }

@@ -22,18 +22,22 @@ use std::time::{Duration, Instant};
 use pdhuman_body::BodyModel;
 use pdhuman_camera::{CameraSampler, CropBox, WeakPerspective};
 use pdhuman_recipe::{Recipe, RgbFormat, SplitSpec};
-use pdhuman_render::{Backplate, Clothing, EnvironmentLibrary, FrameInput, RenderedImages, Renderer};
+use pdhuman_render::{
+    Backplate, Clothing, EnvironmentLibrary, FrameInput, RenderedImages, Renderer,
+};
 use rayon::prelude::*;
 
 use crate::appearance::{Appearance, AppearanceSettings, draw_appearance, light_tint};
 use crate::files::{self, FileError};
 use crate::labels;
 use crate::layout::{self, ImageKind};
-use crate::manifest::{AssetInfo, BodyInfo, DatasetManifest, GeneratorInfo, SCHEMA_VERSION, ShardInfo, SplitSummary};
+use crate::manifest::{
+    AssetInfo, BodyInfo, DatasetManifest, GeneratorInfo, SCHEMA_VERSION, ShardInfo, SplitSummary,
+};
 use crate::progress::{Progress, ProgressMode};
 use crate::record::{
-    AppearanceRecord, BackgroundRecord, BodyRecord, CameraRecord, FileRef, SampleFiles, SampleRecord, WeakPerspectiveRecord,
-    sample_id,
+    AppearanceRecord, BackgroundRecord, BodyRecord, CameraRecord, FileRef, SampleFiles,
+    SampleRecord, WeakPerspectiveRecord, sample_id,
 };
 use crate::sample::{Draw, DrawError, DrawSettings, PoseProvider, Rejection, SampleStream};
 use crate::seed::sample_seed;
@@ -70,13 +74,23 @@ pub struct StageReading {
 
 impl StageTimes {
     const fn new() -> Self {
-        StageTimes { draw: AtomicU64::new(0), render: AtomicU64::new(0), encode: AtomicU64::new(0), write: AtomicU64::new(0) }
+        StageTimes {
+            draw: AtomicU64::new(0),
+            render: AtomicU64::new(0),
+            encode: AtomicU64::new(0),
+            write: AtomicU64::new(0),
+        }
     }
 
     /// The totals so far; subtract two readings to time one run.
     pub fn read(&self) -> StageReading {
         let get = |c: &AtomicU64| Duration::from_nanos(c.load(Ordering::Relaxed));
-        StageReading { draw: get(&self.draw), render: get(&self.render), encode: get(&self.encode), write: get(&self.write) }
+        StageReading {
+            draw: get(&self.draw),
+            render: get(&self.render),
+            encode: get(&self.encode),
+            write: get(&self.write),
+        }
     }
 
     fn add(counter: &AtomicU64, since: Instant) {
@@ -147,24 +161,47 @@ pub enum GenerateError {
         "{dir} holds a pdhuman dataset made with a different {field}; choose another directory, or pass --force to overwrite it"
     )]
     DifferentDataset { dir: PathBuf, field: &'static str },
-    #[error("{dir} already holds this dataset ({state}); pass --resume to continue or verify it, or --force to regenerate it")]
+    #[error(
+        "{dir} already holds this dataset ({state}); pass --resume to continue or verify it, or --force to regenerate it"
+    )]
     Exists { dir: PathBuf, state: &'static str },
-    #[error("another pdhuman generate is writing into {dir}; wait for it to finish (or stop it) first")]
+    #[error(
+        "another pdhuman generate is writing into {dir}; wait for it to finish (or stop it) first"
+    )]
     Locked { dir: PathBuf },
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error(transparent)]
     File(#[from] FileError),
     #[error(transparent)]
     Manifest(#[from] crate::manifest::ManifestError),
     #[error("{split} sample {index}: {source}")]
-    Draw { split: String, index: u64, source: DrawError },
+    Draw {
+        split: String,
+        index: u64,
+        source: DrawError,
+    },
     #[error("background of {split} sample {index}: {source}")]
-    Background { split: String, index: u64, source: pdhuman_render::BackgroundError },
+    Background {
+        split: String,
+        index: u64,
+        source: pdhuman_render::BackgroundError,
+    },
     #[error("rendering {split} sample {index}: {source}")]
-    Render { split: String, index: u64, source: pdhuman_render::RenderError },
+    Render {
+        split: String,
+        index: u64,
+        source: pdhuman_render::RenderError,
+    },
     #[error("camera of {split} sample {index}: {source}")]
-    Camera { split: String, index: u64, source: pdhuman_camera::CameraError },
+    Camera {
+        split: String,
+        index: u64,
+        source: pdhuman_camera::CameraError,
+    },
     #[error("finishing the dataset: {0}")]
     Finish(#[from] crate::finish::FinishError),
 }
@@ -176,7 +213,11 @@ pub struct Summary {
 }
 
 /// Runs the generator. With `renderer = None` only records are made (`--records-only`).
-pub fn generate(inputs: &Inputs, options: &RunOptions, mut renderer: Option<&mut Renderer>) -> Result<Summary, GenerateError> {
+pub fn generate(
+    inputs: &Inputs,
+    options: &RunOptions,
+    mut renderer: Option<&mut Renderer>,
+) -> Result<Summary, GenerateError> {
     let mut manifest = initial_manifest(inputs, options, renderer.as_deref())?;
     prepare_directory(&options.out_dir, &manifest, options)?;
     let lock = lock_directory(&options.out_dir)?;
@@ -184,8 +225,13 @@ pub fn generate(inputs: &Inputs, options: &RunOptions, mut renderer: Option<&mut
     crate::journal::remove_temp_files(&options.out_dir)?;
     write_manifest(&options.out_dir, &manifest)?;
 
-    let cameras = CameraSampler::new(&inputs.recipe.camera.ranges)
-        .map_err(|source| GenerateError::Camera { split: String::new(), index: 0, source })?;
+    let cameras = CameraSampler::new(&inputs.recipe.camera.ranges).map_err(|source| {
+        GenerateError::Camera {
+            split: String::new(),
+            index: 0,
+            source,
+        }
+    })?;
     for &split in &options.splits {
         let summary = run_split(inputs, options, &cameras, split, renderer.as_deref_mut())?;
         manifest.splits.insert(split.to_string(), summary);
@@ -194,23 +240,39 @@ pub fn generate(inputs: &Inputs, options: &RunOptions, mut renderer: Option<&mut
     crate::finish::finish_dataset(&options.out_dir, &mut manifest)?;
     // A finished dataset holds only the contract's files; the lock goes with the run.
     let lock_path = options.out_dir.join(layout::LOCK_FILE);
-    fs::remove_file(&lock_path).map_err(|source| GenerateError::Io { path: lock_path, source })?;
+    fs::remove_file(&lock_path).map_err(|source| GenerateError::Io {
+        path: lock_path,
+        source,
+    })?;
     drop(lock);
     Ok(Summary { manifest })
 }
 
 fn split_spec<'r>(recipe: &'r Recipe, split: &str) -> &'r SplitSpec {
-    if split == "test" { &recipe.splits.test } else { &recipe.splits.train }
+    if split == "test" {
+        &recipe.splits.test
+    } else {
+        &recipe.splits.train
+    }
 }
 
-fn initial_manifest(inputs: &Inputs, options: &RunOptions, renderer: Option<&Renderer>) -> Result<DatasetManifest, GenerateError> {
+fn initial_manifest(
+    inputs: &Inputs,
+    options: &RunOptions,
+    renderer: Option<&Renderer>,
+) -> Result<DatasetManifest, GenerateError> {
     let recipe = inputs.recipe;
     let splits = options
         .splits
         .iter()
         .map(|&split| {
             let count = split_spec(recipe, split).count;
-            let summary = SplitSummary { count, range: options.shard.range(count), done: 0, rejections: BTreeMap::new() };
+            let summary = SplitSummary {
+                count,
+                range: options.shard.range(count),
+                done: 0,
+                rejections: BTreeMap::new(),
+            };
             (split.to_string(), summary)
         })
         .collect();
@@ -218,29 +280,49 @@ fn initial_manifest(inputs: &Inputs, options: &RunOptions, renderer: Option<&Ren
         schema_version: SCHEMA_VERSION,
         generator: GeneratorInfo::current(),
         complete: false,
-        mode: if renderer.is_some() { "images" } else { "records-only" }.to_string(),
+        mode: if renderer.is_some() {
+            "images"
+        } else {
+            "records-only"
+        }
+        .to_string(),
         recipe: serde_json::to_value(recipe).expect("a recipe serialises to JSON"),
         seed: recipe.seed,
         body: inputs.body.clone(),
         assets: inputs
             .environments
             .iter()
-            .map(|e| AssetInfo { kind: "environment".into(), id: e.id.clone(), sha256: e.sha256.clone() })
+            .map(|e| AssetInfo {
+                kind: "environment".into(),
+                id: e.id.clone(),
+                sha256: e.sha256.clone(),
+            })
             .chain(inputs.environments.backgrounds().iter().map(|b| AssetInfo {
                 kind: "background".into(),
                 id: b.id.clone(),
                 sha256: b.sha256.clone(),
             }))
             .collect(),
-        renderer: renderer.map(|r| serde_json::to_value(r.adapter()).expect("adapter info serialises")),
-        shard: (options.shard != Shard::WHOLE).then_some(ShardInfo { index: options.shard.index, count: options.shard.count }),
+        renderer: renderer
+            .map(|r| serde_json::to_value(r.adapter()).expect("adapter info serialises")),
+        shard: (options.shard != Shard::WHOLE).then_some(ShardInfo {
+            index: options.shard.index,
+            count: options.shard.count,
+        }),
         splits,
     })
 }
 
 /// Refuses to write over something that is not this dataset, unless forced.
-fn prepare_directory(dir: &Path, manifest: &DatasetManifest, options: &RunOptions) -> Result<(), GenerateError> {
-    let io = |source| GenerateError::Io { path: dir.to_path_buf(), source };
+fn prepare_directory(
+    dir: &Path,
+    manifest: &DatasetManifest,
+    options: &RunOptions,
+) -> Result<(), GenerateError> {
+    let io = |source| GenerateError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
     if !dir.exists() {
         return fs::create_dir_all(dir).map_err(io);
     }
@@ -249,24 +331,39 @@ fn prepare_directory(dir: &Path, manifest: &DatasetManifest, options: &RunOption
     }
     // A lock file and half-written temporary files are what a run killed before its first
     // rename leaves behind: such a directory still counts as empty.
-    let empty = fs::read_dir(dir)
-        .map_err(io)?
-        .all(|e| e.is_ok_and(|e| e.file_name() == layout::LOCK_FILE || files::is_temp_file(&e.path())));
+    let empty = fs::read_dir(dir).map_err(io)?.all(|e| {
+        e.is_ok_and(|e| e.file_name() == layout::LOCK_FILE || files::is_temp_file(&e.path()))
+    });
     if empty {
         return Ok(());
     }
     let Some(existing) = DatasetManifest::read(dir)? else {
-        return Err(GenerateError::NotEmpty { dir: dir.to_path_buf() });
+        return Err(GenerateError::NotEmpty {
+            dir: dir.to_path_buf(),
+        });
     };
     if let Some(mismatch) = existing.identity_mismatch(manifest) {
-        return Err(GenerateError::DifferentDataset { dir: dir.to_path_buf(), field: mismatch.field });
+        return Err(GenerateError::DifferentDataset {
+            dir: dir.to_path_buf(),
+            field: mismatch.field,
+        });
     }
     if existing.shard != manifest.shard || existing.splits.keys().ne(manifest.splits.keys()) {
-        return Err(GenerateError::DifferentDataset { dir: dir.to_path_buf(), field: "shard or split selection" });
+        return Err(GenerateError::DifferentDataset {
+            dir: dir.to_path_buf(),
+            field: "shard or split selection",
+        });
     }
     if !options.resume {
-        let state = if existing.complete { "complete" } else { "interrupted" };
-        return Err(GenerateError::Exists { dir: dir.to_path_buf(), state });
+        let state = if existing.complete {
+            "complete"
+        } else {
+            "interrupted"
+        };
+        return Err(GenerateError::Exists {
+            dir: dir.to_path_buf(),
+            state,
+        });
     }
     Ok(())
 }
@@ -277,17 +374,30 @@ fn prepare_directory(dir: &Path, manifest: &DatasetManifest, options: &RunOption
 /// stale lock behind.
 fn lock_directory(dir: &Path) -> Result<fs::File, GenerateError> {
     let path = dir.join(layout::LOCK_FILE);
-    let io = |source| GenerateError::Io { path: path.clone(), source };
-    let file = fs::OpenOptions::new().create(true).truncate(false).write(true).open(&path).map_err(io)?;
+    let io = |source| GenerateError::Io {
+        path: path.clone(),
+        source,
+    };
+    let file = fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(io)?;
     match file.try_lock() {
         Ok(()) => Ok(file),
-        Err(fs::TryLockError::WouldBlock) => Err(GenerateError::Locked { dir: dir.to_path_buf() }),
+        Err(fs::TryLockError::WouldBlock) => Err(GenerateError::Locked {
+            dir: dir.to_path_buf(),
+        }),
         Err(fs::TryLockError::Error(source)) => Err(io(source)),
     }
 }
 
 fn write_manifest(dir: &Path, manifest: &DatasetManifest) -> Result<(), GenerateError> {
-    files::write_atomic(&dir.join(layout::DATASET_JSON), manifest.to_json().as_bytes())?;
+    files::write_atomic(
+        &dir.join(layout::DATASET_JSON),
+        manifest.to_json().as_bytes(),
+    )?;
     Ok(())
 }
 
@@ -332,18 +442,31 @@ fn run_split(
         tau_max: spec.tau_max,
     };
     let journal_path = layout::samples_path(&options.out_dir, split);
-    let mut done = if options.resume { crate::journal::verified_records(&options.out_dir, &journal_path, range)? } else { BTreeMap::new() };
+    let mut done = if options.resume {
+        crate::journal::verified_records(&options.out_dir, &journal_path, range)?
+    } else {
+        BTreeMap::new()
+    };
     crate::journal::rewrite(&journal_path, done.values())?;
     let mut journal = crate::journal::Journal::append(&journal_path)?;
 
-    let todo: Vec<u64> = (range[0]..range[1]).filter(|i| !done.contains_key(i)).collect();
+    let todo: Vec<u64> = (range[0]..range[1])
+        .filter(|i| !done.contains_key(i))
+        .collect();
     let total = range[1] - range[0];
     let mut progress = Progress::new(options.progress, split, total, done.len() as u64);
-    let count_rejected = |records: &BTreeMap<u64, SampleRecord>| records.values().map(|r| r.rejections.values().sum::<u64>()).sum::<u64>();
+    let count_rejected = |records: &BTreeMap<u64, SampleRecord>| {
+        records
+            .values()
+            .map(|r| r.rejections.values().sum::<u64>())
+            .sum::<u64>()
+    };
     let mut rejected = count_rejected(&done);
 
     std::thread::scope(|scope| -> Result<(), GenerateError> {
-        let mut writing: Option<std::thread::ScopedJoinHandle<Result<Vec<SampleRecord>, GenerateError>>> = None;
+        let mut writing: Option<
+            std::thread::ScopedJoinHandle<Result<Vec<SampleRecord>, GenerateError>>,
+        > = None;
         for batch in todo.chunks(BATCH_SIZE) {
             let pending = draw_batch(inputs, cameras, &settings, split, batch, renderer.is_none())?;
             let accepted = match renderer.as_deref_mut() {
@@ -375,7 +498,12 @@ fn run_split(
             *rejections.entry(reason.clone()).or_insert(0) += n;
         }
     }
-    Ok(SplitSummary { count: spec.count, range, done: done.len() as u64, rejections })
+    Ok(SplitSummary {
+        count: spec.count,
+        range,
+        done: done.len() as u64,
+        rejections,
+    })
 }
 
 /// Appends a finished batch to the journal; returns the number of rejected draws it carried.
@@ -408,10 +536,24 @@ fn draw_batch<'a>(
             let started = Instant::now();
             let seed = sample_seed(inputs.recipe.seed, split, index);
             let mut stream = SampleStream::new(inputs.model, cameras, inputs.poses, settings, seed);
-            let draw = stream.next_draw(records_only).map_err(|source| GenerateError::Draw { split: split.into(), index, source })?;
-            let (appearance, backplate) = draw_look(inputs, &mut stream, records_only, split, index)?;
+            let draw = stream
+                .next_draw(records_only)
+                .map_err(|source| GenerateError::Draw {
+                    split: split.into(),
+                    index,
+                    source,
+                })?;
+            let (appearance, backplate) =
+                draw_look(inputs, &mut stream, records_only, split, index)?;
             StageTimes::add(&STAGE_TIMES.draw, started);
-            Ok(Pending { index, seed, stream, draw, appearance, backplate })
+            Ok(Pending {
+                index,
+                seed,
+                stream,
+                draw,
+                appearance,
+                backplate,
+            })
         })
         .collect()
 }
@@ -437,10 +579,16 @@ fn draw_look(
     let backplate = match (&appearance.background, records_only) {
         (Some(choice), false) => {
             let image = &inputs.recipe.image;
-            let photo = backgrounds.get(choice.index).expect("drawn photograph indices are below the library's size");
+            let photo = backgrounds
+                .get(choice.index)
+                .expect("drawn photograph indices are below the library's size");
             let plate = photo
                 .backplate(image.width, image.height, &choice.view())
-                .map_err(|source| GenerateError::Background { split: split.into(), index, source })?;
+                .map_err(|source| GenerateError::Background {
+                    split: split.into(),
+                    index,
+                    source,
+                })?;
             Some(plate)
         }
         _ => None,
@@ -450,10 +598,20 @@ fn draw_look(
 
 fn records_only(pending: Pending) -> Accepted {
     let bbox = pending.draw.figures.projected_bbox.unwrap_or([0.0; 4]);
-    Accepted { pending, images: None, distortion: Vec::new(), tau: None, bbox }
+    Accepted {
+        pending,
+        images: None,
+        distortion: Vec::new(),
+        tau: None,
+        bbox,
+    }
 }
 
-fn frame_input<'v>(pending: &'v Pending, vertices: &'v [[f32; 3]], clothing: Option<&'v Clothing>) -> FrameInput<'v> {
+fn frame_input<'v>(
+    pending: &'v Pending,
+    vertices: &'v [[f32; 3]],
+    clothing: Option<&'v Clothing>,
+) -> FrameInput<'v> {
     let camera = &pending.draw.camera;
     let r = camera.rotation;
     let a = &pending.appearance;
@@ -489,16 +647,36 @@ fn render_batch<'a>(
         let mut in_flight: BTreeMap<u64, Pending<'a>> = BTreeMap::new();
         let mut finished = Vec::with_capacity(queue.len());
         for pending in queue.drain(..) {
-            let render_err = |source| GenerateError::Render { split: split.into(), index: pending.index, source };
-            let vertices: Vec<[f32; 3]> = pending.draw.vertices_cam.iter().map(|p| p.map(|c| c as f32)).collect();
+            let render_err = |source| GenerateError::Render {
+                split: split.into(),
+                index: pending.index,
+                source,
+            };
+            let vertices: Vec<[f32; 3]> = pending
+                .draw
+                .vertices_cam
+                .iter()
+                .map(|p| p.map(|c| c as f32))
+                .collect();
             let clothing = pending.appearance.clothing();
-            renderer.submit(&frame_input(&pending, &vertices, clothing.as_ref()), pending.index).map_err(render_err)?;
+            renderer
+                .submit(
+                    &frame_input(&pending, &vertices, clothing.as_ref()),
+                    pending.index,
+                )
+                .map_err(render_err)?;
             in_flight.insert(pending.index, pending);
         }
         while let Some((tag, images)) =
-            renderer.collect().map_err(|source| GenerateError::Render { split: split.into(), index: 0, source })?
+            renderer.collect().map_err(|source| GenerateError::Render {
+                split: split.into(),
+                index: 0,
+                source,
+            })?
         {
-            let pending = in_flight.remove(&tag).expect("the renderer returns the tags it was given");
+            let pending = in_flight
+                .remove(&tag)
+                .expect("the renderer returns the tags it was given");
             finished.push((pending, images));
         }
         StageTimes::add(&STAGE_TIMES.render, rendering);
@@ -508,20 +686,34 @@ fn render_batch<'a>(
             let tau = f64::from(labels::tau(&distortion));
             let verdict = match labels::body_bbox(&images.depth, images.width) {
                 None => Err(Rejection::EmptyImage),
-                Some(_) if !(settings.tau_min..settings.tau_max).contains(&tau) => Err(Rejection::Tau),
+                Some(_) if !(settings.tau_min..settings.tau_max).contains(&tau) => {
+                    Err(Rejection::Tau)
+                }
                 Some(bbox) => Ok(bbox),
             };
             match verdict {
-                Ok(bbox) => accepted.push(Accepted { pending, images: Some(images), distortion, tau: Some(tau), bbox }),
+                Ok(bbox) => accepted.push(Accepted {
+                    pending,
+                    images: Some(images),
+                    distortion,
+                    tau: Some(tau),
+                    bbox,
+                }),
                 Err(reason) => {
                     let redrawing = Instant::now();
                     pending.stream.reject(reason);
                     let index = pending.index;
-                    pending.draw = pending
-                        .stream
-                        .next_draw(false)
-                        .map_err(|source| GenerateError::Draw { split: split.into(), index, source })?;
-                    (pending.appearance, pending.backplate) = draw_look(inputs, &mut pending.stream, false, split, index)?;
+                    pending.draw =
+                        pending
+                            .stream
+                            .next_draw(false)
+                            .map_err(|source| GenerateError::Draw {
+                                split: split.into(),
+                                index,
+                                source,
+                            })?;
+                    (pending.appearance, pending.backplate) =
+                        draw_look(inputs, &mut pending.stream, false, split, index)?;
                     StageTimes::add(&STAGE_TIMES.draw, redrawing);
                     queue.push(pending);
                 }
@@ -532,36 +724,78 @@ fn render_batch<'a>(
     Ok(accepted)
 }
 
-fn write_batch(inputs: &Inputs, out_dir: &Path, split: &'static str, batch: Vec<Accepted>) -> Result<Vec<SampleRecord>, GenerateError> {
-    batch.into_par_iter().map(|accepted| finish_sample(inputs, out_dir, split, accepted)).collect()
+fn write_batch(
+    inputs: &Inputs,
+    out_dir: &Path,
+    split: &'static str,
+    batch: Vec<Accepted>,
+) -> Result<Vec<SampleRecord>, GenerateError> {
+    batch
+        .into_par_iter()
+        .map(|accepted| finish_sample(inputs, out_dir, split, accepted))
+        .collect()
 }
 
 /// Labels, files and the record of one accepted sample.
-fn finish_sample(inputs: &Inputs, out_dir: &Path, split: &'static str, accepted: Accepted) -> Result<SampleRecord, GenerateError> {
-    let Accepted { pending, images, distortion, tau, bbox } = accepted;
+fn finish_sample(
+    inputs: &Inputs,
+    out_dir: &Path,
+    split: &'static str,
+    accepted: Accepted,
+) -> Result<SampleRecord, GenerateError> {
+    let Accepted {
+        pending,
+        images,
+        distortion,
+        tau,
+        bbox,
+    } = accepted;
     let recipe = inputs.recipe;
     let draw = &pending.draw;
     let camera = &draw.camera;
     let intrinsics = &camera.intrinsics;
     let id = sample_id(pending.index);
-    let camera_err = |source| GenerateError::Camera { split: split.into(), index: pending.index, source };
+    let camera_err = |source| GenerateError::Camera {
+        split: split.into(),
+        index: pending.index,
+        source,
+    };
     let crop = CropBox::around_bbox(bbox, 1.0).map_err(camera_err)?;
     let weak = WeakPerspective::new(intrinsics, draw.t_z(), crop).map_err(camera_err)?;
     let joints2d: Vec<[f64; 2]> = draw
         .joints_cam
         .iter()
-        .map(|&j| intrinsics.project(j).expect("drawing rejects joints behind the near plane"))
+        .map(|&j| {
+            intrinsics
+                .project(j)
+                .expect("drawing rejects joints behind the near plane")
+        })
         .collect();
     let joints_visible = match &images {
         Some(images) => labels::joints_visible(&draw.joints_cam, intrinsics, &images.depth),
-        None => draw.joints_cam.iter().map(|&j| labels::in_frame(intrinsics, j).is_some()).collect(),
+        None => draw
+            .joints_cam
+            .iter()
+            .map(|&j| labels::in_frame(intrinsics, j).is_some())
+            .collect(),
     };
     let files = match &images {
-        Some(images) => Some(write_images(out_dir, split, &id, images, &distortion, recipe)?),
+        Some(images) => Some(write_images(
+            out_dir,
+            split,
+            &id,
+            images,
+            &distortion,
+            recipe,
+        )?),
         None => None,
     };
     let a = &pending.appearance;
-    let environment = inputs.environments.get(a.environment).map(|e| e.id.clone()).unwrap_or_default();
+    let environment = inputs
+        .environments
+        .get(a.environment)
+        .map(|e| e.id.clone())
+        .unwrap_or_default();
     Ok(SampleRecord {
         id,
         split: split.to_string(),
@@ -602,21 +836,35 @@ fn finish_sample(inputs: &Inputs, out_dir: &Path, split: &'static str, accepted:
             skin_tone: a.skin_tone,
             roughness: a.roughness,
             background: a.background.map(|b| BackgroundRecord {
-                id: inputs.environments.backgrounds().get(b.index).map(|p| p.id.clone()).unwrap_or_default(),
+                id: inputs
+                    .environments
+                    .backgrounds()
+                    .get(b.index)
+                    .map(|p| p.id.clone())
+                    .unwrap_or_default(),
                 zoom: b.zoom,
                 centre: b.centre,
                 mirrored: b.mirrored,
             }),
-            light_tint: (images.is_some() || a.background.is_none()).then(|| light_tint(pending.backplate.as_ref())),
+            light_tint: (images.is_some() || a.background.is_none())
+                .then(|| light_tint(pending.backplate.as_ref())),
             clothing: a.outfit.clone(),
             hair: a.hair.clone(),
         },
-        rejections: pending.stream.rejections.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        rejections: pending
+            .stream
+            .rejections
+            .iter()
+            .map(|(k, v)| (k.to_string(), *v))
+            .collect(),
     })
 }
 
 fn gender_name(recipe: &Recipe) -> String {
-    serde_json::to_value(recipe.body.gender).ok().and_then(|v| v.as_str().map(str::to_owned)).unwrap_or_default()
+    serde_json::to_value(recipe.body.gender)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default()
 }
 
 /// Encodes the four images, writes them atomically and returns their references.
@@ -632,13 +880,28 @@ fn write_images(
     let encoding = Instant::now();
     let (rgb_bytes, rgb_ext) = match recipe.image.rgb_format {
         RgbFormat::Png => (files::encode_rgb_png(&images.rgb, w, h)?, "png"),
-        RgbFormat::Jpeg => (files::encode_rgb_jpeg(&images.rgb, w, h, recipe.image.jpeg_quality)?, "jpg"),
+        RgbFormat::Jpeg => (
+            files::encode_rgb_jpeg(&images.rgb, w, h, recipe.image.jpeg_quality)?,
+            "jpg",
+        ),
     };
     let encoded = [
         (ImageKind::Rgb, rgb_ext, rgb_bytes),
-        (ImageKind::Iuv, "png", files::encode_iuv_png(&images.part, &images.uv, w, h)?),
-        (ImageKind::Depth, "exr", files::encode_exr_channel(&images.depth, w, h, "Z")?),
-        (ImageKind::Distortion, "exr", files::encode_exr_channel(distortion, w, h, "Y")?),
+        (
+            ImageKind::Iuv,
+            "png",
+            files::encode_iuv_png(&images.part, &images.uv, w, h)?,
+        ),
+        (
+            ImageKind::Depth,
+            "exr",
+            files::encode_exr_channel(&images.depth, w, h, "Z")?,
+        ),
+        (
+            ImageKind::Distortion,
+            "exr",
+            files::encode_exr_channel(distortion, w, h, "Y")?,
+        ),
     ];
     StageTimes::add(&STAGE_TIMES.encode, encoding);
     let writing = Instant::now();
@@ -646,11 +909,20 @@ fn write_images(
     for (kind, ext, bytes) in encoded {
         let path = layout::image_path(split, kind, id, ext);
         files::write_atomic(&out_dir.join(&path), &bytes)?;
-        refs.push(FileRef { path, sha256: files::sha256_hex(&bytes) });
+        refs.push(FileRef {
+            path,
+            sha256: files::sha256_hex(&bytes),
+        });
     }
     StageTimes::add(&STAGE_TIMES.write, writing);
-    let [rgb, iuv, depth, distortion] = <[FileRef; 4]>::try_from(refs).expect("four images were written");
-    Ok(SampleFiles { rgb, iuv, depth, distortion })
+    let [rgb, iuv, depth, distortion] =
+        <[FileRef; 4]>::try_from(refs).expect("four images were written");
+    Ok(SampleFiles {
+        rgb,
+        iuv,
+        depth,
+        distortion,
+    })
 }
 
 #[cfg(test)]
@@ -660,9 +932,24 @@ mod tests {
     #[test]
     fn stage_readings_subtract_per_stage_and_saturate() {
         let ms = Duration::from_millis;
-        let later = StageReading { draw: ms(5), render: ms(40), encode: ms(7), write: ms(3) };
-        let earlier = StageReading { draw: ms(2), render: ms(10), encode: ms(9), write: ms(3) };
-        let expected = StageReading { draw: ms(3), render: ms(30), encode: ms(0), write: ms(0) };
+        let later = StageReading {
+            draw: ms(5),
+            render: ms(40),
+            encode: ms(7),
+            write: ms(3),
+        };
+        let earlier = StageReading {
+            draw: ms(2),
+            render: ms(10),
+            encode: ms(9),
+            write: ms(3),
+        };
+        let expected = StageReading {
+            draw: ms(3),
+            render: ms(30),
+            encode: ms(0),
+            write: ms(0),
+        };
         assert_eq!(later - earlier, expected);
     }
 
@@ -674,6 +961,9 @@ mod tests {
         StageTimes::add(&counters.encode, since);
         let reading = counters.read();
         assert!(reading.encode >= Duration::from_millis(40), "{reading:?}");
-        assert_eq!((reading.draw, reading.render, reading.write), (Duration::ZERO, Duration::ZERO, Duration::ZERO));
+        assert_eq!(
+            (reading.draw, reading.render, reading.write),
+            (Duration::ZERO, Duration::ZERO, Duration::ZERO)
+        );
     }
 }

@@ -17,8 +17,9 @@ pub const HUMAN_DATA_JOINTS: usize = 190;
 
 /// Where each SMPL joint goes in `human_data`: the first 22 names coincide (pelvis ... right_wrist),
 /// and `left_hand`/`right_hand` are entries 188 and 189.
-pub const SMPL_TO_HUMAN_DATA: [usize; 24] =
-    [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 188, 189];
+pub const SMPL_TO_HUMAN_DATA: [usize; 24] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 188, 189,
+];
 
 /// The gender letters MMHuman3D's `meta['gender']` uses.
 fn gender_letter(gender: &str) -> &'static str {
@@ -38,12 +39,33 @@ pub fn record_tau(record: &SampleRecord) -> f64 {
 pub fn encode_humandata(records: &[&SampleRecord]) -> Result<Vec<u8>, PyIoError> {
     let n = records.len();
     let f32s = |values: Vec<f64>| values.into_iter().map(|v| v as f32).collect::<Vec<f32>>();
-    let per = |f: &dyn Fn(&SampleRecord) -> Vec<f64>| f32s(records.iter().flat_map(|r| f(r)).collect());
+    let per =
+        |f: &dyn Fn(&SampleRecord) -> Vec<f64>| f32s(records.iter().flat_map(|r| f(r)).collect());
 
     let image_path = NpyArray::from_strings(&[n], records.iter().map(|r| rgb_path(r)).collect())?;
-    let image_size = NpyArray::from_i32(&[n, 2], records.iter().flat_map(|r| r.image_size.map(|s| s as i32)).collect())?;
-    let bbox = NpyArray::from_f32(&[n, 5], per(&|r| vec![r.bbox_xywh[0], r.bbox_xywh[1], r.bbox_xywh[2], r.bbox_xywh[3], 1.0]))?;
-    let k = NpyArray::from_f32(&[n, 3, 3], per(&|r| r.camera.k.iter().flatten().copied().collect()))?;
+    let image_size = NpyArray::from_i32(
+        &[n, 2],
+        records
+            .iter()
+            .flat_map(|r| r.image_size.map(|s| s as i32))
+            .collect(),
+    )?;
+    let bbox = NpyArray::from_f32(
+        &[n, 5],
+        per(&|r| {
+            vec![
+                r.bbox_xywh[0],
+                r.bbox_xywh[1],
+                r.bbox_xywh[2],
+                r.bbox_xywh[3],
+                1.0,
+            ]
+        }),
+    )?;
+    let k = NpyArray::from_f32(
+        &[n, 3, 3],
+        per(&|r| r.camera.k.iter().flatten().copied().collect()),
+    )?;
     let focal = NpyArray::from_f32(&[n, 2], per(&|r| vec![r.camera.k[0][0], r.camera.k[1][1]]))?;
     let tau = NpyArray::from_f32(&[n], per(&|r| vec![record_tau(r)]))?;
 
@@ -55,7 +77,11 @@ pub fn encode_humandata(records: &[&SampleRecord]) -> Result<Vec<u8>, PyIoError>
             let [u, v] = r.joints2d[j];
             let in_frame = (0.0..w).contains(&u) && (0.0..h).contains(&v);
             let at2 = (i * HUMAN_DATA_JOINTS + target) * 3;
-            kp2d[at2..at2 + 3].copy_from_slice(&[u as f32, v as f32, f32::from(u8::from(in_frame))]);
+            kp2d[at2..at2 + 3].copy_from_slice(&[
+                u as f32,
+                v as f32,
+                f32::from(u8::from(in_frame)),
+            ]);
             let p = r.joints3d_cam[j];
             let at3 = (i * HUMAN_DATA_JOINTS + target) * 4;
             kp3d[at3..at3 + 4].copy_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32, 1.0]);
@@ -71,12 +97,25 @@ pub fn encode_humandata(records: &[&SampleRecord]) -> Result<Vec<u8>, PyIoError>
 
     let num_betas = records.first().map_or(10, |r| r.body.betas.len());
     let global_orient = NpyArray::from_f32(&[n, 3], per(&|r| r.body.global_orient.to_vec()))?;
-    let body_pose = NpyArray::from_f32(&[n, 23, 3], per(&|r| r.body.body_pose.iter().flatten().copied().collect()))?;
+    let body_pose = NpyArray::from_f32(
+        &[n, 23, 3],
+        per(&|r| r.body.body_pose.iter().flatten().copied().collect()),
+    )?;
     let betas = NpyArray::from_f32(&[n, num_betas], per(&|r| r.body.betas.clone()))?;
     let transl = NpyArray::from_f32(&[n, 3], per(&|r| r.body.transl.to_vec()))?;
-    let gender = NpyArray::from_strings(&[n], records.iter().map(|r| gender_letter(&r.body.gender).to_string()).collect())?;
+    let gender = NpyArray::from_strings(
+        &[n],
+        records
+            .iter()
+            .map(|r| gender_letter(&r.body.gender).to_string())
+            .collect(),
+    )?;
 
-    let mut npz = NpzWriter::new(Cursor::new(Vec::new()), Compression::Deflated, Origin::file("humandata"));
+    let mut npz = NpzWriter::new(
+        Cursor::new(Vec::new()),
+        Compression::Deflated,
+        Origin::file("humandata"),
+    );
     npz.add("image_path", &image_path)?;
     npz.add("image_size", &image_size)?;
     npz.add("bbox_xywh", &bbox)?;
@@ -85,7 +124,12 @@ pub fn encode_humandata(records: &[&SampleRecord]) -> Result<Vec<u8>, PyIoError>
     npz.add("distortion_max", &tau)?;
     npz.add_pickled_dict(
         "smpl",
-        &[("global_orient", &global_orient), ("body_pose", &body_pose), ("betas", &betas), ("transl", &transl)],
+        &[
+            ("global_orient", &global_orient),
+            ("body_pose", &body_pose),
+            ("betas", &betas),
+            ("transl", &transl),
+        ],
     )?;
     npz.add("keypoints2d", &kp2d)?;
     npz.add("keypoints2d_mask", &mask)?;
@@ -102,5 +146,9 @@ pub fn encode_humandata(records: &[&SampleRecord]) -> Result<Vec<u8>, PyIoError>
 /// The image HumanData points at: the RGB file, relative to the dataset root (`""` for records
 /// without images).
 fn rgb_path(record: &SampleRecord) -> String {
-    record.files.as_ref().map(|f| f.rgb.path.clone()).unwrap_or_default()
+    record
+        .files
+        .as_ref()
+        .map(|f| f.rgb.path.clone())
+        .unwrap_or_default()
 }

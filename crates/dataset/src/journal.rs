@@ -22,22 +22,40 @@ pub struct Journal {
 
 impl Journal {
     pub fn append(path: &Path) -> Result<Self, GenerateError> {
-        let io = |source| GenerateError::Io { path: path.to_path_buf(), source };
+        let io = |source| GenerateError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         if let Some(parent) = path.parent() {
             fs::create_dir_all(parent).map_err(io)?;
         }
-        let file = fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
-        Ok(Self { path: path.to_path_buf(), out: BufWriter::new(file) })
+        let file = fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            out: BufWriter::new(file),
+        })
     }
 
     pub fn push(&mut self, record: &SampleRecord) -> Result<(), GenerateError> {
         let line = record_line(record);
-        self.out.write_all(line.as_bytes()).map_err(|source| GenerateError::Io { path: self.path.clone(), source })
+        self.out
+            .write_all(line.as_bytes())
+            .map_err(|source| GenerateError::Io {
+                path: self.path.clone(),
+                source,
+            })
     }
 
     /// Makes every pushed record durable.
     pub fn flush(&mut self) -> Result<(), GenerateError> {
-        let io = |source| GenerateError::Io { path: self.path.clone(), source };
+        let io = |source| GenerateError::Io {
+            path: self.path.clone(),
+            source,
+        };
         self.out.flush().map_err(io)?;
         self.out.get_ref().sync_data().map_err(io)
     }
@@ -45,13 +63,17 @@ impl Journal {
 
 /// One record as a journal line.
 pub fn record_line(record: &SampleRecord) -> String {
-    let mut line = serde_json::to_string(record).expect("records are plain data with finite numbers");
+    let mut line =
+        serde_json::to_string(record).expect("records are plain data with finite numbers");
     line.push('\n');
     line
 }
 
 /// Rewrites the journal to hold exactly `records` (in the order given) atomically.
-pub fn rewrite<'r>(path: &Path, records: impl Iterator<Item = &'r SampleRecord>) -> Result<(), FileError> {
+pub fn rewrite<'r>(
+    path: &Path,
+    records: impl Iterator<Item = &'r SampleRecord>,
+) -> Result<(), FileError> {
     let text: String = records.map(record_line).collect();
     files::write_atomic(path, text.as_bytes())
 }
@@ -61,13 +83,19 @@ pub fn rewrite<'r>(path: &Path, records: impl Iterator<Item = &'r SampleRecord>)
 pub fn remove_temp_files(root: &Path) -> Result<(), GenerateError> {
     let mut stack = vec![root.to_path_buf()];
     while let Some(dir) = stack.pop() {
-        let io = |source| GenerateError::Io { path: dir.clone(), source };
+        let io = |source| GenerateError::Io {
+            path: dir.clone(),
+            source,
+        };
         for entry in fs::read_dir(&dir).map_err(io)? {
             let path = entry.map_err(io)?.path();
             if path.is_dir() {
                 stack.push(path);
             } else if files::is_temp_file(&path) {
-                fs::remove_file(&path).map_err(|source| GenerateError::Io { path: path.clone(), source })?;
+                fs::remove_file(&path).map_err(|source| GenerateError::Io {
+                    path: path.clone(),
+                    source,
+                })?;
             }
         }
     }
@@ -77,25 +105,45 @@ pub fn remove_temp_files(root: &Path) -> Result<(), GenerateError> {
 /// The records of the journal at `path` with index in `range` whose files all exist under
 /// `root` with the recorded sha256. Lines that do not parse (a line cut short by a crash) are
 /// skipped: their samples are simply made again.
-pub fn verified_records(root: &Path, path: &Path, range: [u64; 2]) -> Result<BTreeMap<u64, SampleRecord>, GenerateError> {
+pub fn verified_records(
+    root: &Path,
+    path: &Path,
+    range: [u64; 2],
+) -> Result<BTreeMap<u64, SampleRecord>, GenerateError> {
     let text = match fs::read_to_string(path) {
         Ok(text) => text,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
-        Err(source) => return Err(GenerateError::Io { path: path.to_path_buf(), source }),
+        Err(source) => {
+            return Err(GenerateError::Io {
+                path: path.to_path_buf(),
+                source,
+            });
+        }
     };
-    let records: Vec<SampleRecord> = text.lines().filter_map(|line| serde_json::from_str(line).ok()).collect();
+    let records: Vec<SampleRecord> = text
+        .lines()
+        .filter_map(|line| serde_json::from_str(line).ok())
+        .collect();
     let verified: Vec<Option<SampleRecord>> = {
         use rayon::prelude::*;
         records
             .into_par_iter()
             .map(|record| {
                 let in_range = (range[0]..range[1]).contains(&record.index);
-                let intact = record.files.as_ref().is_none_or(|f| f.all().iter().all(|file| file_matches(root, &file.path, &file.sha256)));
+                let intact = record.files.as_ref().is_none_or(|f| {
+                    f.all()
+                        .iter()
+                        .all(|file| file_matches(root, &file.path, &file.sha256))
+                });
                 (in_range && intact).then_some(record)
             })
             .collect()
     };
-    Ok(verified.into_iter().flatten().map(|r| (r.index, r)).collect())
+    Ok(verified
+        .into_iter()
+        .flatten()
+        .map(|r| (r.index, r))
+        .collect())
 }
 
 fn file_matches(root: &Path, relative: &str, sha256: &str) -> bool {

@@ -21,7 +21,16 @@ pub const JOINT_MASK_RADIUS_PX: i64 = 2;
 ///
 /// Computed in f64 and rounded once to f32, so each pixel is the correctly rounded quotient.
 pub fn distortion_image(depth: &[f32], t_z: f64) -> Vec<f32> {
-    depth.iter().map(|&z| if z > 0.0 { (t_z / f64::from(z)) as f32 } else { 0.0 }).collect()
+    depth
+        .iter()
+        .map(|&z| {
+            if z > 0.0 {
+                (t_z / f64::from(z)) as f32
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
 /// tau: the largest value of the distortion image (0 for an empty image).
@@ -47,19 +56,26 @@ pub fn body_bbox(depth: &[f32], width: u32) -> Option<[f64; 4]> {
 /// Whether a camera-frame point projects inside the image.
 pub fn in_frame(intrinsics: &Intrinsics, p_cam: [f64; 3]) -> Option<[f64; 2]> {
     intrinsics.project(p_cam).filter(|&[u, v]| {
-        (0.0..f64::from(intrinsics.width)).contains(&u) && (0.0..f64::from(intrinsics.height)).contains(&v)
+        (0.0..f64::from(intrinsics.width)).contains(&u)
+            && (0.0..f64::from(intrinsics.height)).contains(&v)
     })
 }
 
 /// Per joint: inside the image and not hidden behind the body. A joint is visible when some body
 /// pixel within [`JOINT_MASK_RADIUS_PX`] of its projection has a surface depth no more than
 /// [`JOINT_OCCLUSION_TOLERANCE_M`] in front of the joint.
-pub fn joints_visible(joints_cam: &[[f64; 3]], intrinsics: &Intrinsics, depth: &[f32]) -> Vec<bool> {
+pub fn joints_visible(
+    joints_cam: &[[f64; 3]],
+    intrinsics: &Intrinsics,
+    depth: &[f32],
+) -> Vec<bool> {
     let (w, h) = (i64::from(intrinsics.width), i64::from(intrinsics.height));
     joints_cam
         .iter()
         .map(|&joint| {
-            let Some([u, v]) = in_frame(intrinsics, joint) else { return false };
+            let Some([u, v]) = in_frame(intrinsics, joint) else {
+                return false;
+            };
             let (col, row) = (u.floor() as i64, v.floor() as i64);
             let r = JOINT_MASK_RADIUS_PX;
             (row - r..=row + r).filter(|y| (0..h).contains(y)).any(|y| {
@@ -86,11 +102,21 @@ pub struct VertexFigures {
 }
 
 /// Computes [`VertexFigures`] for vertices in the camera frame.
-pub fn vertex_figures(vertices_cam: &[[f64; 3]], intrinsics: &Intrinsics, t_z: f64, near_m: f64) -> VertexFigures {
+pub fn vertex_figures(
+    vertices_cam: &[[f64; 3]],
+    intrinsics: &Intrinsics,
+    t_z: f64,
+    near_m: f64,
+) -> VertexFigures {
     let mut tau_vertices: f64 = 0.0;
     let mut min_depth_m = f64::INFINITY;
     let mut inside = 0usize;
-    let (mut u0, mut v0, mut u1, mut v1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let (mut u0, mut v0, mut u1, mut v1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for &p in vertices_cam {
         min_depth_m = min_depth_m.min(p[2]);
         if p[2] > 0.0 {
@@ -120,7 +146,14 @@ mod tests {
     use super::*;
 
     fn intrinsics(w: u32, h: u32, f: f64) -> Intrinsics {
-        Intrinsics { fx: f, fy: f, cx: f64::from(w) / 2.0, cy: f64::from(h) / 2.0, width: w, height: h }
+        Intrinsics {
+            fx: f,
+            fy: f,
+            cx: f64::from(w) / 2.0,
+            cy: f64::from(h) / 2.0,
+            width: w,
+            height: h,
+        }
     }
 
     #[test]
@@ -153,13 +186,21 @@ mod tests {
             [2.0, 0.0, 1.0],    // outside the image
             [0.0, 0.0, -1.0],   // behind the camera
         ];
-        assert_eq!(joints_visible(&joints, &k, &depth), vec![true, false, false, false, false]);
+        assert_eq!(
+            joints_visible(&joints, &k, &depth),
+            vec![true, false, false, false, false]
+        );
     }
 
     #[test]
     fn vertex_figures_closed_form() {
         let k = intrinsics(10, 10, 10.0);
-        let verts = [[0.0, 0.0, 2.0], [0.1, 0.1, 1.0], [10.0, 0.0, 1.0], [0.0, 0.0, -1.0]];
+        let verts = [
+            [0.0, 0.0, 2.0],
+            [0.1, 0.1, 1.0],
+            [10.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ];
         let f = vertex_figures(&verts, &k, 2.0, 0.01);
         assert_eq!(f.tau_vertices, 2.0); // T_z / z_min over z > 0
         assert_eq!(f.min_depth_m, -1.0);

@@ -15,7 +15,12 @@ pub enum ImageKind {
 }
 
 impl ImageKind {
-    pub const ALL: [ImageKind; 4] = [ImageKind::Rgb, ImageKind::Iuv, ImageKind::Depth, ImageKind::Distortion];
+    pub const ALL: [ImageKind; 4] = [
+        ImageKind::Rgb,
+        ImageKind::Iuv,
+        ImageKind::Depth,
+        ImageKind::Distortion,
+    ];
 
     pub fn folder(self) -> &'static str {
         match self {

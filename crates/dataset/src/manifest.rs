@@ -19,7 +19,10 @@ pub struct GeneratorInfo {
 
 impl GeneratorInfo {
     pub fn current() -> Self {
-        Self { name: "pdhuman".into(), version: env!("CARGO_PKG_VERSION").into() }
+        Self {
+            name: "pdhuman".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+        }
     }
 }
 
@@ -93,7 +96,10 @@ impl DatasetManifest {
     /// generator version. Shard layout and progress are not part of the identity.
     pub fn identity_mismatch(&self, other: &DatasetManifest) -> Option<Mismatch> {
         let checks: [(&'static str, bool); 8] = [
-            ("schema_version", self.schema_version == other.schema_version),
+            (
+                "schema_version",
+                self.schema_version == other.schema_version,
+            ),
             ("generator", self.generator == other.generator),
             ("mode", self.mode == other.mode),
             ("recipe", self.recipe == other.recipe),
@@ -102,7 +108,10 @@ impl DatasetManifest {
             ("assets", self.assets == other.assets),
             ("renderer", self.renderer == other.renderer),
         ];
-        checks.into_iter().find(|(_, same)| !same).map(|(field, _)| Mismatch { field })
+        checks
+            .into_iter()
+            .find(|(_, same)| !same)
+            .map(|(field, _)| Mismatch { field })
     }
 
     /// Pretty JSON with a trailing newline.
@@ -118,11 +127,19 @@ impl DatasetManifest {
         let text = match std::fs::read_to_string(&path) {
             Ok(text) => text,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(source) => return Err(ManifestError::Io { path: path.display().to_string(), source }),
+            Err(source) => {
+                return Err(ManifestError::Io {
+                    path: path.display().to_string(),
+                    source,
+                });
+            }
         };
         serde_json::from_str(&text)
             .map(Some)
-            .map_err(|source| ManifestError::Parse { path: path.display().to_string(), source })
+            .map_err(|source| ManifestError::Parse {
+                path: path.display().to_string(),
+                source,
+            })
     }
 }
 
@@ -130,7 +147,13 @@ impl DatasetManifest {
 #[non_exhaustive]
 pub enum ManifestError {
     #[error("reading {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{path} is not a pdhuman dataset.json: {source}")]
-    Parse { path: String, source: serde_json::Error },
+    Parse {
+        path: String,
+        source: serde_json::Error,
+    },
 }

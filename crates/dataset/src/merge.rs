@@ -24,14 +24,23 @@ pub enum MergeError {
     NotADataset { dir: PathBuf },
     #[error("{dir} is an interrupted run; finish it with `pdhuman generate ... --resume` first")]
     Incomplete { dir: PathBuf },
-    #[error("{dir} was made with a different {field} than {first}; only shards of one dataset can be merged")]
-    Different { dir: PathBuf, first: PathBuf, field: &'static str },
+    #[error(
+        "{dir} was made with a different {field} than {first}; only shards of one dataset can be merged"
+    )]
+    Different {
+        dir: PathBuf,
+        first: PathBuf,
+        field: &'static str,
+    },
     #[error("the shards do not cover the {split} split exactly once: {problem}")]
     Coverage { split: String, problem: String },
     #[error("{dir} is not empty; merge into a new or empty directory")]
     OutputNotEmpty { dir: PathBuf },
     #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error(transparent)]
     Manifest(#[from] ManifestError),
     #[error(transparent)]
@@ -45,7 +54,8 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
     let first_dir = shards.first().ok_or(MergeError::NoShards)?;
     let mut manifests = Vec::with_capacity(shards.len());
     for dir in shards {
-        let manifest = DatasetManifest::read(dir)?.ok_or_else(|| MergeError::NotADataset { dir: dir.clone() })?;
+        let manifest = DatasetManifest::read(dir)?
+            .ok_or_else(|| MergeError::NotADataset { dir: dir.clone() })?;
         if !manifest.complete {
             return Err(MergeError::Incomplete { dir: dir.clone() });
         }
@@ -53,7 +63,11 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
     }
     let first = &manifests[0];
     for (dir, manifest) in shards.iter().zip(&manifests).skip(1) {
-        let different = |field| MergeError::Different { dir: dir.clone(), first: first_dir.clone(), field };
+        let different = |field| MergeError::Different {
+            dir: dir.clone(),
+            first: first_dir.clone(),
+            field,
+        };
         if let Some(mismatch) = first.identity_mismatch(manifest) {
             return Err(different(mismatch.field));
         }
@@ -64,7 +78,11 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
 
     let mut splits = BTreeMap::new();
     for (split, summary) in &first.splits {
-        let mut parts: Vec<(&Path, &SplitSummary)> = shards.iter().zip(&manifests).map(|(d, m)| (d.as_path(), &m.splits[split])).collect();
+        let mut parts: Vec<(&Path, &SplitSummary)> = shards
+            .iter()
+            .zip(&manifests)
+            .map(|(d, m)| (d.as_path(), &m.splits[split]))
+            .collect();
         parts.sort_by_key(|(_, s)| s.range);
         let mut next = 0;
         for (dir, s) in &parts {
@@ -74,12 +92,18 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
                 } else {
                     format!("indices {next}..{} are in no shard", s.range[0])
                 };
-                return Err(MergeError::Coverage { split: split.clone(), problem });
+                return Err(MergeError::Coverage {
+                    split: split.clone(),
+                    problem,
+                });
             }
             next = s.range[1];
         }
         if next != summary.count {
-            return Err(MergeError::Coverage { split: split.clone(), problem: format!("indices {next}..{} are in no shard", summary.count) });
+            return Err(MergeError::Coverage {
+                split: split.clone(),
+                problem: format!("indices {next}..{} are in no shard", summary.count),
+            });
         }
         let mut rejections = BTreeMap::new();
         for (_, s) in &parts {
@@ -88,7 +112,21 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
             }
         }
         let done = parts.iter().map(|(_, s)| s.done).sum();
-        splits.insert(split.clone(), (parts.iter().map(|(d, _)| d.to_path_buf()).collect::<Vec<_>>(), SplitSummary { count: summary.count, range: [0, summary.count], done, rejections }));
+        splits.insert(
+            split.clone(),
+            (
+                parts
+                    .iter()
+                    .map(|(d, _)| d.to_path_buf())
+                    .collect::<Vec<_>>(),
+                SplitSummary {
+                    count: summary.count,
+                    range: [0, summary.count],
+                    done,
+                    rejections,
+                },
+            ),
+        );
     }
 
     prepare_output(out)?;
@@ -110,10 +148,15 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
 }
 
 fn prepare_output(out: &Path) -> Result<(), MergeError> {
-    let io = |source| MergeError::Io { path: out.to_path_buf(), source };
+    let io = |source| MergeError::Io {
+        path: out.to_path_buf(),
+        source,
+    };
     if out.exists() {
         if fs::read_dir(out).map_err(io)?.next().is_some() {
-            return Err(MergeError::OutputNotEmpty { dir: out.to_path_buf() });
+            return Err(MergeError::OutputNotEmpty {
+                dir: out.to_path_buf(),
+            });
         }
     } else {
         fs::create_dir_all(out).map_err(io)?;
@@ -123,9 +166,16 @@ fn prepare_output(out: &Path) -> Result<(), MergeError> {
 
 /// Copies a shard's image files (tmp + rename, like every other write).
 fn copy_files(from: &Path, to: &Path, records: &[SampleRecord]) -> Result<(), MergeError> {
-    for file in records.iter().filter_map(|r| r.files.as_ref()).flat_map(|f| f.all()) {
+    for file in records
+        .iter()
+        .filter_map(|r| r.files.as_ref())
+        .flat_map(|f| f.all())
+    {
         let source = from.join(&file.path);
-        let bytes = fs::read(&source).map_err(|e| MergeError::Io { path: source.clone(), source: e })?;
+        let bytes = fs::read(&source).map_err(|e| MergeError::Io {
+            path: source.clone(),
+            source: e,
+        })?;
         files::write_atomic(&to.join(&file.path), &bytes)?;
     }
     Ok(())

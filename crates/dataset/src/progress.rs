@@ -44,7 +44,14 @@ impl Progress {
             bar
         });
         let now = Instant::now();
-        Self { label: label.to_string(), total, started: now, last_line: now, bar, quiet }
+        Self {
+            label: label.to_string(),
+            total,
+            started: now,
+            last_line: now,
+            bar,
+            quiet,
+        }
     }
 
     /// Called after each batch with the running totals.
@@ -55,7 +62,11 @@ impl Progress {
         } else if !self.quiet && (self.last_line.elapsed() >= LINE_INTERVAL || done == self.total) {
             self.last_line = Instant::now();
             let rate = done as f64 / self.started.elapsed().as_secs_f64().max(1e-9);
-            let eta = if rate > 0.0 { (self.total - done) as f64 / rate } else { f64::INFINITY };
+            let eta = if rate > 0.0 {
+                (self.total - done) as f64 / rate
+            } else {
+                f64::INFINITY
+            };
             eprintln!(
                 "{}: {done}/{} samples, {rate:.1}/s, ETA {eta:.0} s, {rejected} draws rejected",
                 self.label, self.total

@@ -38,9 +38,14 @@ pub fn build_protocols(entries: &[ProtocolEntry], thresholds: &[f64]) -> Vec<Pro
         .iter()
         .enumerate()
         .map(|(i, &threshold)| {
-            let members: Vec<&ProtocolEntry> = entries.iter().filter(|e| e.tau >= threshold).collect();
+            let members: Vec<&ProtocolEntry> =
+                entries.iter().filter(|e| e.tau >= threshold).collect();
             let mean = |f: fn(&ProtocolEntry) -> f64| {
-                if members.is_empty() { 0.0 } else { members.iter().map(|e| f(e)).sum::<f64>() / members.len() as f64 }
+                if members.is_empty() {
+                    0.0
+                } else {
+                    members.iter().map(|e| f(e)).sum::<f64>() / members.len() as f64
+                }
             };
             let mut ids: Vec<String> = members.iter().map(|e| e.id.clone()).collect();
             ids.sort();
@@ -60,7 +65,11 @@ pub fn build_protocols(entries: &[ProtocolEntry], thresholds: &[f64]) -> Vec<Pro
 
 /// The text of `protocols/{split}_p{k}.txt`: one id per line, sorted, newline-terminated.
 pub fn member_list(protocol: &Protocol) -> String {
-    protocol.members.iter().map(|id| format!("{id}\n")).collect()
+    protocol
+        .members
+        .iter()
+        .map(|id| format!("{id}\n"))
+        .collect()
 }
 
 #[cfg(test)]
@@ -68,12 +77,23 @@ mod tests {
     use super::*;
 
     fn entry(id: &str, tau: f64, f: f64) -> ProtocolEntry {
-        ProtocolEntry { id: id.into(), tau, focal_px: f, fov_deg: 2.0 * f, t_z: 1.0 }
+        ProtocolEntry {
+            id: id.into(),
+            tau,
+            focal_px: f,
+            fov_deg: 2.0 * f,
+            t_z: 1.0,
+        }
     }
 
     #[test]
     fn protocols_are_nested_and_hold_exactly_the_samples_at_or_above_each_threshold() {
-        let entries = [entry("00000002", 1.4, 100.0), entry("00000000", 2.0, 200.0), entry("00000001", 1.39, 300.0), entry("00000003", 3.0, 400.0)];
+        let entries = [
+            entry("00000002", 1.4, 100.0),
+            entry("00000000", 2.0, 200.0),
+            entry("00000001", 1.39, 300.0),
+            entry("00000003", 3.0, 400.0),
+        ];
         let p = build_protocols(&entries, &[1.4, 1.8, 3.0]);
         assert_eq!(p[0].members, vec!["00000000", "00000002", "00000003"]); // 1.4 itself is included
         assert_eq!(p[1].members, vec!["00000000", "00000003"]);

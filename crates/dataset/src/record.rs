@@ -92,7 +92,13 @@ pub struct WeakPerspectiveRecord {
 
 impl From<&WeakPerspective> for WeakPerspectiveRecord {
     fn from(w: &WeakPerspective) -> Self {
-        Self { crop: [w.crop.x, w.crop.y, w.crop.size], s: w.s, tx: w.tx, ty: w.ty, f_crop: w.f_crop }
+        Self {
+            crop: [w.crop.x, w.crop.y, w.crop.size],
+            s: w.s,
+            tx: w.tx,
+            ty: w.ty,
+            f_crop: w.f_crop,
+        }
     }
 }
 

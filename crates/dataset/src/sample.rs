@@ -35,7 +35,11 @@ pub trait PoseProvider: Sync {
 impl PoseProvider for pdhuman_pose::PoseSampler {
     fn draw(&self, rng: &mut ChaCha8Rng) -> DrawnPose {
         let pose = self.sample(rng);
-        DrawnPose { global_orient: pose.global_orient, body_pose: pose.body_pose, source: pose.source }
+        DrawnPose {
+            global_orient: pose.global_orient,
+            body_pose: pose.body_pose,
+            source: pose.source,
+        }
     }
 
     fn intersects_itself(&self, joints: &[[f64; 3]; NUM_BODY_JOINTS], height_m: f64) -> bool {
@@ -49,7 +53,8 @@ impl PoseProvider for pdhuman_pose::PoseSampler {
 fn height_from_rest_joints(rest: &[[f64; 3]; NUM_BODY_JOINTS]) -> f64 {
     const HEAD: usize = 15;
     const ANKLES: [usize; 2] = [7, 8];
-    let span = |j: &[[f64; 3]; NUM_BODY_JOINTS]| j[HEAD][1] - (j[ANKLES[0]][1] + j[ANKLES[1]][1]) / 2.0;
+    let span =
+        |j: &[[f64; 3]; NUM_BODY_JOINTS]| j[HEAD][1] - (j[ANKLES[0]][1] + j[ANKLES[1]][1]) / 2.0;
     pdhuman_pose::ADULT_HEIGHT_M * span(rest) / span(&pdhuman_pose::NOMINAL_REST_JOINTS)
 }
 
@@ -138,7 +143,10 @@ pub enum DrawError {
         "no valid draw after {attempts} attempts (rejections: {counts:?}); the recipe's ranges \
          and filters cannot be met together"
     )]
-    TooManyRejections { attempts: u32, counts: RejectionCounts },
+    TooManyRejections {
+        attempts: u32,
+        counts: RejectionCounts,
+    },
 }
 
 /// Upper bound on draws per sample before the recipe is declared unsatisfiable.
@@ -164,7 +172,15 @@ impl<'a> SampleStream<'a> {
         settings: &'a DrawSettings,
         seed: u64,
     ) -> Self {
-        Self { model, cameras, poses, settings, rng: crate::seed::sample_rng(seed), attempts: 0, rejections: BTreeMap::new() }
+        Self {
+            model,
+            cameras,
+            poses,
+            settings,
+            rng: crate::seed::sample_rng(seed),
+            attempts: 0,
+            rejections: BTreeMap::new(),
+        }
     }
 
     /// The stream itself, for draws that follow the geometry (appearance).
@@ -191,7 +207,10 @@ impl<'a> SampleStream<'a> {
     pub fn next_draw(&mut self, tau_from_vertices: bool) -> Result<Draw, DrawError> {
         loop {
             if self.attempts >= MAX_ATTEMPTS {
-                return Err(DrawError::TooManyRejections { attempts: self.attempts, counts: self.rejections.clone() });
+                return Err(DrawError::TooManyRejections {
+                    attempts: self.attempts,
+                    counts: self.rejections.clone(),
+                });
             }
             self.attempts += 1;
             match self.try_draw(tau_from_vertices)? {
@@ -203,14 +222,17 @@ impl<'a> SampleStream<'a> {
 
     fn try_draw(&mut self, tau_from_vertices: bool) -> Result<Result<Draw, Rejection>, DrawError> {
         let s = self.settings;
-        let normal = Normal::new(0.0, s.betas_std).map_err(|e| DrawError::Recipe(format!("body.betas_std: {e}")))?;
+        let normal = Normal::new(0.0, s.betas_std)
+            .map_err(|e| DrawError::Recipe(format!("body.betas_std: {e}")))?;
         // A truncated normal: out-of-range coefficients are redrawn, never clamped, so no value
         // piles up at the bound.
         let betas: Vec<f64> = (0..self.model.num_betas())
-            .map(|_| loop {
-                let b = normal.sample(&mut self.rng);
-                if b.abs() <= s.betas_clip {
-                    break b;
+            .map(|_| {
+                loop {
+                    let b = normal.sample(&mut self.rng);
+                    if b.abs() <= s.betas_clip {
+                        break b;
+                    }
                 }
             })
             .collect();
@@ -224,11 +246,16 @@ impl<'a> SampleStream<'a> {
             body_pose: pose.body_pose,
             transl: transl_world,
         })?;
-        if self.poses.intersects_itself(&world.joints, height_from_rest_joints(&rest)) {
+        if self
+            .poses
+            .intersects_itself(&world.joints, height_from_rest_joints(&rest))
+        {
             return Ok(Err(Rejection::Pose));
         }
         let extent = bounding_sphere(&world.vertices);
-        let sampled = self.cameras.sample(&mut self.rng, &extent, s.width, s.height)?;
+        let sampled = self
+            .cameras
+            .sample(&mut self.rng, &extent, s.width, s.height)?;
         self.count(Rejection::Radius, u64::from(sampled.radius_rejections));
         let camera = sampled.camera;
 
@@ -252,7 +279,16 @@ impl<'a> SampleStream<'a> {
             return Ok(Err(Rejection::Tau));
         }
         let params_cam = camera_frame_params(&camera, &betas, &pose, transl_world, j0);
-        Ok(Ok(Draw { betas, pose, transl_world, camera, params_cam, vertices_cam, joints_cam, figures }))
+        Ok(Ok(Draw {
+            betas,
+            pose,
+            transl_world,
+            camera,
+            params_cam,
+            vertices_cam,
+            joints_cam,
+            figures,
+        }))
     }
 }
 
@@ -260,12 +296,19 @@ impl<'a> SampleStream<'a> {
 ///
 /// SMPL places a vertex at `R_g (v - J0) + J0 + transl`. Applying the camera `X -> R X + t` gives
 /// `(R R_g)(v - J0) + J0 + transl_cam` with `transl_cam = R (J0 + transl) + t - J0`.
-pub fn camera_frame_params(camera: &Camera, betas: &[f64], pose: &DrawnPose, transl_world: [f64; 3], j0: [f64; 3]) -> SmplParams {
+pub fn camera_frame_params(
+    camera: &Camera,
+    betas: &[f64],
+    pose: &DrawnPose,
+    transl_world: [f64; 3],
+    j0: [f64; 3],
+) -> SmplParams {
     let r = DMat3::from_cols_array_2d(&camera.rotation).transpose(); // glam is column-major
     let orient_world = DQuat::from_scaled_axis(DVec3::from_array(pose.global_orient));
     let orient_cam = DQuat::from_mat3(&r) * orient_world;
     let j0 = DVec3::from_array(j0);
-    let transl_cam = r * (j0 + DVec3::from_array(transl_world)) + DVec3::from_array(camera.translation) - j0;
+    let transl_cam =
+        r * (j0 + DVec3::from_array(transl_world)) + DVec3::from_array(camera.translation) - j0;
     SmplParams {
         betas: betas.to_vec(),
         global_orient: orient_cam.normalize().to_scaled_axis().to_array(),
@@ -285,12 +328,22 @@ pub fn bounding_sphere(vertices: &[[f64; 3]]) -> BodyExtent {
             hi[k] = hi[k].max(p[k]);
         }
     }
-    let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0];
+    let centre = [
+        (lo[0] + hi[0]) / 2.0,
+        (lo[1] + hi[1]) / 2.0,
+        (lo[2] + hi[2]) / 2.0,
+    ];
     let radius = vertices
         .iter()
-        .map(|p| ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2) + (p[2] - centre[2]).powi(2)).sqrt())
+        .map(|p| {
+            ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2) + (p[2] - centre[2]).powi(2))
+                .sqrt()
+        })
         .fold(0.0, f64::max);
-    BodyExtent { centre_world: centre, radius_m: radius }
+    BodyExtent {
+        centre_world: centre,
+        radius_m: radius,
+    }
 }
 
 #[cfg(test)]
@@ -301,8 +354,15 @@ mod tests {
 
     /// A skeleton-only model: vertex j sits at joint j, is skinned only to it and regresses it.
     fn skeleton_model() -> BodyModel {
-        let v_template: Vec<[f64; 3]> =
-            (0..NUM_BODY_JOINTS).map(|j| [0.05 * j as f64, 0.9 - 0.04 * j as f64, 0.01 * (j % 3) as f64]).collect();
+        let v_template: Vec<[f64; 3]> = (0..NUM_BODY_JOINTS)
+            .map(|j| {
+                [
+                    0.05 * j as f64,
+                    0.9 - 0.04 * j as f64,
+                    0.01 * (j % 3) as f64,
+                ]
+            })
+            .collect();
         let weights = (0..NUM_BODY_JOINTS)
             .map(|j| {
                 let mut w = [0.0; NUM_BODY_JOINTS];
@@ -311,7 +371,9 @@ mod tests {
             })
             .collect();
         let num_betas = 2;
-        let shapedirs = (0..NUM_BODY_JOINTS * 3 * num_betas).map(|i| 0.001 * (i % 7) as f64).collect();
+        let shapedirs = (0..NUM_BODY_JOINTS * 3 * num_betas)
+            .map(|i| 0.001 * (i % 7) as f64)
+            .collect();
         BodyModel::from_parts(
             "test skeleton",
             BodyModelParts {
@@ -322,7 +384,9 @@ mod tests {
                 shapedirs,
                 num_betas,
                 posedirs: None,
-                j_regressor: (0..NUM_BODY_JOINTS).map(|j| vec![(j as u32, 1.0)]).collect(),
+                j_regressor: (0..NUM_BODY_JOINTS)
+                    .map(|j| vec![(j as u32, 1.0)])
+                    .collect(),
                 weights,
                 gender: Gender::Neutral,
                 extras: Default::default(),
@@ -339,14 +403,34 @@ mod tests {
         for (i, r) in body_pose.iter_mut().enumerate() {
             *r = [0.1 * (i % 4) as f64, -0.05 * (i % 3) as f64, 0.2];
         }
-        let pose = DrawnPose { global_orient: [0.3, -1.1, 0.4], body_pose, source: "test".into() };
+        let pose = DrawnPose {
+            global_orient: [0.3, -1.1, 0.4],
+            body_pose,
+            source: "test".into(),
+        };
         let j0 = model.rest_joints(&betas).unwrap()[0];
         let transl_world = [-j0[0], -j0[1], -j0[2]];
         let world = model
-            .forward(&SmplParams { betas: betas.clone(), global_orient: pose.global_orient, body_pose, transl: transl_world })
+            .forward(&SmplParams {
+                betas: betas.clone(),
+                global_orient: pose.global_orient,
+                body_pose,
+                transl: transl_world,
+            })
             .unwrap();
-        let orbit = Orbit { distance_m: 2.5, azimuth_deg: 40.0, elevation_deg: 25.0, roll_deg: 7.0, look_at_offset: [0.1, -0.05, 0.0] };
-        let camera = Camera::look_at(Intrinsics::from_fov(70.0, 64, 64).unwrap(), [0.0, 0.0, 0.0], &orbit).unwrap();
+        let orbit = Orbit {
+            distance_m: 2.5,
+            azimuth_deg: 40.0,
+            elevation_deg: 25.0,
+            roll_deg: 7.0,
+            look_at_offset: [0.1, -0.05, 0.0],
+        };
+        let camera = Camera::look_at(
+            Intrinsics::from_fov(70.0, 64, 64).unwrap(),
+            [0.0, 0.0, 0.0],
+            &orbit,
+        )
+        .unwrap();
         let params = camera_frame_params(&camera, &betas, &pose, transl_world, j0);
         let cam = model.forward(&params).unwrap();
         for (a, b) in cam.vertices.iter().zip(&world.vertices) {
@@ -367,7 +451,8 @@ mod tests {
         let s = bounding_sphere(&verts);
         assert_eq!(s.centre_world, [1.0, 0.5, 0.25]);
         for p in verts {
-            let d = ((p[0] - 1.0f64).powi(2) + (p[1] - 0.5f64).powi(2) + (p[2] - 0.25f64).powi(2)).sqrt();
+            let d = ((p[0] - 1.0f64).powi(2) + (p[1] - 0.5f64).powi(2) + (p[2] - 0.25f64).powi(2))
+                .sqrt();
             assert!(d <= s.radius_m + 1e-15);
         }
     }

@@ -45,26 +45,46 @@ pub enum StatsError {
 /// The dataset's columns in the paper's order: train, then the test protocols from the
 /// strictest to the loosest.
 pub fn dataset_columns(root: &Path) -> Result<Vec<Column>, StatsError> {
-    let manifest = DatasetManifest::read(root)?.ok_or_else(|| StatsError::NotADataset(root.display().to_string()))?;
+    let manifest = DatasetManifest::read(root)?
+        .ok_or_else(|| StatsError::NotADataset(root.display().to_string()))?;
     let mut columns = Vec::new();
     for split in manifest.splits.keys() {
         let records = read_records(root, split)?;
         let entries: Vec<ProtocolEntry> = records
             .iter()
-            .map(|r| ProtocolEntry { id: r.id.clone(), tau: record_tau(r), focal_px: r.camera.focal_px, fov_deg: r.camera.fov_deg, t_z: r.t_z })
+            .map(|r| ProtocolEntry {
+                id: r.id.clone(),
+                tau: record_tau(r),
+                focal_px: r.camera.focal_px,
+                fov_deg: r.camera.fov_deg,
+                t_z: r.t_z,
+            })
             .collect();
         let thresholds: Vec<f64> = manifest.recipe["splits"][split]["protocols"]
             .as_array()
             .map(|v| v.iter().filter_map(serde_json::Value::as_f64).collect())
             .unwrap_or_default();
         if thresholds.is_empty() {
-            let min = manifest.recipe["splits"][split]["tau_min"].as_f64().unwrap_or(0.0);
+            let min = manifest.recipe["splits"][split]["tau_min"]
+                .as_f64()
+                .unwrap_or(0.0);
             let p = &build_protocols(&entries, &[min])[0];
-            columns.push(Column { label: split.clone(), samples: p.count, tau_threshold: min, mean_focal_px: p.mean_focal_px, mean_fov_deg: p.mean_fov_deg, mean_t_z: p.mean_t_z });
+            columns.push(Column {
+                label: split.clone(),
+                samples: p.count,
+                tau_threshold: min,
+                mean_focal_px: p.mean_focal_px,
+                mean_fov_deg: p.mean_fov_deg,
+                mean_t_z: p.mean_t_z,
+            });
         } else {
             for p in build_protocols(&entries, &thresholds).iter().rev() {
                 columns.push(Column {
-                    label: format!("{}p{}", if split == "test" { "" } else { split.as_str() }, p.k),
+                    label: format!(
+                        "{}p{}",
+                        if split == "test" { "" } else { split.as_str() },
+                        p.k
+                    ),
                     samples: p.count,
                     tau_threshold: p.threshold,
                     mean_focal_px: p.mean_focal_px,
@@ -82,9 +102,22 @@ pub fn dataset_columns(root: &Path) -> Result<Vec<Column>, StatsError> {
 pub fn render_table(columns: &[Column], image_width: u32) -> String {
     let paper = |label: &str| PAPER_TABLE.iter().find(|p| p.0 == label);
     let mut out = String::new();
-    let _ = writeln!(out, "{:<24}{}", "protocol", columns.iter().map(|c| format!("{:>20}", c.label)).collect::<String>());
+    let _ = writeln!(
+        out,
+        "{:<24}{}",
+        "protocol",
+        columns
+            .iter()
+            .map(|c| format!("{:>20}", c.label))
+            .collect::<String>()
+    );
     type Field = fn(&Column) -> f64;
-    let rows: [(&str, Field, Option<fn(&(&str, usize, f64, f64, f64, f64)) -> f64>, usize); 5] = [
+    let rows: [(
+        &str,
+        Field,
+        Option<fn(&(&str, usize, f64, f64, f64, f64)) -> f64>,
+        usize,
+    ); 5] = [
         ("samples", |c| c.samples as f64, Some(|p| p.1 as f64), 0),
         ("tau >=", |c| c.tau_threshold, Some(|p| p.2), 1),
         ("mean f (px)", |c| c.mean_focal_px, None, 0),
@@ -120,10 +153,20 @@ mod tests {
 
     #[test]
     fn table_shows_ours_beside_the_paper() {
-        let columns = [Column { label: "p1".into(), samples: 3, tau_threshold: 1.4, mean_focal_px: 50.0, mean_fov_deg: 100.0, mean_t_z: 1.234 }];
+        let columns = [Column {
+            label: "p1".into(),
+            samples: 3,
+            tau_threshold: 1.4,
+            mean_focal_px: 50.0,
+            mean_fov_deg: 100.0,
+            mean_t_z: 1.234,
+        }];
         let table = render_table(&columns, 128);
         assert!(table.contains("3 (27448)"), "{table}");
-        assert!(table.contains("200 (230)"), "focal scaled from 128 to 512 px: {table}");
+        assert!(
+            table.contains("200 (230)"),
+            "focal scaled from 128 to 512 px: {table}"
+        );
         assert!(table.contains("1.23 (1.10)"), "{table}");
     }
 }

@@ -18,7 +18,11 @@ pub(crate) fn read_file(path: &Path) -> Result<(Vec<u8>, Origin)> {
     let origin = Origin::file(path);
     match std::fs::read(path) {
         Ok(bytes) => Ok((bytes, origin)),
-        Err(source) => Err(PyIoError::Io { origin, action: "read", source }),
+        Err(source) => Err(PyIoError::Io {
+            origin,
+            action: "read",
+            source,
+        }),
     }
 }
 
