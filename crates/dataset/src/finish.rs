@@ -3,12 +3,13 @@
 //! derive these files from identical records by identical code.
 
 use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
 use crate::files::{self, FileError};
-use crate::humandata::{encode_humandata, record_tau};
+use crate::humandata::{HumanDataRow, encode_humandata, record_tau};
 use crate::layout;
 use crate::manifest::DatasetManifest;
 use crate::protocols::{Protocol, ProtocolEntry, build_protocols, member_list};
@@ -39,21 +40,34 @@ pub enum FinishError {
 
 /// Reads every record of a split's journal, in file order.
 pub fn read_records(root: &Path, split: &str) -> Result<Vec<SampleRecord>, FinishError> {
+    let mut records = Vec::new();
+    for_each_record(root, split, |record| records.push(record))?;
+    Ok(records)
+}
+
+/// Hands each record of a split's journal to `use_record`, in file order, one at a time: only
+/// one record is in memory however long the split.
+pub fn for_each_record(
+    root: &Path,
+    split: &str,
+    mut use_record: impl FnMut(SampleRecord),
+) -> Result<(), FinishError> {
     let path = layout::samples_path(root, split);
-    let text = std::fs::read_to_string(&path).map_err(|source| FinishError::Io {
+    let io = |source| FinishError::Io {
         path: path.clone(),
         source,
-    })?;
-    text.lines()
-        .enumerate()
-        .map(|(i, line)| {
-            serde_json::from_str(line).map_err(|source| FinishError::Record {
-                path: path.clone(),
-                line: i + 1,
-                source,
-            })
-        })
-        .collect()
+    };
+    let file = std::fs::File::open(&path).map_err(io)?;
+    for (i, line) in BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(io)?;
+        let record = serde_json::from_str(&line).map_err(|source| FinishError::Record {
+            path: path.clone(),
+            line: i + 1,
+            source,
+        })?;
+        use_record(record);
+    }
+    Ok(())
 }
 
 /// Per split in `protocols.json`.
@@ -69,18 +83,20 @@ struct SplitProtocols {
 pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(), FinishError> {
     let mut all = BTreeMap::new();
     for split in manifest.splits.keys() {
-        let records = read_records(root, split)?;
-        let thresholds = protocol_thresholds(manifest, split);
-        let entries: Vec<ProtocolEntry> = records
-            .iter()
-            .map(|r| ProtocolEntry {
+        // The compact rows HumanData needs, not the records: memory stays small at full scale.
+        let mut entries = Vec::new();
+        let mut rows = Vec::new();
+        for_each_record(root, split, |r| {
+            entries.push(ProtocolEntry {
                 id: r.id.clone(),
-                tau: record_tau(r),
+                tau: record_tau(&r),
                 focal_px: r.camera.focal_px,
                 fov_deg: r.camera.fov_deg,
                 t_z: r.t_z,
-            })
-            .collect();
+            });
+            rows.push(HumanDataRow::from(&r));
+        })?;
+        let thresholds = protocol_thresholds(manifest, split);
         let protocols = build_protocols(&entries, &thresholds);
         for protocol in &protocols {
             files::write_atomic(
@@ -90,12 +106,15 @@ pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(),
         }
         write_humandata(
             &layout::humandata_path(root, split, None),
-            &records.iter().collect::<Vec<_>>(),
+            &rows.iter().collect::<Vec<_>>(),
         )?;
-        let by_id: BTreeMap<&str, &SampleRecord> =
-            records.iter().map(|r| (r.id.as_str(), r)).collect();
+        let by_id: BTreeMap<&str, &HumanDataRow> = entries
+            .iter()
+            .zip(&rows)
+            .map(|(entry, row)| (entry.id.as_str(), row))
+            .collect();
         for protocol in &protocols {
-            let members: Vec<&SampleRecord> = protocol
+            let members: Vec<&HumanDataRow> = protocol
                 .members
                 .iter()
                 .filter_map(|id| by_id.get(id.as_str()).copied())
@@ -108,7 +127,7 @@ pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(),
         all.insert(
             split.clone(),
             SplitProtocols {
-                samples: records.len(),
+                samples: rows.len(),
                 thresholds,
                 protocols,
             },
@@ -140,8 +159,8 @@ fn protocol_thresholds(manifest: &DatasetManifest, split: &str) -> Vec<f64> {
         .unwrap_or_default()
 }
 
-fn write_humandata(path: &Path, records: &[&SampleRecord]) -> Result<(), FinishError> {
-    let bytes = encode_humandata(records).map_err(|source| FinishError::HumanData {
+fn write_humandata(path: &Path, rows: &[&HumanDataRow]) -> Result<(), FinishError> {
+    let bytes = encode_humandata(rows).map_err(|source| FinishError::HumanData {
         path: path.to_path_buf(),
         source,
     })?;

@@ -13,7 +13,7 @@
 //! sha256, regenerates the rest, and rewrites the journal in index order: the final bytes equal
 //! an uninterrupted run's.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -442,26 +442,25 @@ fn run_split(
         tau_max: spec.tau_max,
     };
     let journal_path = layout::samples_path(&options.out_dir, split);
-    let mut done = if options.resume {
-        crate::journal::verified_records(&options.out_dir, &journal_path, range)?
-    } else {
-        BTreeMap::new()
-    };
-    crate::journal::rewrite(&journal_path, done.values())?;
+    // Only the indices done and the rejection counts stay in memory: the records themselves are
+    // in the journal, so memory does not grow with the split.
+    let mut done = DoneSamples::default();
+    {
+        let kept = if options.resume {
+            crate::journal::verified_records(&options.out_dir, &journal_path, range)?
+        } else {
+            BTreeMap::new()
+        };
+        crate::journal::rewrite(&journal_path, kept.values())?;
+        kept.values().for_each(|record| done.add(record));
+    }
     let mut journal = crate::journal::Journal::append(&journal_path)?;
 
     let todo: Vec<u64> = (range[0]..range[1])
-        .filter(|i| !done.contains_key(i))
+        .filter(|i| !done.indices.contains(i))
         .collect();
     let total = range[1] - range[0];
-    let mut progress = Progress::new(options.progress, split, total, done.len() as u64);
-    let count_rejected = |records: &BTreeMap<u64, SampleRecord>| {
-        records
-            .values()
-            .map(|r| r.rejections.values().sum::<u64>())
-            .sum::<u64>()
-    };
-    let mut rejected = count_rejected(&done);
+    let mut progress = Progress::new(options.progress, split, total, done.count());
 
     std::thread::scope(|scope| -> Result<(), GenerateError> {
         let mut writing: Option<
@@ -475,51 +474,66 @@ fn run_split(
             };
             if let Some(handle) = writing.take() {
                 let records = handle.join().expect("writer thread does not panic")?;
-                rejected += record_batch(&mut journal, &mut done, records)?;
-                progress.update(done.len() as u64, rejected);
+                record_batch(&mut journal, &mut done, records)?;
+                progress.update(done.count(), done.rejected());
             }
             let out_dir = options.out_dir.clone();
             writing = Some(scope.spawn(move || write_batch(inputs, &out_dir, split, accepted)));
         }
         if let Some(handle) = writing.take() {
             let records = handle.join().expect("writer thread does not panic")?;
-            rejected += record_batch(&mut journal, &mut done, records)?;
-            progress.update(done.len() as u64, rejected);
+            record_batch(&mut journal, &mut done, records)?;
+            progress.update(done.count(), done.rejected());
         }
         Ok(())
     })?;
     progress.finish();
     drop(journal);
-    crate::journal::rewrite(&journal_path, done.values())?;
-
-    let mut rejections = BTreeMap::new();
-    for record in done.values() {
-        for (reason, n) in &record.rejections {
-            *rejections.entry(reason.clone()).or_insert(0) += n;
-        }
-    }
+    crate::journal::sort_by_index(&journal_path)?;
     Ok(SplitSummary {
         count: spec.count,
         range,
-        done: done.len() as u64,
-        rejections,
+        done: done.count(),
+        rejections: done.rejections,
     })
 }
 
-/// Appends a finished batch to the journal; returns the number of rejected draws it carried.
+/// What the journal of a split holds, without the records: their indices and the draws they
+/// rejected, by reason.
+#[derive(Default)]
+struct DoneSamples {
+    indices: BTreeSet<u64>,
+    rejections: BTreeMap<String, u64>,
+}
+
+impl DoneSamples {
+    fn add(&mut self, record: &SampleRecord) {
+        self.indices.insert(record.index);
+        for (reason, n) in &record.rejections {
+            *self.rejections.entry(reason.clone()).or_insert(0) += n;
+        }
+    }
+
+    fn count(&self) -> u64 {
+        self.indices.len() as u64
+    }
+
+    fn rejected(&self) -> u64 {
+        self.rejections.values().sum()
+    }
+}
+
+/// Appends a finished batch to the journal and makes it durable.
 fn record_batch(
     journal: &mut crate::journal::Journal,
-    done: &mut BTreeMap<u64, SampleRecord>,
+    done: &mut DoneSamples,
     records: Vec<SampleRecord>,
-) -> Result<u64, GenerateError> {
-    let mut rejected = 0;
-    for record in records {
-        journal.push(&record)?;
-        rejected += record.rejections.values().sum::<u64>();
-        done.insert(record.index, record);
+) -> Result<(), GenerateError> {
+    for record in &records {
+        journal.push(record)?;
+        done.add(record);
     }
-    journal.flush()?;
-    Ok(rejected)
+    journal.flush()
 }
 
 fn draw_batch<'a>(

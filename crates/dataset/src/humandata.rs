@@ -35,56 +35,87 @@ pub fn record_tau(record: &SampleRecord) -> f64 {
     record.tau.unwrap_or(record.tau_vertices)
 }
 
-/// Encodes the HumanData npz of `records` (in the order given) in memory.
-pub fn encode_humandata(records: &[&SampleRecord]) -> Result<Vec<u8>, PyIoError> {
-    let n = records.len();
-    let f32s = |values: Vec<f64>| values.into_iter().map(|v| v as f32).collect::<Vec<f32>>();
-    let per =
-        |f: &dyn Fn(&SampleRecord) -> Vec<f64>| f32s(records.iter().flat_map(|r| f(r)).collect());
+/// What HumanData keeps of one record, already in the npz's types: about 1 KiB against the
+/// record's several, so [`crate::finish`] holds a split's rows, not its records (the full
+/// 153,646-sample PDHuman: ~150 MiB of rows).
+pub struct HumanDataRow {
+    image_path: String,
+    image_size: [i32; 2],
+    bbox_xywh: [f32; 4],
+    k: [f32; 9],
+    tau: f32,
+    /// Per SMPL joint: u, v and 1 when the joint is inside the image.
+    joints2d: [[f32; 3]; 24],
+    joints3d_cam: [[f32; 3]; 24],
+    global_orient: [f32; 3],
+    body_pose: Vec<[f32; 3]>,
+    betas: Vec<f32>,
+    transl: [f32; 3],
+    gender: &'static str,
+}
 
-    let image_path = NpyArray::from_strings(&[n], records.iter().map(|r| rgb_path(r)).collect())?;
-    let image_size = NpyArray::from_i32(
-        &[n, 2],
-        records
-            .iter()
-            .flat_map(|r| r.image_size.map(|s| s as i32))
-            .collect(),
-    )?;
+impl From<&SampleRecord> for HumanDataRow {
+    fn from(r: &SampleRecord) -> Self {
+        let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        let [w, h] = r.image_size.map(f64::from);
+        Self {
+            image_path: rgb_path(r),
+            image_size: r.image_size.map(|s| s as i32),
+            bbox_xywh: r.bbox_xywh.map(|v| v as f32),
+            k: std::array::from_fn(|i| r.camera.k[i / 3][i % 3] as f32),
+            tau: record_tau(r) as f32,
+            joints2d: std::array::from_fn(|j| {
+                let [u, v] = r.joints2d[j];
+                let in_frame = (0.0..w).contains(&u) && (0.0..h).contains(&v);
+                [u as f32, v as f32, f32::from(u8::from(in_frame))]
+            }),
+            joints3d_cam: std::array::from_fn(|j| r.joints3d_cam[j].map(|v| v as f32)),
+            global_orient: r.body.global_orient.map(|v| v as f32),
+            body_pose: r
+                .body
+                .body_pose
+                .iter()
+                .map(|p| p.map(|v| v as f32))
+                .collect(),
+            betas: f32s(&r.body.betas),
+            transl: r.body.transl.map(|v| v as f32),
+            gender: gender_letter(&r.body.gender),
+        }
+    }
+}
+
+/// Encodes the HumanData npz of `rows` (in the order given) in memory.
+pub fn encode_humandata(rows: &[&HumanDataRow]) -> Result<Vec<u8>, PyIoError> {
+    let n = rows.len();
+    let per = |f: &dyn Fn(&HumanDataRow) -> &[f32]| -> Vec<f32> {
+        rows.iter().flat_map(|r| f(r)).copied().collect()
+    };
+
+    let image_path =
+        NpyArray::from_strings(&[n], rows.iter().map(|r| r.image_path.clone()).collect())?;
+    let image_size = NpyArray::from_i32(&[n, 2], rows.iter().flat_map(|r| r.image_size).collect())?;
     let bbox = NpyArray::from_f32(
         &[n, 5],
-        per(&|r| {
-            vec![
-                r.bbox_xywh[0],
-                r.bbox_xywh[1],
-                r.bbox_xywh[2],
-                r.bbox_xywh[3],
-                1.0,
-            ]
-        }),
+        rows.iter()
+            .flat_map(|r| r.bbox_xywh.into_iter().chain([1.0]))
+            .collect(),
     )?;
-    let k = NpyArray::from_f32(
-        &[n, 3, 3],
-        per(&|r| r.camera.k.iter().flatten().copied().collect()),
+    let k = NpyArray::from_f32(&[n, 3, 3], per(&|r| &r.k))?;
+    let focal = NpyArray::from_f32(
+        &[n, 2],
+        rows.iter().flat_map(|r| [r.k[0], r.k[4]]).collect(),
     )?;
-    let focal = NpyArray::from_f32(&[n, 2], per(&|r| vec![r.camera.k[0][0], r.camera.k[1][1]]))?;
-    let tau = NpyArray::from_f32(&[n], per(&|r| vec![record_tau(r)]))?;
+    let tau = NpyArray::from_f32(&[n], rows.iter().map(|r| r.tau).collect())?;
 
     let mut kp2d = vec![0f32; n * HUMAN_DATA_JOINTS * 3];
     let mut kp3d = vec![0f32; n * HUMAN_DATA_JOINTS * 4];
-    for (i, r) in records.iter().enumerate() {
-        let [w, h] = r.image_size.map(f64::from);
+    for (i, r) in rows.iter().enumerate() {
         for (j, &target) in SMPL_TO_HUMAN_DATA.iter().enumerate() {
-            let [u, v] = r.joints2d[j];
-            let in_frame = (0.0..w).contains(&u) && (0.0..h).contains(&v);
             let at2 = (i * HUMAN_DATA_JOINTS + target) * 3;
-            kp2d[at2..at2 + 3].copy_from_slice(&[
-                u as f32,
-                v as f32,
-                f32::from(u8::from(in_frame)),
-            ]);
-            let p = r.joints3d_cam[j];
+            kp2d[at2..at2 + 3].copy_from_slice(&r.joints2d[j]);
+            let [x, y, z] = r.joints3d_cam[j];
             let at3 = (i * HUMAN_DATA_JOINTS + target) * 4;
-            kp3d[at3..at3 + 4].copy_from_slice(&[p[0] as f32, p[1] as f32, p[2] as f32, 1.0]);
+            kp3d[at3..at3 + 4].copy_from_slice(&[x, y, z, 1.0]);
         }
     }
     let mut mask = vec![0u8; HUMAN_DATA_JOINTS];
@@ -95,21 +126,12 @@ pub fn encode_humandata(records: &[&SampleRecord]) -> Result<Vec<u8>, PyIoError>
     let kp3d = NpyArray::from_f32(&[n, HUMAN_DATA_JOINTS, 4], kp3d)?;
     let mask = NpyArray::from_u8(&[HUMAN_DATA_JOINTS], mask)?;
 
-    let num_betas = records.first().map_or(10, |r| r.body.betas.len());
-    let global_orient = NpyArray::from_f32(&[n, 3], per(&|r| r.body.global_orient.to_vec()))?;
-    let body_pose = NpyArray::from_f32(
-        &[n, 23, 3],
-        per(&|r| r.body.body_pose.iter().flatten().copied().collect()),
-    )?;
-    let betas = NpyArray::from_f32(&[n, num_betas], per(&|r| r.body.betas.clone()))?;
-    let transl = NpyArray::from_f32(&[n, 3], per(&|r| r.body.transl.to_vec()))?;
-    let gender = NpyArray::from_strings(
-        &[n],
-        records
-            .iter()
-            .map(|r| gender_letter(&r.body.gender).to_string())
-            .collect(),
-    )?;
+    let num_betas = rows.first().map_or(10, |r| r.betas.len());
+    let global_orient = NpyArray::from_f32(&[n, 3], per(&|r| &r.global_orient))?;
+    let body_pose = NpyArray::from_f32(&[n, 23, 3], per(&|r| r.body_pose.as_flattened()))?;
+    let betas = NpyArray::from_f32(&[n, num_betas], per(&|r| &r.betas))?;
+    let transl = NpyArray::from_f32(&[n, 3], per(&|r| &r.transl))?;
+    let gender = NpyArray::from_strings(&[n], rows.iter().map(|r| r.gender.to_string()).collect())?;
 
     let mut npz = NpzWriter::new(
         Cursor::new(Vec::new()),

@@ -3,11 +3,12 @@
 //! During a run, finished samples are appended (one JSON line each, flushed and synced per
 //! batch); a crash can at worst leave a truncated last line. On resume the journal is read back,
 //! records whose files no longer match their sha256 are dropped (and so regenerated), and the
-//! journal is rewritten atomically in index order, as it is once more when the split is done.
+//! journal is rewritten atomically in index order; when the split is done, the records that run
+//! appended are sorted in among them ([`sort_by_index`]) without holding the records in memory.
 
 use std::collections::BTreeMap;
 use std::fs;
-use std::io::{BufWriter, Write};
+use std::io::{BufRead, BufReader, BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use crate::files::{self, FileError, sha256_hex};
@@ -76,6 +77,60 @@ pub fn rewrite<'r>(
 ) -> Result<(), FileError> {
     let text: String = records.map(record_line).collect();
     files::write_atomic(path, text.as_bytes())
+}
+
+/// Puts the journal's lines in index order, atomically, holding only each line's index and
+/// position in memory (24 bytes a sample), so memory stays flat however long the split. A run
+/// appends its samples in index order after the records a resume kept, so only a resumed
+/// journal is out of order; a sorted one is left untouched. Lines are copied byte for byte.
+pub fn sort_by_index(path: &Path) -> Result<(), GenerateError> {
+    #[derive(serde::Deserialize)]
+    struct IndexOnly {
+        index: u64,
+    }
+    let io = |source| GenerateError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut reader = BufReader::new(fs::File::open(path).map_err(io)?);
+    // (index, byte offset, length) of every line.
+    let mut lines: Vec<(u64, u64, usize)> = Vec::new();
+    let mut offset = 0;
+    let mut line = String::new();
+    loop {
+        line.clear();
+        let len = reader.read_line(&mut line).map_err(io)?;
+        if len == 0 {
+            break;
+        }
+        let index = serde_json::from_str::<IndexOnly>(&line)
+            .map_err(|e| {
+                io(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("line {} is not a sample record: {e}", lines.len() + 1),
+                ))
+            })?
+            .index;
+        lines.push((index, offset, len));
+        offset += len as u64;
+    }
+    if lines.is_sorted_by_key(|&(index, ..)| index) {
+        return Ok(());
+    }
+    lines.sort_by_key(|&(index, ..)| index);
+    let mut source = reader.into_inner();
+    files::write_atomic_with(path, |file| {
+        let mut out = BufWriter::new(file);
+        let mut bytes = Vec::new();
+        for &(_, offset, len) in &lines {
+            source.seek(SeekFrom::Start(offset))?;
+            bytes.resize(len, 0);
+            source.read_exact(&mut bytes)?;
+            out.write_all(&bytes)?;
+        }
+        out.flush()
+    })?;
+    Ok(())
 }
 
 /// Removes the temporary files an interrupted run left behind ([`files::write_atomic`] names
@@ -148,4 +203,42 @@ pub fn verified_records(
 
 fn file_matches(root: &Path, relative: &str, sha256: &str) -> bool {
     fs::read(root.join(relative)).is_ok_and(|bytes| sha256_hex(&bytes) == sha256)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sort_by_index_merges_a_resumed_journal_byte_for_byte() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("train.jsonl");
+        // Kept by a resume (0, 2, 5), then appended by the resumed run (1, 3, 4).
+        let line = |i: u64| format!("{{\"index\":{i},\"id\":\"train_{i:06}\",\"x\":[1.5,{i}]}}\n");
+        let written: String = [0, 2, 5, 1, 3, 4].map(line).concat();
+        fs::write(&path, &written).unwrap();
+        sort_by_index(&path).unwrap();
+        let sorted: String = (0..6).map(line).collect();
+        assert_eq!(fs::read_to_string(&path).unwrap(), sorted);
+        // Already sorted: untouched, and no temporary file is left.
+        sort_by_index(&path).unwrap();
+        assert_eq!(fs::read_to_string(&path).unwrap(), sorted);
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn sort_by_index_names_a_line_that_is_not_a_record() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("train.jsonl");
+        fs::write(&path, "{\"index\":1}\n{\"index\":0}\nnot json\n").unwrap();
+        let err = sort_by_index(&path).unwrap_err().to_string();
+        assert!(
+            err.contains("train.jsonl") && err.contains("line 3"),
+            "{err}"
+        );
+        assert_eq!(
+            fs::read_to_string(&path).unwrap(),
+            "{\"index\":1}\n{\"index\":0}\nnot json\n"
+        );
+    }
 }
