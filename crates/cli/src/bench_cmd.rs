@@ -15,8 +15,8 @@ use pdhuman_body::{BodyModel, SmplParams};
 use pdhuman_dataset::generate::{Inputs, RunOptions, STAGE_TIMES, Shard, generate};
 use pdhuman_dataset::progress::ProgressMode;
 use pdhuman_dataset::scene;
-use pdhuman_recipe::Recipe;
-use pdhuman_render::{FrameInput, Renderer};
+use pdhuman_recipe::{Antialiasing, Recipe};
+use pdhuman_render::FrameInput;
 
 use crate::CacheArgs;
 use crate::inputs::load_body;
@@ -26,6 +26,7 @@ use crate::inputs::load_body;
 Examples:
   pdhuman bench                               # 200 samples at 512x512 from manifests/pdhuman.toml
   pdhuman bench --count 1000 --size 256
+  pdhuman bench --antialiasing none           # the RGB image without 4x MSAA
   LP_NUM_THREADS=1 RAYON_NUM_THREADS=1 pdhuman bench   # compare thread splits
 
 The machine's load average is printed with the figures: on a shared machine, compare runs made
@@ -40,6 +41,9 @@ pub struct BenchArgs {
     /// Image width and height in pixels (overrides the recipe's).
     #[arg(long, value_name = "S", default_value_t = 512)]
     size: u32,
+    /// Antialiasing of the RGB image, msaa4 or none (overrides the recipe's).
+    #[arg(long, value_name = "MODE")]
+    antialiasing: Option<AntialiasingArg>,
     /// Frames for the isolated renderer figures.
     #[arg(long, value_name = "N", default_value_t = 60)]
     frames: u32,
@@ -51,6 +55,12 @@ pub struct BenchArgs {
     cache: CacheArgs,
 }
 
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum AntialiasingArg {
+    Msaa4,
+    None,
+}
+
 pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     if args.count == 0 || args.frames == 0 || args.size == 0 {
         bail!("--count, --frames and --size must be at least 1");
@@ -59,6 +69,12 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     recipe.image.width = args.size;
     recipe.image.height = args.size;
     recipe.splits.train.count = args.count;
+    if let Some(mode) = args.antialiasing {
+        recipe.image.antialiasing = match mode {
+            AntialiasingArg::Msaa4 => Antialiasing::Msaa4,
+            AntialiasingArg::None => Antialiasing::None,
+        };
+    }
     let scratch = args.scratch.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("pdhuman-bench-{}", std::process::id()))
     });
@@ -74,9 +90,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         scene::environments(&recipe).context("loading the recipe's environment maps")?;
     let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
         .context("loading the recipe's pose sources")?;
-    let mesh = scene::mesh_topology(&body.model);
-    let skin = scene::skin_albedo(&body.model);
-    let mut renderer = Renderer::new(args.size, args.size, &mesh, &skin, &environments)?;
+    let mut renderer = scene::open_renderer(&recipe, &body.model, &environments)?;
 
     println!(
         "machine: {} CPUs, load average {}",
@@ -89,10 +103,11 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         renderer.adapter().driver_info
     );
     println!(
-        "recipe: {} at {}x{}, {} train samples",
+        "recipe: {} at {}x{}, antialiasing {}, {} train samples",
         args.recipe.display(),
         args.size,
         args.size,
+        serde_json::to_value(recipe.image.antialiasing)?,
         args.count
     );
 

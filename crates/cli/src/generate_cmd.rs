@@ -9,7 +9,6 @@ use pdhuman_dataset::generate::{Inputs, RunOptions, Shard, generate};
 use pdhuman_dataset::progress::ProgressMode;
 use pdhuman_dataset::scene;
 use pdhuman_recipe::Recipe;
-use pdhuman_render::Renderer;
 
 use crate::CacheArgs;
 use crate::inputs::load_body;
@@ -101,15 +100,7 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
     let mut renderer = if args.records_only {
         None
     } else {
-        let mesh = scene::mesh_topology(&body.model);
-        let skin = scene::skin_albedo(&body.model);
-        Some(Renderer::new(
-            recipe.image.width,
-            recipe.image.height,
-            &mesh,
-            &skin,
-            &environments,
-        )?)
+        Some(scene::open_renderer(&recipe, &body.model, &environments)?)
     };
     let inputs = Inputs {
         recipe: &recipe,

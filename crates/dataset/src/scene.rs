@@ -1,14 +1,35 @@
 //! What the renderer needs from the body model and the recipe: the static mesh with its garment
-//! coordinates, the skin albedo, the environment maps and the background photographs.
+//! coordinates, the skin albedo, the environment maps and the background photographs, and the
+//! renderer itself, opened for the recipe's images.
 
 use std::f64::consts::{PI, TAU};
 
 use pdhuman_body::{BodyModel, NUM_BODY_JOINTS};
 use pdhuman_recipe::{Backgrounds, Environments, Recipe};
 use pdhuman_render::{
-    AlbedoMask, BackgroundError, BackgroundLibrary, EnvironmentError, EnvironmentLibrary,
-    GarmentCorner, MeshTopology, SkinAlbedo,
+    AlbedoMask, Antialiasing, BackgroundError, BackgroundLibrary, EnvironmentError,
+    EnvironmentLibrary, GarmentCorner, MeshTopology, RenderError, Renderer, SkinAlbedo,
 };
+
+/// The renderer for the recipe's images (size, antialiasing) of `model` in `environments`.
+pub fn open_renderer(
+    recipe: &Recipe,
+    model: &BodyModel,
+    environments: &EnvironmentLibrary,
+) -> Result<Renderer, RenderError> {
+    let antialiasing = match recipe.image.antialiasing {
+        pdhuman_recipe::Antialiasing::Msaa4 => Antialiasing::Msaa4,
+        pdhuman_recipe::Antialiasing::None => Antialiasing::None,
+    };
+    Renderer::new(
+        recipe.image.width,
+        recipe.image.height,
+        &mesh_topology(model),
+        &skin_albedo(model),
+        environments,
+        antialiasing,
+    )
+}
 
 /// The mesh as the renderer draws it: faces, per-corner UVs (zero when the model has none),
 /// each triangle's SMPL part and its corners' garment coordinates.

@@ -36,7 +36,13 @@ const TOP_KEYS: &[&str] = &[
     "appearance",
     "pose",
 ];
-const IMAGE_KEYS: &[&str] = &["width", "height", "rgb_format", "jpeg_quality"];
+const IMAGE_KEYS: &[&str] = &[
+    "width",
+    "height",
+    "rgb_format",
+    "jpeg_quality",
+    "antialiasing",
+];
 const CAMERA_KEYS: &[&str] = &[
     "fov_deg",
     "distance_m",
@@ -89,6 +95,8 @@ pub struct ImageSpec {
     pub rgb_format: RgbFormat,
     /// JPEG quality 1..=100 (default 95), used only when `rgb_format = "jpeg"`.
     pub jpeg_quality: u8,
+    /// Antialiasing of the RGB image (default msaa4); label images never are.
+    pub antialiasing: Antialiasing,
 }
 
 impl Default for ImageSpec {
@@ -98,8 +106,18 @@ impl Default for ImageSpec {
             height: 512,
             rgb_format: RgbFormat::Png,
             jpeg_quality: 95,
+            antialiasing: Antialiasing::Msaa4,
         }
     }
+}
+
+/// `image.antialiasing`: 4x MSAA, or none. On lavapipe 4x MSAA about doubles the render time
+/// (docs/PERFORMANCE.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Antialiasing {
+    Msaa4,
+    None,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -382,10 +400,22 @@ fn read_image(table: &Table) -> Result<ImageSpec, RecipeError> {
             return Err(table.invalid("rgb_format", "\"png\" or \"jpeg\"", format!("\"{other}\"")));
         }
     };
+    let antialiasing = match table.string("antialiasing", "msaa4")?.as_str() {
+        "msaa4" => Antialiasing::Msaa4,
+        "none" => Antialiasing::None,
+        other => {
+            return Err(table.invalid(
+                "antialiasing",
+                "\"msaa4\" or \"none\"",
+                format!("\"{other}\""),
+            ));
+        }
+    };
     Ok(ImageSpec {
         width: side("width", default.width)?,
         height: side("height", default.height)?,
         rgb_format,
+        antialiasing,
         jpeg_quality: bounded_integer(
             table,
             "jpeg_quality",
@@ -802,6 +832,14 @@ mod tests {
     }
 
     #[test]
+    fn antialiasing_is_msaa4_unless_turned_off() {
+        assert_eq!(ImageSpec::default().antialiasing, Antialiasing::Msaa4);
+        let text = "name = \"fast\"\n[image]\nantialiasing = \"none\"\n";
+        let recipe = Recipe::from_str(text, "fast.toml").unwrap();
+        assert_eq!(recipe.image.antialiasing, Antialiasing::None);
+    }
+
+    #[test]
     fn unknown_keys_are_named_with_a_suggestion() {
         assert_eq!(
             error_of("name = \"x\"\n[camera]\nfov = [10, 140]\n"),
@@ -912,6 +950,10 @@ mod tests {
             (
                 "[image]\nrgb_format = \"gif\"",
                 &["`image.rgb_format`", "\"png\" or \"jpeg\"", "\"gif\""],
+            ),
+            (
+                "[image]\nantialiasing = \"fxaa\"",
+                &["`image.antialiasing`", "\"msaa4\" or \"none\"", "\"fxaa\""],
             ),
             (
                 "[image]\njpeg_quality = 0",

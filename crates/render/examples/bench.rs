@@ -1,12 +1,12 @@
 //! Throughput at 512x512 on a mesh the size of the body (13,861 vertices, 27,224 triangles):
-//! `cargo run -p pdhuman-render --release --example bench [frames]`.
+//! `cargo run -p pdhuman-render --release --example bench [frames] [msaa4|none]`.
 
 #[path = "../tests/scene/mod.rs"]
 mod scene;
 
 use std::time::Instant;
 
-use pdhuman_render::{EnvironmentLibrary, FrameInput, Renderer, SkinAlbedo};
+use pdhuman_render::{Antialiasing, EnvironmentLibrary, FrameInput, Renderer, SkinAlbedo};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let frames: u32 = std::env::args()
@@ -14,11 +14,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|a| a.parse())
         .transpose()?
         .unwrap_or(100);
+    let antialiasing = match std::env::args().nth(2).as_deref() {
+        None | Some("msaa4") => Antialiasing::Msaa4,
+        Some("none") => Antialiasing::None,
+        Some(other) => return Err(format!("antialiasing {other:?}: expected msaa4 or none").into()),
+    };
     let scene = scene::body_sized_scene();
     let library = EnvironmentLibrary::procedural();
     let started = Instant::now();
-    let mut renderer = Renderer::new(512, 512, &scene.topology, &SkinAlbedo::default(), &library)?;
+    let mut renderer = Renderer::new(
+        512,
+        512,
+        &scene.topology,
+        &SkinAlbedo::default(),
+        &library,
+        antialiasing,
+    )?;
     println!("adapter: {:?}", renderer.adapter());
+    println!("antialiasing: {antialiasing:?}");
     println!(
         "set-up (device, pipelines, {} environments): {:.2} s",
         library.len(),

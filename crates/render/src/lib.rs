@@ -10,13 +10,14 @@
 //!    the linear camera-space z of the visible surface (perspective-correct interpolation of z is
 //!    exact on a planar triangle). Depth test is reversed-Z on Depth32Float with a near plane of
 //!    [`NEAR_PLANE_M`] and an infinite far plane. Background: part 0, UV 0, z 0.
-//! 2. **RGB pass**, 4x MSAA resolved to 8-bit sRGB: the environment as background seen through
-//!    the same pinhole (a view ray per pixel from K⁻¹ and the camera-to-world rotation, so the
-//!    background distorts with the lens exactly like the body), then the body lit by the
-//!    environment: diffuse from its 9-coefficient spherical-harmonics irradiance, specular from a
-//!    mip level chosen by roughness, on the skin albedo tinted by the frame's skin tone, or on the
-//!    frame's painted clothing ([`clothing`]) where a garment covers the body. A frame may show a
-//!    background photograph ([`background`]) instead of the environment behind the body.
+//! 2. **RGB pass**, 4x MSAA resolved to 8-bit sRGB (or single-sample, [`Antialiasing::None`]):
+//!    the environment as background seen through the same pinhole (a view ray per pixel from
+//!    K⁻¹ and the camera-to-world rotation, so the background distorts with the lens exactly
+//!    like the body), then the body lit by the environment: diffuse from its 9-coefficient
+//!    spherical-harmonics irradiance, specular from a mip level chosen by roughness, on the skin
+//!    albedo tinted by the frame's skin tone, or on the frame's painted clothing ([`clothing`])
+//!    where a garment covers the body. A frame may show a background photograph
+//!    ([`background`]) instead of the environment behind the body.
 //!
 //! # Why RGB and labels are separate passes
 //!
@@ -43,6 +44,25 @@ pub use clothing::{Bottom, Clothing, Fabric, GarmentCorner, Hair, Pattern, Shoes
 pub use device::AdapterSummary;
 pub use environment::{Environment, EnvironmentError, EnvironmentLibrary, EnvironmentMap};
 pub use renderer::{FRAMES_IN_FLIGHT, NEAR_PLANE_M, Renderer};
+
+/// How the RGB image is antialiased; label images never are.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Antialiasing {
+    /// 4x MSAA resolved: smooth silhouettes, about twice the render time on lavapipe.
+    #[default]
+    Msaa4,
+    /// One sample per pixel, at the pixel centre, like the labels.
+    None,
+}
+
+impl Antialiasing {
+    pub(crate) fn samples(self) -> u32 {
+        match self {
+            Antialiasing::Msaa4 => 4,
+            Antialiasing::None => 1,
+        }
+    }
+}
 
 /// The body's static mesh: what stays fixed while poses change.
 #[derive(Clone, Debug, PartialEq)]

@@ -10,8 +10,8 @@ use wgpu::util::DeviceExt;
 use crate::clothing::{self, GARMENT_SLOTS, TILE_MIP_LEVELS, TILE_SIZE};
 use crate::device::Gpu;
 use crate::{
-    AdapterSummary, EnvironmentLibrary, FrameInput, GarmentCorner, MeshTopology, RenderError,
-    RenderedImages, Result, SkinAlbedo,
+    AdapterSummary, Antialiasing, EnvironmentLibrary, FrameInput, GarmentCorner, MeshTopology,
+    RenderError, RenderedImages, Result, SkinAlbedo,
 };
 
 /// Near clipping plane in metres: small enough for limbs a few centimetres from the lens of a
@@ -25,7 +25,6 @@ pub const FRAMES_IN_FLIGHT: usize = 2;
 const ENVIRONMENT_SIZE: (usize, usize) = (1024, 512);
 /// Generous: lavapipe renders a frame in tens of milliseconds; a hung driver should not hang us.
 const POLL_TIMEOUT: Duration = Duration::from_secs(120);
-const MSAA_SAMPLES: u32 = 4;
 
 const PART_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R8Uint;
 const UV_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Float;
@@ -133,7 +132,9 @@ pub struct Renderer {
     /// RGB (resolved), part, UV, z: the targets copied to staging buffers.
     readables: [Readable; 4],
     label_depth: wgpu::TextureView,
-    rgb_msaa: wgpu::TextureView,
+    /// The multisampled colour target resolved into the RGB readable; `None` without MSAA,
+    /// when the RGB pass draws into the readable itself.
+    rgb_msaa: Option<wgpu::TextureView>,
     rgb_depth: wgpu::TextureView,
     staging: Vec<StagingSet>,
     in_flight: VecDeque<InFlight>,
@@ -153,6 +154,7 @@ impl Renderer {
         mesh: &MeshTopology,
         skin: &SkinAlbedo,
         environments: &EnvironmentLibrary,
+        antialiasing: Antialiasing,
     ) -> Result<Self> {
         validate_mesh(mesh)?;
         let (albedo_width, albedo_height, albedo) = bake_albedo(skin)?;
@@ -172,11 +174,11 @@ impl Renderer {
         let (parts, resources) = gpu.scoped("renderer set-up", || {
             Ok(Self::create(
                 &gpu,
-                width,
-                height,
+                (width, height),
                 mesh,
                 environments,
                 (albedo_width, albedo_height, &albedo),
+                antialiasing.samples(),
             ))
         })?;
         Ok(Renderer {
@@ -215,11 +217,11 @@ impl Renderer {
 
     fn create(
         gpu: &Gpu,
-        width: u32,
-        height: u32,
+        (width, height): (u32, u32),
         mesh: &MeshTopology,
         environments: &EnvironmentLibrary,
         albedo: (u32, u32, &[u8]),
+        samples: u32,
     ) -> (Buffers, Resources) {
         let device = &gpu.device;
         let corners: Vec<Corner> = mesh
@@ -421,7 +423,7 @@ impl Renderer {
                 },
             ],
         });
-        let resources = Resources::new(device, &layout, width, height);
+        let resources = Resources::new(device, &layout, (width, height), samples);
         let buffers = Buffers {
             corners: corner_buffer,
             corner_count: corners.len() as u32,
@@ -775,16 +777,21 @@ impl Renderer {
             pass.draw(0..self.corner_count, 0..1);
         }
         {
+            // With MSAA only the resolved image is kept; without, the pass draws the readable.
+            let (view, resolve_target, store) = match &self.rgb_msaa {
+                Some(msaa) => (msaa, Some(&rgb.view), wgpu::StoreOp::Discard),
+                None => (&rgb.view, None, wgpu::StoreOp::Store),
+            };
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("rgb"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &self.rgb_msaa,
+                    view,
                     depth_slice: None,
-                    resolve_target: Some(&rgb.view),
+                    resolve_target,
                     ops: wgpu::Operations {
                         // The background covers every pixel, so nothing needs clearing to a value.
                         load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store: wgpu::StoreOp::Discard,
+                        store,
                     },
                 })],
                 depth_stencil_attachment: depth(&self.rgb_depth),
@@ -858,13 +865,20 @@ struct Resources {
     body_pipeline: wgpu::RenderPipeline,
     readables: [Readable; 4],
     label_depth: wgpu::TextureView,
-    rgb_msaa: wgpu::TextureView,
+    /// The multisampled colour target resolved into the RGB readable; `None` without MSAA,
+    /// when the RGB pass draws into the readable itself.
+    rgb_msaa: Option<wgpu::TextureView>,
     rgb_depth: wgpu::TextureView,
     staging: Vec<StagingSet>,
 }
 
 impl Resources {
-    fn new(device: &wgpu::Device, layout: &wgpu::BindGroupLayout, width: u32, height: u32) -> Self {
+    fn new(
+        device: &wgpu::Device,
+        layout: &wgpu::BindGroupLayout,
+        (width, height): (u32, u32),
+        samples: u32,
+    ) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("render.wgsl"),
             source: wgpu::ShaderSource::Wgsl(SHADER.into()),
@@ -962,7 +976,7 @@ impl Resources {
                 &[],
                 &[target(RGB_FORMAT)],
                 depth_state(false, wgpu::CompareFunction::Always),
-                MSAA_SAMPLES,
+                samples,
             )
         };
         let environment_pipeline = background("environment background", "environment_fs");
@@ -974,7 +988,7 @@ impl Resources {
             &dressed_corners,
             &[target(RGB_FORMAT)],
             depth_state(true, wgpu::CompareFunction::Greater),
-            MSAA_SAMPLES,
+            samples,
         );
 
         let texture = |label, format, samples, usage| {
@@ -1034,8 +1048,9 @@ impl Resources {
             backplate_pipeline,
             body_pipeline,
             label_depth: view(texture("label depth", DEPTH_FORMAT, 1, attachment)),
-            rgb_msaa: view(texture("rgb msaa", RGB_FORMAT, MSAA_SAMPLES, attachment)),
-            rgb_depth: view(texture("rgb depth", DEPTH_FORMAT, MSAA_SAMPLES, attachment)),
+            rgb_msaa: (samples > 1)
+                .then(|| view(texture("rgb msaa", RGB_FORMAT, samples, attachment))),
+            rgb_depth: view(texture("rgb depth", DEPTH_FORMAT, samples, attachment)),
             readables,
             staging,
         }

@@ -6,8 +6,8 @@
 mod quad;
 
 use pdhuman_render::{
-    BackgroundLibrary, BackplateView, Bottom, Clothing, EnvironmentLibrary, Fabric, FrameInput,
-    Pattern, RenderError, RenderedImages, Top,
+    Antialiasing, BackgroundLibrary, BackplateView, Bottom, Clothing, EnvironmentLibrary, Fabric,
+    FrameInput, Pattern, RenderError, RenderedImages, Top,
 };
 use quad::{SIZE, frame, open_renderer, solid, top, two_band_quad};
 
@@ -38,7 +38,11 @@ const THIGH: (std::ops::Range<u32>, std::ops::Range<u32>) = (34..62, 52..64);
 #[test]
 fn garments_colour_their_region_only_and_never_the_labels() {
     let (mesh, vertices) = two_band_quad();
-    let Some(mut renderer) = open_renderer(&mesh, &EnvironmentLibrary::procedural()) else {
+    let Some(mut renderer) = open_renderer(
+        &mesh,
+        &EnvironmentLibrary::procedural(),
+        Antialiasing::Msaa4,
+    ) else {
         return;
     };
     let bare = renderer.render(&frame(&vertices, None)).unwrap();
@@ -100,7 +104,11 @@ fn garments_colour_their_region_only_and_never_the_labels() {
 #[test]
 fn stripes_alternate_on_the_body() {
     let (mesh, vertices) = two_band_quad();
-    let Some(mut renderer) = open_renderer(&mesh, &EnvironmentLibrary::procedural()) else {
+    let Some(mut renderer) = open_renderer(
+        &mesh,
+        &EnvironmentLibrary::procedural(),
+        Antialiasing::Msaa4,
+    ) else {
         return;
     };
     // 0.2 m period on a 1 m square 2 m away (40 px): 8 px per period, half of it accent.
@@ -142,7 +150,7 @@ fn a_background_photograph_shows_behind_the_body() {
     let backgrounds = BackgroundLibrary::from_files(std::slice::from_ref(&path)).unwrap();
     let library = EnvironmentLibrary::procedural().with_backgrounds(backgrounds.clone());
     let (mesh, vertices) = two_band_quad();
-    let Some(mut renderer) = open_renderer(&mesh, &library) else {
+    let Some(mut renderer) = open_renderer(&mesh, &library, Antialiasing::Msaa4) else {
         return;
     };
     let view = BackplateView {
@@ -190,7 +198,11 @@ fn a_background_photograph_shows_behind_the_body() {
 fn clothing_on_an_undressable_mesh_is_an_error() {
     let (mut mesh, vertices) = two_band_quad();
     mesh.corner_garments.clear();
-    let Some(mut renderer) = open_renderer(&mesh, &EnvironmentLibrary::procedural()) else {
+    let Some(mut renderer) = open_renderer(
+        &mesh,
+        &EnvironmentLibrary::procedural(),
+        Antialiasing::Msaa4,
+    ) else {
         return;
     };
     let clothing = Clothing {
@@ -213,7 +225,11 @@ fn clothing_on_an_undressable_mesh_is_an_error() {
     let mut bad = top([0.5; 3]);
     bad.fabric.period_m = -1.0;
     let (mesh, vertices) = two_band_quad();
-    let Some(mut renderer) = open_renderer(&mesh, &EnvironmentLibrary::procedural()) else {
+    let Some(mut renderer) = open_renderer(
+        &mesh,
+        &EnvironmentLibrary::procedural(),
+        Antialiasing::Msaa4,
+    ) else {
         return;
     };
     let clothing = Clothing {
@@ -228,4 +244,61 @@ fn clothing_on_an_undressable_mesh_is_an_error() {
         err.contains("top fabric period_m") && err.contains("-1"),
         "{err}"
     );
+}
+
+#[test]
+fn without_antialiasing_the_rgb_silhouette_is_the_label_silhouette() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("green.png");
+    image::RgbImage::from_pixel(64, 32, image::Rgb([30, 200, 60]))
+        .save(&path)
+        .unwrap();
+    let backgrounds = BackgroundLibrary::from_files(std::slice::from_ref(&path)).unwrap();
+    let library = EnvironmentLibrary::procedural().with_backgrounds(backgrounds.clone());
+    let (mesh, vertices) = two_band_quad();
+    // Tilted so the square's edges cross pixels at an angle: MSAA blends them.
+    let tilted: Vec<[f32; 3]> = vertices
+        .iter()
+        .map(|&[x, y, z]| [0.9 * x - 0.3 * y, 0.3 * x + 0.9 * y, z + 0.2 * x])
+        .collect();
+    let view = BackplateView {
+        zoom: 1.0,
+        centre: [0.5, 0.5],
+        mirrored: false,
+    };
+    let plate = backgrounds
+        .get(0)
+        .unwrap()
+        .backplate(SIZE, SIZE, &view)
+        .unwrap();
+    let render = |antialiasing| {
+        let mut renderer = open_renderer(&mesh, &library, antialiasing)?;
+        let input = FrameInput {
+            backplate: Some(&plate),
+            ..frame(&tilted, None)
+        };
+        Some(renderer.render(&input).unwrap())
+    };
+    let (Some(single), Some(msaa)) = (render(Antialiasing::None), render(Antialiasing::Msaa4))
+    else {
+        return;
+    };
+    // The labels do not depend on the RGB image's antialiasing.
+    assert_eq!(single.part, msaa.part);
+    assert_eq!(single.uv, msaa.uv);
+    assert_eq!(single.depth, msaa.depth);
+    let is_plate =
+        |images: &RenderedImages, p: usize| images.rgb[3 * p..3 * p + 3] == [30, 200, 60];
+    let body = single.part.iter().filter(|&&part| part != 0).count();
+    assert!(body > 500, "the square covers {body} pixels");
+    // One sample at the pixel centre: exactly the photograph where the labels see background,
+    // never the photograph where they see the body.
+    for (p, &part) in single.part.iter().enumerate() {
+        assert_eq!(is_plate(&single, p), part == 0, "pixel {p}, part {part}");
+    }
+    // With 4x MSAA some background pixels along the edges blend in the body.
+    let blended = (0..msaa.part.len())
+        .filter(|&p| msaa.part[p] == 0 && !is_plate(&msaa, p))
+        .count();
+    assert!(blended > 20, "{blended} blended edge pixels");
 }

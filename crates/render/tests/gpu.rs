@@ -9,7 +9,7 @@ use std::sync::{Mutex, MutexGuard, OnceLock};
 
 use pdhuman_check::raycast::{Intrinsics, RayCaster};
 use pdhuman_render::{
-    EnvironmentLibrary, FrameInput, RenderError, RenderedImages, Renderer, SkinAlbedo,
+    Antialiasing, EnvironmentLibrary, FrameInput, RenderError, RenderedImages, Renderer, SkinAlbedo,
 };
 use rand::{Rng, SeedableRng};
 use scene::Scene;
@@ -44,6 +44,7 @@ fn fixture() -> Option<MutexGuard<'static, Fixture>> {
             &scene.topology,
             &SkinAlbedo::default(),
             &libary,
+            Antialiasing::Msaa4,
         ) {
             Ok(renderer) => Some(Mutex::new(Fixture { renderer, scene })),
             Err(e @ RenderError::NoVulkanAdapter { .. })

@@ -6,7 +6,8 @@
 mod quad;
 
 use pdhuman_render::{
-    BackgroundLibrary, BackplateView, Bottom, Clothing, EnvironmentLibrary, FrameInput,
+    Antialiasing, BackgroundLibrary, BackplateView, Bottom, Clothing, EnvironmentLibrary,
+    FrameInput,
 };
 use quad::{SIZE, frame, open_renderer, solid, top, two_band_quad};
 
@@ -31,7 +32,7 @@ fn memory_stays_flat_over_hundreds_of_frames() {
     let backgrounds = BackgroundLibrary::from_files(std::slice::from_ref(&path)).unwrap();
     let library = EnvironmentLibrary::procedural().with_backgrounds(backgrounds.clone());
     let (mesh, vertices) = two_band_quad();
-    let Some(mut renderer) = open_renderer(&mesh, &library) else {
+    let Some(mut renderer) = open_renderer(&mesh, &library, Antialiasing::Msaa4) else {
         return;
     };
     let view = BackplateView {

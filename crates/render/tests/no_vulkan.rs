@@ -2,7 +2,9 @@
 //! (whose llvmpipe cannot render the float label targets). Its own test binary, because it
 //! hides the Vulkan drivers from the whole process.
 
-use pdhuman_render::{EnvironmentLibrary, MeshTopology, RenderError, Renderer, SkinAlbedo};
+use pdhuman_render::{
+    Antialiasing, EnvironmentLibrary, MeshTopology, RenderError, Renderer, SkinAlbedo,
+};
 
 #[test]
 fn missing_vulkan_driver_gives_the_install_hint() {
@@ -25,6 +27,7 @@ fn missing_vulkan_driver_gives_the_install_hint() {
         &mesh,
         &SkinAlbedo::default(),
         &EnvironmentLibrary::procedural(),
+        Antialiasing::Msaa4,
     );
     let Err(err @ RenderError::NoVulkanAdapter { .. }) = result else {
         panic!(

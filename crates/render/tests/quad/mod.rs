@@ -2,8 +2,8 @@
 //! chest band and a thigh band, with the helpers that open a renderer for it and frame it.
 
 use pdhuman_render::{
-    Clothing, EnvironmentLibrary, Fabric, FrameInput, GarmentCorner, MeshTopology, Pattern,
-    RenderError, Renderer, SkinAlbedo, Top,
+    Antialiasing, Clothing, EnvironmentLibrary, Fabric, FrameInput, GarmentCorner, MeshTopology,
+    Pattern, RenderError, Renderer, SkinAlbedo, Top,
 };
 
 pub const SIZE: u32 = 96;
@@ -58,13 +58,24 @@ pub fn two_band_quad() -> (MeshTopology, Vec<[f32; 3]>) {
     (mesh, vertices)
 }
 
-pub fn open_renderer(mesh: &MeshTopology, library: &EnvironmentLibrary) -> Option<Renderer> {
+pub fn open_renderer(
+    mesh: &MeshTopology,
+    library: &EnvironmentLibrary,
+    antialiasing: Antialiasing,
+) -> Option<Renderer> {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         // SAFETY: set before any wgpu instance exists in this test, and every test sets the
         // same value.
         unsafe { std::env::set_var("XDG_RUNTIME_DIR", "/tmp") };
     }
-    match Renderer::new(SIZE, SIZE, mesh, &SkinAlbedo::default(), library) {
+    match Renderer::new(
+        SIZE,
+        SIZE,
+        mesh,
+        &SkinAlbedo::default(),
+        library,
+        antialiasing,
+    ) {
         Ok(r) => Some(r),
         Err(e @ RenderError::NoVulkanAdapter { .. })
             if std::env::var("PDHUMAN_SKIP_GPU_TESTS").as_deref() == Ok("1") =>
