@@ -152,6 +152,14 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         per_sample(stages.render)
     );
     println!(
+        "  image tests (tau, bbox)       {}",
+        per_sample(stages.labels)
+    );
+    println!(
+        "  waiting for the writer (wall) {}",
+        per_sample(stages.writer_wait)
+    );
+    println!(
         "  encode (PNG, EXR)             {}",
         per_sample(stages.encode)
     );

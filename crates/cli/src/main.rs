@@ -69,6 +69,7 @@ struct CacheArgs {
 fn main() -> ExitCode {
     quiet_mesa_warnings();
     ignore_file_size_signal();
+    keep_freed_memory_for_reuse();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Generate(args) => generate_cmd::run(&args),
@@ -102,6 +103,19 @@ fn ignore_file_size_signal() {
     #[cfg(unix)]
     unsafe {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
+}
+
+/// Every frame allocates and frees a few megabytes of image planes. glibc hands blocks that
+/// large straight back to the kernel (mmap/munmap), so each new frame page-faults its memory in
+/// again: 7% of the generator's CPU and 10% of its wall time at 512x512 (docs/PERFORMANCE.md).
+/// Raising the mmap and trim thresholds keeps freed blocks in the heap for the next frame.
+fn keep_freed_memory_for_reuse() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes allocator parameters; called before any other thread exists.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 64 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
     }
 }
 

@@ -47,7 +47,9 @@ pub const BATCH_SIZE: usize = 32;
 
 /// Time spent in each stage by this process's generator runs, for `pdhuman bench`. Draw, encode
 /// and write are summed over the threads that did them (stages overlap, so the sum exceeds the
-/// wall time); render is the wall time of the loop that submits frames and collects their images.
+/// wall time); render is the wall time of the loop that submits frames and collects their images,
+/// labels and writer wait the main thread's time spent on the image tests and blocked on the
+/// writer thread.
 pub static STAGE_TIMES: StageTimes = StageTimes::new();
 
 /// Nanosecond counters per stage; see [`STAGE_TIMES`].
@@ -55,6 +57,8 @@ pub static STAGE_TIMES: StageTimes = StageTimes::new();
 pub struct StageTimes {
     draw: AtomicU64,
     render: AtomicU64,
+    labels: AtomicU64,
+    writer_wait: AtomicU64,
     encode: AtomicU64,
     write: AtomicU64,
 }
@@ -66,6 +70,10 @@ pub struct StageReading {
     pub draw: Duration,
     /// Frame preparation, rendering and readback.
     pub render: Duration,
+    /// The distortion image, tau and bounding box of each rendered frame (main thread).
+    pub labels: Duration,
+    /// The main thread blocked on the writer thread's previous batch.
+    pub writer_wait: Duration,
     /// PNG and EXR encoding.
     pub encode: Duration,
     /// Hashing, writing, fsync and rename.
@@ -77,6 +85,8 @@ impl StageTimes {
         StageTimes {
             draw: AtomicU64::new(0),
             render: AtomicU64::new(0),
+            labels: AtomicU64::new(0),
+            writer_wait: AtomicU64::new(0),
             encode: AtomicU64::new(0),
             write: AtomicU64::new(0),
         }
@@ -88,6 +98,8 @@ impl StageTimes {
         StageReading {
             draw: get(&self.draw),
             render: get(&self.render),
+            labels: get(&self.labels),
+            writer_wait: get(&self.writer_wait),
             encode: get(&self.encode),
             write: get(&self.write),
         }
@@ -105,6 +117,8 @@ impl std::ops::Sub for StageReading {
         StageReading {
             draw: self.draw.saturating_sub(earlier.draw),
             render: self.render.saturating_sub(earlier.render),
+            labels: self.labels.saturating_sub(earlier.labels),
+            writer_wait: self.writer_wait.saturating_sub(earlier.writer_wait),
             encode: self.encode.saturating_sub(earlier.encode),
             write: self.write.saturating_sub(earlier.write),
         }
@@ -473,7 +487,9 @@ fn run_split(
                 None => pending.into_iter().map(records_only).collect(),
             };
             if let Some(handle) = writing.take() {
+                let waiting = Instant::now();
                 let records = handle.join().expect("writer thread does not panic")?;
+                StageTimes::add(&STAGE_TIMES.writer_wait, waiting);
                 record_batch(&mut journal, &mut done, records)?;
                 progress.update(done.count(), done.rejected());
             }
@@ -695,6 +711,7 @@ fn render_batch<'a>(
         }
         StageTimes::add(&STAGE_TIMES.render, rendering);
         for (mut pending, images) in finished {
+            let testing = Instant::now();
             let t_z = pending.draw.t_z();
             let distortion = labels::distortion_image(&images.depth, t_z);
             let tau = f64::from(labels::tau(&distortion));
@@ -705,6 +722,7 @@ fn render_batch<'a>(
                 }
                 Some(bbox) => Ok(bbox),
             };
+            StageTimes::add(&STAGE_TIMES.labels, testing);
             match verdict {
                 Ok(bbox) => accepted.push(Accepted {
                     pending,
