@@ -10,8 +10,8 @@ use wgpu::util::DeviceExt;
 use crate::clothing::{self, GARMENT_SLOTS, TILE_MIP_LEVELS, TILE_SIZE};
 use crate::device::Gpu;
 use crate::{
-    AdapterSummary, Antialiasing, EnvironmentLibrary, FrameInput, GarmentCorner, MeshTopology,
-    RenderError, RenderedImages, Result, SkinAlbedo,
+    AdapterSummary, Antialiasing, EnvironmentLibrary, FrameInput, MeshTopology, RenderError,
+    RenderedImages, Result, SkinAlbedo,
 };
 
 /// Near clipping plane in metres: small enough for limbs a few centimetres from the lens of a
@@ -67,12 +67,12 @@ struct Corner {
     uv: [f32; 2],
 }
 
-/// Per-frame attributes of one triangle corner (vertex buffer 1), camera frame.
+/// Per-frame attributes of one distinct corner (vertex buffer 1), camera frame.
 ///
-/// Drawing 3F corners non-indexed gives flat parts and per-corner UVs for free. The posed
-/// vertices are expanded per corner on the CPU rather than pulled from a storage buffer in the
-/// vertex shader: llvmpipe runs vertex shaders on one thread and storage-buffer loads there
-/// made a 27k-triangle draw about 10x slower than plain vertex attributes.
+/// The posed vertices are gathered per distinct corner on the CPU rather than pulled from a
+/// storage buffer in the vertex shader: llvmpipe runs vertex shaders on one thread and
+/// storage-buffer loads there made a 27k-triangle draw about 10x slower than plain vertex
+/// attributes.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 struct PosedCorner {
@@ -112,7 +112,11 @@ pub struct Renderer {
     environment_count: usize,
     coarsest_mip: f32,
     corners: wgpu::Buffer,
-    corner_count: u32,
+    /// The mesh vertex of each distinct corner, to gather its posed position and normal.
+    corner_vertices: Vec<u32>,
+    /// Three distinct corners per triangle, in the mesh's triangle order.
+    indices: wgpu::Buffer,
+    index_count: u32,
     posed_corners: wgpu::Buffer,
     garment_corners: wgpu::Buffer,
     /// Whether the mesh has garment coordinates, i.e. frames may be dressed.
@@ -188,13 +192,15 @@ impl Renderer {
             vertex_count: mesh.vertex_count,
             environment_count: environments.len(),
             coarsest_mip: parts.coarsest_mip,
-            corner_count: parts.corner_count,
+            index_count: parts.index_count,
             normal_scratch: vec![[0.0; 3]; mesh.vertex_count],
-            corner_scratch: vec![PosedCorner::zeroed(); parts.corner_count as usize],
+            corner_scratch: vec![PosedCorner::zeroed(); parts.corner_vertices.len()],
             in_flight: VecDeque::new(),
             ready: VecDeque::new(),
             tile_scratch: Default::default(),
             corners: parts.corners,
+            corner_vertices: parts.corner_vertices,
+            indices: parts.indices,
             posed_corners: parts.posed_corners,
             garment_corners: parts.garment_corners,
             dressable: !mesh.corner_garments.is_empty(),
@@ -224,38 +230,22 @@ impl Renderer {
         samples: u32,
     ) -> (Buffers, Resources) {
         let device = &gpu.device;
-        let corners: Vec<Corner> = mesh
-            .triangles
-            .iter()
-            .zip(&mesh.corner_uvs)
-            .zip(&mesh.triangle_parts)
-            .flat_map(|((_, uvs), &part)| {
-                uvs.map(|uv| Corner {
-                    part: part as u32,
-                    uv,
-                })
-            })
-            .collect();
+        let DistinctCorners {
+            vertices: corner_vertices,
+            corners,
+            garments: garment_corners,
+            indices,
+        } = DistinctCorners::of(mesh);
         let corner_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("triangle corners"),
             contents: bytemuck::cast_slice(&corners),
             usage: wgpu::BufferUsages::VERTEX,
         });
-        let garment_corners: Vec<GarmentCornerGpu> = if mesh.corner_garments.is_empty() {
-            // Never read for colour (undressable meshes reject clothing), but the body pipeline
-            // always binds the buffer.
-            vec![GarmentCornerGpu::zeroed(); corners.len()]
-        } else {
-            mesh.corner_garments
-                .iter()
-                .flatten()
-                .map(|g: &GarmentCorner| GarmentCornerGpu {
-                    pattern: g.pattern,
-                    region: [g.torso_height, g.arm, g.leg],
-                    from_neck: g.from_neck,
-                })
-                .collect()
-        };
+        let index_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("triangle indices"),
+            contents: bytemuck::cast_slice(&indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
         let garment_buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("garment corners"),
             contents: bytemuck::cast_slice(&garment_corners),
@@ -426,7 +416,9 @@ impl Renderer {
         let resources = Resources::new(device, &layout, (width, height), samples);
         let buffers = Buffers {
             corners: corner_buffer,
-            corner_count: corners.len() as u32,
+            corner_vertices,
+            indices: index_buffer,
+            index_count: indices.len() as u32,
             posed_corners,
             garment_corners: garment_buffer,
             pattern_tiles,
@@ -621,12 +613,11 @@ impl Renderer {
             &self.triangles,
             &mut self.normal_scratch,
         );
-        let corners = self.triangles.iter().flatten().map(|&v| PosedCorner {
-            position: frame.vertices_cam[v as usize],
-            normal: self.normal_scratch[v as usize],
-        });
-        for (slot, corner) in self.corner_scratch.iter_mut().zip(corners) {
-            *slot = corner;
+        for (slot, &v) in self.corner_scratch.iter_mut().zip(&self.corner_vertices) {
+            *slot = PosedCorner {
+                position: frame.vertices_cam[v as usize],
+                normal: self.normal_scratch[v as usize],
+            };
         }
         let r = frame.camera_to_world;
         let rotation = frame.environment_rotation_deg.to_radians();
@@ -774,7 +765,8 @@ impl Renderer {
             pass.set_bind_group(0, &self.bind_group, &[]);
             pass.set_vertex_buffer(0, self.corners.slice(..));
             pass.set_vertex_buffer(1, self.posed_corners.slice(..));
-            pass.draw(0..self.corner_count, 0..1);
+            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..self.index_count, 0, 0..1);
         }
         {
             // With MSAA only the resolved image is kept; without, the pass draws the readable.
@@ -810,7 +802,8 @@ impl Renderer {
             pass.set_vertex_buffer(0, self.corners.slice(..));
             pass.set_vertex_buffer(1, self.posed_corners.slice(..));
             pass.set_vertex_buffer(2, self.garment_corners.slice(..));
-            pass.draw(0..self.corner_count, 0..1);
+            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..self.index_count, 0, 0..1);
         }
         if let Some(slot) = readback_slot {
             for (readable, buffer) in self.readables.iter().zip(&self.staging[slot].buffers) {
@@ -842,9 +835,68 @@ fn f32_at(bytes: &[u8], offset: usize) -> f32 {
 }
 
 /// Buffers and bindings created once, and the figures derived from them.
+/// The mesh's triangle corners with duplicates merged, for indexed drawing: a corner is its
+/// vertex, its triangle's part, its UV and its garment coordinates, so corners on UV seams and
+/// part boundaries stay apart. Every corner of a triangle carries the triangle's part, so the
+/// flat-interpolated part is right whichever corner is the provoking one. Merging shades each
+/// distinct corner once instead of three times per triangle: llvmpipe runs vertex work on one
+/// thread, where it was the bound on the frame.
+struct DistinctCorners {
+    /// Mesh vertex of each distinct corner.
+    vertices: Vec<u32>,
+    corners: Vec<Corner>,
+    garments: Vec<GarmentCornerGpu>,
+    indices: Vec<u32>,
+}
+
+impl DistinctCorners {
+    fn of(mesh: &MeshTopology) -> Self {
+        let mut merged = Self {
+            vertices: Vec::new(),
+            corners: Vec::new(),
+            garments: Vec::new(),
+            indices: Vec::with_capacity(mesh.triangles.len() * 3),
+        };
+        // Keyed by the corner's bytes: identical attributes, bit for bit, are one corner.
+        let mut seen: std::collections::HashMap<(u32, [u32; 3], [u32; 8]), u32> =
+            std::collections::HashMap::new();
+        for (t, (triangle, uvs)) in mesh.triangles.iter().zip(&mesh.corner_uvs).enumerate() {
+            for k in 0..3 {
+                let corner = Corner {
+                    part: u32::from(mesh.triangle_parts[t]),
+                    uv: uvs[k],
+                };
+                // Never read for colour on undressable meshes (they reject clothing), but the
+                // body pipeline always binds the buffer.
+                let garment =
+                    mesh.corner_garments
+                        .get(t)
+                        .map_or_else(GarmentCornerGpu::zeroed, |g| GarmentCornerGpu {
+                            pattern: g[k].pattern,
+                            region: [g[k].torso_height, g[k].arm, g[k].leg],
+                            from_neck: g[k].from_neck,
+                        });
+                let vertex = triangle[k];
+                let next = merged.vertices.len() as u32;
+                let key = (vertex, bytemuck::cast(corner), bytemuck::cast(garment));
+                let index = *seen.entry(key).or_insert_with(|| {
+                    merged.vertices.push(vertex);
+                    merged.corners.push(corner);
+                    merged.garments.push(garment);
+                    next
+                });
+                merged.indices.push(index);
+            }
+        }
+        merged
+    }
+}
+
 struct Buffers {
     corners: wgpu::Buffer,
-    corner_count: u32,
+    corner_vertices: Vec<u32>,
+    indices: wgpu::Buffer,
+    index_count: u32,
     posed_corners: wgpu::Buffer,
     garment_corners: wgpu::Buffer,
     pattern_tiles: wgpu::Texture,
@@ -1605,5 +1657,35 @@ mod tests {
             err.contains("vertex_count 3") && err.contains("[0, 1, 3]"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn distinct_corners_merge_only_identical_corners() {
+        // Two triangles of a quad share the edge 1-2. Triangle 0 is part 3; triangle 1 is part 3
+        // too but has another UV at vertex 2 (a seam); a third triangle on vertex 1 is part 5.
+        let mesh = MeshTopology {
+            vertex_count: 5,
+            triangles: vec![[0, 1, 2], [2, 1, 3], [1, 4, 3]],
+            corner_uvs: vec![
+                [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]],
+                [[0.5, 1.0], [1.0, 0.0], [1.0, 1.0]],
+                [[1.0, 0.0], [0.2, 0.2], [1.0, 1.0]],
+            ],
+            triangle_parts: vec![3, 3, 5],
+            corner_garments: Vec::new(),
+        };
+        let merged = DistinctCorners::of(&mesh);
+        // Shared: vertex 1 (part 3, same UV) between triangles 0 and 1. Not shared: vertex 2
+        // (UV seam), vertex 1 and 3 in triangle 2 (another part).
+        assert_eq!(merged.indices, [0, 1, 2, 3, 1, 4, 5, 6, 7]);
+        assert_eq!(merged.vertices, [0, 1, 2, 2, 3, 1, 4, 3]);
+        for (t, triangle) in mesh.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let c = merged.indices[3 * t + k] as usize;
+                assert_eq!(merged.vertices[c], triangle[k]);
+                assert_eq!(merged.corners[c].part, u32::from(mesh.triangle_parts[t]));
+                assert_eq!(merged.corners[c].uv, mesh.corner_uvs[t][k]);
+            }
+        }
     }
 }
