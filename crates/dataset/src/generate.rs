@@ -967,18 +967,24 @@ mod tests {
         let later = StageReading {
             draw: ms(5),
             render: ms(40),
+            labels: ms(4),
+            writer_wait: ms(1),
             encode: ms(7),
             write: ms(3),
         };
         let earlier = StageReading {
             draw: ms(2),
             render: ms(10),
+            labels: ms(1),
+            writer_wait: ms(1),
             encode: ms(9),
             write: ms(3),
         };
         let expected = StageReading {
             draw: ms(3),
             render: ms(30),
+            labels: ms(3),
+            writer_wait: ms(0),
             encode: ms(0),
             write: ms(0),
         };
