@@ -182,6 +182,8 @@ struct ShadeVarying {
     @location(3) pattern: vec2<f32>,
     @location(4) region: vec3<f32>,
     @location(5) from_neck: vec3<f32>,
+    // For the single-pass variant (body_labels_fs) only.
+    @location(6) @interpolate(flat) part: u32,
 }
 
 @vertex
@@ -189,6 +191,7 @@ fn body_vs(corner: Corner, garment: GarmentAttributes) -> ShadeVarying {
     let p = corner.position;
     var out: ShadeVarying;
     out.clip = project(p);
+    out.part = corner.part;
     out.uv = corner.uv;
     out.normal_cam = corner.normal;
     out.position_cam = p;
@@ -231,6 +234,25 @@ fn garment_slot(region: vec3<f32>, from_neck: vec3<f32>) -> u32 {
 
 @fragment
 fn body_fs(v: ShadeVarying) -> @location(0) vec4<f32> {
+    return shade_body(v);
+}
+
+struct BodyTargets {
+    @location(0) rgb: vec4<f32>,
+    @location(1) part: u32,
+    @location(2) uv: vec2<f32>,
+    @location(3) z: f32,
+}
+
+// Without MSAA the labels and the RGB image share one single-sample pass: the body is drawn once
+// and writes both. The part, UV and z interpolate exactly as in label_fs (position_cam.z is the
+// corner's z, like LabelVarying.z).
+@fragment
+fn body_labels_fs(v: ShadeVarying) -> BodyTargets {
+    return BodyTargets(shade_body(v), v.part, v.uv, v.position_cam.z);
+}
+
+fn shade_body(v: ShadeVarying) -> vec4<f32> {
     let to_eye = to_world(normalize(-v.position_cam));
     var n = to_world(normalize(v.normal_cam));
     // Two-sided: winding is not trusted, so the normal faces the viewer.

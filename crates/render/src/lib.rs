@@ -3,14 +3,15 @@
 //! One [`Renderer`] owns a Vulkan device (Mesa lavapipe on CPU-only machines, any Vulkan GPU
 //! otherwise), the body's static topology, the skin albedo and every environment map, uploaded once.
 //! Each frame uploads only the posed vertices (camera frame) and one small uniform block, then
-//! records two render passes into one command encoder and submits once:
+//! records its render passes into one command encoder and submits once. With 4x MSAA (the
+//! default) there are two passes:
 //!
 //! 1. **Label pass**, single-sample, at pixel centres: part index (flat per triangle), U and V
 //!    (perspective-correct barycentric interpolation of the per-corner texture coordinates) and
 //!    the linear camera-space z of the visible surface (perspective-correct interpolation of z is
 //!    exact on a planar triangle). Depth test is reversed-Z on Depth32Float with a near plane of
 //!    [`NEAR_PLANE_M`] and an infinite far plane. Background: part 0, UV 0, z 0.
-//! 2. **RGB pass**, 4x MSAA resolved to 8-bit sRGB (or single-sample, [`Antialiasing::None`]):
+//! 2. **RGB pass**, 4x MSAA resolved to 8-bit sRGB:
 //!    the environment as background seen through the same pinhole (a view ray per pixel from
 //!    K⁻¹ and the camera-to-world rotation, so the background distorts with the lens exactly
 //!    like the body), then the body lit by the environment: diffuse from its 9-coefficient
@@ -28,6 +29,13 @@
 //! silhouettes into values that no surface has (integer targets cannot be resolved at all).
 //! Labels must be the surface seen through the pixel's centre (dataset contract, section 2), so
 //! they come from their own single-sample pass; only RGB is antialiased.
+//!
+//! Without MSAA ([`Antialiasing::None`]) that reason is gone, so one single-sample pass draws
+//! the background into the RGB target only (write masks keep the label targets at their clear
+//! values) and then the body once into all four targets, its fragment shader writing the shaded
+//! colour and the labels together. The labels are interpolated exactly as in the label pass;
+//! the body is transformed and binned once instead of twice, which on lavapipe makes the frame
+//! about 15 % faster (docs/PERFORMANCE.md).
 //!
 //! Readback copies every target into padded (256-byte rows) staging buffers in the same
 //! submission. Two staging sets let a caller keep two frames in flight: [`Renderer::submit`]

@@ -127,7 +127,7 @@ pub struct Renderer {
     backplate: wgpu::Texture,
     uniforms: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
-    label_pipeline: wgpu::RenderPipeline,
+    passes: PassLayout,
     /// The two backgrounds are two pipelines, not one shader branching on a flag: see the
     /// note above `backplate_fs` in render.wgsl.
     environment_pipeline: wgpu::RenderPipeline,
@@ -135,10 +135,6 @@ pub struct Renderer {
     body_pipeline: wgpu::RenderPipeline,
     /// RGB (resolved), part, UV, z: the targets copied to staging buffers.
     readables: [Readable; 4],
-    label_depth: wgpu::TextureView,
-    /// The multisampled colour target resolved into the RGB readable; `None` without MSAA,
-    /// when the RGB pass draws into the readable itself.
-    rgb_msaa: Option<wgpu::TextureView>,
     rgb_depth: wgpu::TextureView,
     staging: Vec<StagingSet>,
     in_flight: VecDeque<InFlight>,
@@ -208,13 +204,11 @@ impl Renderer {
             backplate: parts.backplate,
             uniforms: parts.uniforms,
             bind_group: parts.bind_group,
-            label_pipeline: resources.label_pipeline,
+            passes: resources.passes,
             environment_pipeline: resources.environment_pipeline,
             backplate_pipeline: resources.backplate_pipeline,
             body_pipeline: resources.body_pipeline,
             readables: resources.readables,
-            label_depth: resources.label_depth,
-            rgb_msaa: resources.rgb_msaa,
             rgb_depth: resources.rgb_depth,
             staging: resources.staging,
             gpu,
@@ -752,59 +746,82 @@ impl Renderer {
                 stencil_ops: None,
             })
         };
-        {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("labels"),
-                color_attachments: &[clear(&part.view), clear(&uv.view), clear(&z.view)],
-                depth_stencil_attachment: depth(&self.label_depth),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&self.label_pipeline);
-            pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.set_vertex_buffer(0, self.corners.slice(..));
-            pass.set_vertex_buffer(1, self.posed_corners.slice(..));
-            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..self.index_count, 0, 0..1);
-        }
-        {
-            // With MSAA only the resolved image is kept; without, the pass draws the readable.
-            let (view, resolve_target, store) = match &self.rgb_msaa {
-                Some(msaa) => (msaa, Some(&rgb.view), wgpu::StoreOp::Discard),
-                None => (&rgb.view, None, wgpu::StoreOp::Store),
-            };
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("rgb"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target,
-                    ops: wgpu::Operations {
-                        // The background covers every pixel, so nothing needs clearing to a value.
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store,
-                    },
-                })],
+        let rgb_attachment = |view, resolve_target, store| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target,
+                ops: wgpu::Operations {
+                    // The background covers every pixel, so nothing needs clearing to a value.
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store,
+                },
+            })
+        };
+        let mut pass = match &self.passes {
+            PassLayout::Multisampled {
+                label_pipeline,
+                label_depth,
+                msaa,
+            } => {
+                {
+                    let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                        label: Some("labels"),
+                        color_attachments: &[clear(&part.view), clear(&uv.view), clear(&z.view)],
+                        depth_stencil_attachment: depth(label_depth),
+                        timestamp_writes: None,
+                        occlusion_query_set: None,
+                        multiview_mask: None,
+                    });
+                    pass.set_pipeline(label_pipeline);
+                    pass.set_bind_group(0, &self.bind_group, &[]);
+                    pass.set_vertex_buffer(0, self.corners.slice(..));
+                    pass.set_vertex_buffer(1, self.posed_corners.slice(..));
+                    pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+                    pass.draw_indexed(0..self.index_count, 0, 0..1);
+                }
+                // Only the resolved image is kept.
+                encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("rgb"),
+                    color_attachments: &[rgb_attachment(
+                        msaa,
+                        Some(&rgb.view),
+                        wgpu::StoreOp::Discard,
+                    )],
+                    depth_stencil_attachment: depth(&self.rgb_depth),
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                })
+            }
+            PassLayout::SinglePass => encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("rgb and labels"),
+                color_attachments: &[
+                    rgb_attachment(&rgb.view, None, wgpu::StoreOp::Store),
+                    clear(&part.view),
+                    clear(&uv.view),
+                    clear(&z.view),
+                ],
                 depth_stencil_attachment: depth(&self.rgb_depth),
                 timestamp_writes: None,
                 occlusion_query_set: None,
                 multiview_mask: None,
-            });
-            pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.set_pipeline(if backplate {
-                &self.backplate_pipeline
-            } else {
-                &self.environment_pipeline
-            });
-            pass.draw(0..3, 0..1);
-            pass.set_pipeline(&self.body_pipeline);
-            pass.set_vertex_buffer(0, self.corners.slice(..));
-            pass.set_vertex_buffer(1, self.posed_corners.slice(..));
-            pass.set_vertex_buffer(2, self.garment_corners.slice(..));
-            pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..self.index_count, 0, 0..1);
-        }
+            }),
+        };
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.set_pipeline(if backplate {
+            &self.backplate_pipeline
+        } else {
+            &self.environment_pipeline
+        });
+        pass.draw(0..3, 0..1);
+        pass.set_pipeline(&self.body_pipeline);
+        pass.set_vertex_buffer(0, self.corners.slice(..));
+        pass.set_vertex_buffer(1, self.posed_corners.slice(..));
+        pass.set_vertex_buffer(2, self.garment_corners.slice(..));
+        pass.set_index_buffer(self.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..self.index_count, 0, 0..1);
+        drop(pass);
         if let Some(slot) = readback_slot {
             for (readable, buffer) in self.readables.iter().zip(&self.staging[slot].buffers) {
                 encoder.copy_texture_to_buffer(
@@ -907,19 +924,29 @@ struct Buffers {
     coarsest_mip: f32,
 }
 
+/// How a frame's passes are laid out, by antialiasing.
+enum PassLayout {
+    /// 4x MSAA: a single-sample label pass, then the RGB pass into `msaa`, resolved into the RGB
+    /// readable. Labels cannot share a multisampled pass (see the crate docs).
+    Multisampled {
+        label_pipeline: wgpu::RenderPipeline,
+        label_depth: wgpu::TextureView,
+        msaa: wgpu::TextureView,
+    },
+    /// No MSAA: one single-sample pass in which the body writes the RGB image and the labels at
+    /// once, so its vertices are shaded and binned once instead of twice.
+    SinglePass,
+}
+
 /// Pipelines, targets and staging buffers that depend on the image size.
 struct Resources {
-    label_pipeline: wgpu::RenderPipeline,
+    passes: PassLayout,
     /// The two backgrounds are two pipelines, not one shader branching on a flag: see the
     /// note above `backplate_fs` in render.wgsl.
     environment_pipeline: wgpu::RenderPipeline,
     backplate_pipeline: wgpu::RenderPipeline,
     body_pipeline: wgpu::RenderPipeline,
     readables: [Readable; 4],
-    label_depth: wgpu::TextureView,
-    /// The multisampled colour target resolved into the RGB readable; `None` without MSAA,
-    /// when the RGB pass draws into the readable itself.
-    rgb_msaa: Option<wgpu::TextureView>,
     rgb_depth: wgpu::TextureView,
     staging: Vec<StagingSet>,
 }
@@ -1011,37 +1038,65 @@ impl Resources {
             Some(posed_layout),
             Some(garment_layout),
         ];
-        let label_pipeline = pipeline(
-            "labels",
-            "label_vs",
-            "label_fs",
-            &corners,
-            &[target(PART_FORMAT), target(UV_FORMAT), target(Z_FORMAT)],
-            depth_state(true, wgpu::CompareFunction::Greater),
-            1,
-        );
+        let single_pass = samples == 1;
+        // In the single pass the background leaves the label targets at their clear values.
+        let untouched = |format| {
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::empty(),
+            })
+        };
+        let background_targets: &[_] = if single_pass {
+            &[
+                target(RGB_FORMAT),
+                untouched(PART_FORMAT),
+                untouched(UV_FORMAT),
+                untouched(Z_FORMAT),
+            ]
+        } else {
+            &[target(RGB_FORMAT)]
+        };
         let background = |label, fs| {
             pipeline(
                 label,
                 "background_vs",
                 fs,
                 &[],
-                &[target(RGB_FORMAT)],
+                background_targets,
                 depth_state(false, wgpu::CompareFunction::Always),
                 samples,
             )
         };
         let environment_pipeline = background("environment background", "environment_fs");
         let backplate_pipeline = background("backplate background", "backplate_fs");
-        let body_pipeline = pipeline(
-            "body",
-            "body_vs",
-            "body_fs",
-            &dressed_corners,
-            &[target(RGB_FORMAT)],
-            depth_state(true, wgpu::CompareFunction::Greater),
-            samples,
-        );
+        let label_targets = [target(PART_FORMAT), target(UV_FORMAT), target(Z_FORMAT)];
+        let body_pipeline = if single_pass {
+            pipeline(
+                "body and labels",
+                "body_vs",
+                "body_labels_fs",
+                &dressed_corners,
+                &[
+                    target(RGB_FORMAT),
+                    label_targets[0].clone(),
+                    label_targets[1].clone(),
+                    label_targets[2].clone(),
+                ],
+                depth_state(true, wgpu::CompareFunction::Greater),
+                1,
+            )
+        } else {
+            pipeline(
+                "body",
+                "body_vs",
+                "body_fs",
+                &dressed_corners,
+                &[target(RGB_FORMAT)],
+                depth_state(true, wgpu::CompareFunction::Greater),
+                samples,
+            )
+        };
 
         let texture = |label, format, samples, usage| {
             device.create_texture(&wgpu::TextureDescriptor {
@@ -1094,14 +1149,28 @@ impl Resources {
                     .collect(),
             })
             .collect();
+        let passes = if single_pass {
+            PassLayout::SinglePass
+        } else {
+            PassLayout::Multisampled {
+                label_pipeline: pipeline(
+                    "labels",
+                    "label_vs",
+                    "label_fs",
+                    &corners,
+                    &label_targets,
+                    depth_state(true, wgpu::CompareFunction::Greater),
+                    1,
+                ),
+                label_depth: view(texture("label depth", DEPTH_FORMAT, 1, attachment)),
+                msaa: view(texture("rgb msaa", RGB_FORMAT, samples, attachment)),
+            }
+        };
         Resources {
-            label_pipeline,
+            passes,
             environment_pipeline,
             backplate_pipeline,
             body_pipeline,
-            label_depth: view(texture("label depth", DEPTH_FORMAT, 1, attachment)),
-            rgb_msaa: (samples > 1)
-                .then(|| view(texture("rgb msaa", RGB_FORMAT, samples, attachment))),
             rgb_depth: view(texture("rgb depth", DEPTH_FORMAT, samples, attachment)),
             readables,
             staging,
