@@ -1,10 +1,11 @@
 //! `pdhuman generate`: a recipe in, a dataset directory out.
 //!
-//! Work goes in batches of [`BATCH_SIZE`] samples. Within a batch the draws (shape, pose, camera,
-//! forward pass) run in parallel, the renderer keeps two frames in flight, and the finished
-//! samples are encoded and written on a second thread while the next batch is drawn and
-//! rendered; at most one batch waits to be written, so memory stays flat however many samples a
-//! run makes. A sample's result never depends on its batch: every random number comes from the
+//! Work goes in batches of [`BATCH_SIZE`] samples through three overlapping stages: a drawing
+//! thread draws the next batch (shape, pose, camera, forward pass, in parallel within the batch)
+//! while the main thread renders this one, keeping two frames in flight and testing each
+//! finished frame while the next ones render, and a writing thread encodes and writes the
+//! previous one. At most one batch waits between stages, so memory stays flat however many
+//! samples a run makes. A sample's result never depends on its batch: every random number comes from the
 //! sample's own stream.
 //!
 //! Crash safety: every file is written under a temporary name and renamed; a sample's record is
@@ -477,14 +478,28 @@ fn run_split(
     let mut progress = Progress::new(options.progress, split, total, done.count());
 
     std::thread::scope(|scope| -> Result<(), GenerateError> {
+        // The next batch is drawn while this one renders: one drawn batch waits at most.
+        let (drawn, to_render) = std::sync::mpsc::sync_channel(1);
+        let records_only = renderer.is_none();
+        let settings = &settings;
+        scope.spawn(move || {
+            for batch in todo.chunks(BATCH_SIZE) {
+                let pending = draw_batch(inputs, cameras, settings, split, batch, records_only);
+                let failed = pending.is_err();
+                // A closed channel means the main thread stopped on an error: stop drawing.
+                if drawn.send(pending).is_err() || failed {
+                    break;
+                }
+            }
+        });
         let mut writing: Option<
             std::thread::ScopedJoinHandle<Result<Vec<SampleRecord>, GenerateError>>,
         > = None;
-        for batch in todo.chunks(BATCH_SIZE) {
-            let pending = draw_batch(inputs, cameras, &settings, split, batch, renderer.is_none())?;
+        for pending in to_render {
+            let pending = pending?;
             let accepted = match renderer.as_deref_mut() {
-                Some(renderer) => render_batch(renderer, inputs, split, &settings, pending)?,
-                None => pending.into_iter().map(records_only).collect(),
+                Some(renderer) => render_batch(renderer, inputs, split, settings, pending)?,
+                None => pending.into_iter().map(records_only_sample).collect(),
             };
             if let Some(handle) = writing.take() {
                 let waiting = Instant::now();
@@ -626,7 +641,7 @@ fn draw_look(
     Ok((appearance, backplate))
 }
 
-fn records_only(pending: Pending) -> Accepted {
+fn records_only_sample(pending: Pending) -> Accepted {
     let bbox = pending.draw.figures.projected_bbox.unwrap_or([0.0; 4]);
     Accepted {
         pending,
@@ -664,6 +679,7 @@ fn frame_input<'v>(
 }
 
 /// Renders every sample of the batch, redrawing those whose images fail a test, until all pass.
+/// Each finished frame is tested while the next ones render.
 fn render_batch<'a>(
     renderer: &mut Renderer,
     inputs: &Inputs,
@@ -671,17 +687,30 @@ fn render_batch<'a>(
     settings: &DrawSettings,
     mut queue: Vec<Pending<'a>>,
 ) -> Result<Vec<Accepted<'a>>, GenerateError> {
+    let render_err = |index, source| GenerateError::Render {
+        split: split.into(),
+        index,
+        source,
+    };
     let mut accepted = Vec::with_capacity(queue.len());
+    let mut in_flight: BTreeMap<u64, Pending<'a>> = BTreeMap::new();
+    let mut test = |tag, images, queue: &mut Vec<Pending<'a>>, in_flight: &mut BTreeMap<_, _>| {
+        let pending = in_flight
+            .remove(&tag)
+            .expect("the renderer returns the tags it was given");
+        test_frame(
+            inputs,
+            split,
+            settings,
+            pending,
+            images,
+            &mut accepted,
+            queue,
+        )
+    };
     while !queue.is_empty() {
-        let rendering = Instant::now();
-        let mut in_flight: BTreeMap<u64, Pending<'a>> = BTreeMap::new();
-        let mut finished = Vec::with_capacity(queue.len());
-        for pending in queue.drain(..) {
-            let render_err = |source| GenerateError::Render {
-                split: split.into(),
-                index: pending.index,
-                source,
-            };
+        for pending in std::mem::take(&mut queue) {
+            let rendering = Instant::now();
             let vertices: Vec<[f32; 3]> = pending
                 .draw
                 .vertices_cam
@@ -694,66 +723,74 @@ fn render_batch<'a>(
                     &frame_input(&pending, &vertices, clothing.as_ref()),
                     pending.index,
                 )
-                .map_err(render_err)?;
+                .map_err(|source| render_err(pending.index, source))?;
+            StageTimes::add(&STAGE_TIMES.render, rendering);
             in_flight.insert(pending.index, pending);
-        }
-        while let Some((tag, images)) =
-            renderer.collect().map_err(|source| GenerateError::Render {
-                split: split.into(),
-                index: 0,
-                source,
-            })?
-        {
-            let pending = in_flight
-                .remove(&tag)
-                .expect("the renderer returns the tags it was given");
-            finished.push((pending, images));
-        }
-        StageTimes::add(&STAGE_TIMES.render, rendering);
-        for (mut pending, images) in finished {
-            let testing = Instant::now();
-            let t_z = pending.draw.t_z();
-            let distortion = labels::distortion_image(&images.depth, t_z);
-            let tau = f64::from(labels::tau(&distortion));
-            let verdict = match labels::body_bbox(&images.depth, images.width) {
-                None => Err(Rejection::EmptyImage),
-                Some(_) if !(settings.tau_min..settings.tau_max).contains(&tau) => {
-                    Err(Rejection::Tau)
-                }
-                Some(bbox) => Ok(bbox),
-            };
-            StageTimes::add(&STAGE_TIMES.labels, testing);
-            match verdict {
-                Ok(bbox) => accepted.push(Accepted {
-                    pending,
-                    images: Some(images),
-                    distortion,
-                    tau: Some(tau),
-                    bbox,
-                }),
-                Err(reason) => {
-                    let redrawing = Instant::now();
-                    pending.stream.reject(reason);
-                    let index = pending.index;
-                    pending.draw =
-                        pending
-                            .stream
-                            .next_draw(false)
-                            .map_err(|source| GenerateError::Draw {
-                                split: split.into(),
-                                index,
-                                source,
-                            })?;
-                    (pending.appearance, pending.backplate) =
-                        draw_look(inputs, &mut pending.stream, false, split, index)?;
-                    StageTimes::add(&STAGE_TIMES.draw, redrawing);
-                    queue.push(pending);
-                }
+            while let Some((tag, images)) = renderer.take_finished() {
+                test(tag, images, &mut queue, &mut in_flight)?;
             }
+        }
+        loop {
+            let rendering = Instant::now();
+            let finished = renderer.collect().map_err(|source| render_err(0, source))?;
+            StageTimes::add(&STAGE_TIMES.render, rendering);
+            let Some((tag, images)) = finished else { break };
+            test(tag, images, &mut queue, &mut in_flight)?;
         }
     }
     accepted.sort_by_key(|a| a.pending.index);
     Ok(accepted)
+}
+
+/// The image tests of one rendered frame: an accepted sample joins `accepted`, a rejected one is
+/// redrawn from its stream and joins `queue` to be rendered again.
+fn test_frame<'a>(
+    inputs: &Inputs,
+    split: &'static str,
+    settings: &DrawSettings,
+    mut pending: Pending<'a>,
+    images: RenderedImages,
+    accepted: &mut Vec<Accepted<'a>>,
+    queue: &mut Vec<Pending<'a>>,
+) -> Result<(), GenerateError> {
+    let testing = Instant::now();
+    let t_z = pending.draw.t_z();
+    let distortion = labels::distortion_image(&images.depth, t_z);
+    let tau = f64::from(labels::tau(&distortion));
+    let verdict = match labels::body_bbox(&images.depth, images.width) {
+        None => Err(Rejection::EmptyImage),
+        Some(_) if !(settings.tau_min..settings.tau_max).contains(&tau) => Err(Rejection::Tau),
+        Some(bbox) => Ok(bbox),
+    };
+    StageTimes::add(&STAGE_TIMES.labels, testing);
+    match verdict {
+        Ok(bbox) => accepted.push(Accepted {
+            pending,
+            images: Some(images),
+            distortion,
+            tau: Some(tau),
+            bbox,
+        }),
+        Err(reason) => {
+            let redrawing = Instant::now();
+            pending.stream.reject(reason);
+            let index = pending.index;
+            pending.draw =
+                pending
+                    .stream
+                    .next_draw(false)
+                    .map_err(|source| GenerateError::Draw {
+                        split: split.into(),
+                        index,
+                        source,
+                    })?;
+            (pending.appearance, pending.backplate) =
+                draw_look(inputs, &mut pending.stream, false, split, index)?;
+            StageTimes::add(&STAGE_TIMES.draw, redrawing);
+            queue.push(pending);
+        }
+    }
+    Ok(())
 }
 
 fn write_batch(

@@ -466,6 +466,13 @@ impl Renderer {
         Ok(None)
     }
 
+    /// The oldest frame whose images are already back (a full queue finishes its oldest frame
+    /// when the next one is submitted), without waiting; `None` when none is. Callers use it to
+    /// work on finished frames while the next ones render.
+    pub fn take_finished(&mut self) -> Option<(u64, RenderedImages)> {
+        self.ready.pop_front()
+    }
+
     /// Renders a frame without reading anything back and waits for the GPU: the raster cost
     /// alone, for benchmarks.
     pub fn draw(&mut self, frame: &FrameInput) -> Result<()> {

@@ -205,9 +205,17 @@ fn pipelined_frames_equal_one_off_frames_in_order() {
     for (tag, input) in inputs.iter().enumerate().take(3) {
         renderer.submit(input, 100 + tag as u64).unwrap();
     }
+    // Submitting the third frame finished the first (two are in flight); nothing else is back.
+    let (first_tag, first) = renderer.take_finished().expect("the first frame is back");
+    assert_eq!(first_tag, 100);
+    assert!(
+        first == one_off[0],
+        "pipelined frame 0 differs from its one-off render"
+    );
+    assert!(renderer.take_finished().is_none());
     // A one-off render while frames are queued neither loses nor reorders them.
     assert!(renderer.render(&inputs[3]).unwrap() == one_off[3]);
-    for (tag, expected) in one_off.iter().enumerate().take(3) {
+    for (tag, expected) in one_off.iter().enumerate().take(3).skip(1) {
         let (got_tag, images) = renderer.collect().unwrap().expect("a queued frame");
         assert_eq!(got_tag, 100 + tag as u64);
         assert!(
