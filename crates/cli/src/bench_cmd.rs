@@ -164,8 +164,12 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         per_sample(stages.encode)
     );
     println!(
-        "  write (sha256, fsync, rename) {}",
+        "  write (sha256, temp files)    {}",
         per_sample(stages.write)
+    );
+    println!(
+        "  commit (fsync, rename; wall)  {}",
+        per_sample(stages.commit)
     );
 
     let skinning = time_skinning(&body.model, 50)?;

@@ -191,7 +191,7 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 /// Writes `bytes` to `path` through a temporary sibling and a rename, after an fsync, so `path`
 /// either holds the complete new content or is untouched. Creates missing parent directories.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    write_atomic_with(path, |file| file.write_all(bytes))
+    stage(path, bytes)?.commit()
 }
 
 /// [`write_atomic`] for content produced piece by piece: `write` fills the temporary file,
@@ -200,6 +200,20 @@ pub fn write_atomic_with(
     path: &Path,
     write: impl FnOnce(&mut fs::File) -> std::io::Result<()>,
 ) -> Result<(), FileError> {
+    stage_with(path, write)?.commit()
+}
+
+/// The first half of [`write_atomic`]: `bytes` written under the temporary name, not yet
+/// durable or in place. The generator stages files on its worker threads, which keeps them
+/// busy encoding, and commits them on a thread that has nothing else to do while fsync waits.
+pub fn stage(path: &Path, bytes: &[u8]) -> Result<StagedFile, FileError> {
+    stage_with(path, |file| file.write_all(bytes))
+}
+
+fn stage_with(
+    path: &Path,
+    write: impl FnOnce(&mut fs::File) -> std::io::Result<()>,
+) -> Result<StagedFile, FileError> {
     let io = |source| FileError::Io {
         path: path.to_path_buf(),
         source,
@@ -208,17 +222,52 @@ pub fn write_atomic_with(
         fs::create_dir_all(parent).map_err(io)?;
     }
     let tmp = temp_sibling(path);
-    let result = (|| {
-        let mut file = fs::File::create(&tmp)?;
-        write(&mut file)?;
-        file.sync_data()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        // Best effort: a leftover temp file is harmless (resume ignores it) but untidy.
-        let _ = fs::remove_file(&tmp);
+    let file = fs::File::create(&tmp).map_err(io)?;
+    let mut staged = StagedFile {
+        file,
+        tmp,
+        path: path.to_path_buf(),
+        committed: false,
+    };
+    // On error the staged file is dropped, which removes the temporary file.
+    write(&mut staged.file).map_err(io)?;
+    Ok(staged)
+}
+
+/// A file written under its temporary name by [`stage`]. [`StagedFile::commit`] makes it durable
+/// and moves it into place; dropped uncommitted (an error elsewhere in its batch), it removes
+/// its temporary file.
+#[derive(Debug)]
+pub struct StagedFile {
+    file: fs::File,
+    tmp: PathBuf,
+    path: PathBuf,
+    committed: bool,
+}
+
+impl StagedFile {
+    /// fsync, then rename over the final path: afterwards the final path holds the complete
+    /// content, even across a crash.
+    pub fn commit(mut self) -> Result<(), FileError> {
+        let result = self
+            .file
+            .sync_data()
+            .and_then(|()| fs::rename(&self.tmp, &self.path));
+        self.committed = result.is_ok();
+        result.map_err(|source| FileError::Io {
+            path: self.path.clone(),
+            source,
+        })
     }
-    result.map_err(io)
+}
+
+impl Drop for StagedFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            // Best effort: a leftover temp file is harmless (resume ignores it) but untidy.
+            let _ = fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// Whether `path` is a temporary file of [`write_atomic`].
@@ -320,6 +369,31 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(names, vec![std::ffi::OsString::from("a.bin")]);
+    }
+
+    #[test]
+    fn a_staged_file_appears_only_when_committed_and_vanishes_when_dropped() {
+        let dir = tempfile::tempdir().unwrap();
+        let names = || -> Vec<String> {
+            let mut n: Vec<_> = fs::read_dir(dir.path())
+                .unwrap()
+                .map(|e| e.unwrap().file_name().into_string().unwrap())
+                .collect();
+            n.sort();
+            n
+        };
+        let kept = dir.path().join("kept.bin");
+        let staged = stage(&kept, b"kept").unwrap();
+        let dropped = stage(&dir.path().join("dropped.bin"), b"dropped").unwrap();
+        assert!(
+            !kept.exists(),
+            "a staged file is not in place before its commit"
+        );
+        assert_eq!(names(), [".dropped.bin.tmp", ".kept.bin.tmp"]);
+        staged.commit().unwrap();
+        drop(dropped);
+        assert_eq!(names(), ["kept.bin"]);
+        assert_eq!(fs::read(&kept).unwrap(), b"kept");
     }
 
     #[test]

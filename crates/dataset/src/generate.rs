@@ -48,9 +48,9 @@ pub const BATCH_SIZE: usize = 32;
 
 /// Time spent in each stage by this process's generator runs, for `pdhuman bench`. Draw, encode
 /// and write are summed over the threads that did them (stages overlap, so the sum exceeds the
-/// wall time); render is the wall time of the loop that submits frames and collects their images,
-/// labels and writer wait the main thread's time spent on the image tests and blocked on the
-/// writer thread.
+/// wall time); render is the main thread's time submitting frames and collecting their images,
+/// labels and writer wait its time on the image tests and blocked on the writer thread, commit
+/// the writer thread's time on fsync and rename.
 pub static STAGE_TIMES: StageTimes = StageTimes::new();
 
 /// Nanosecond counters per stage; see [`STAGE_TIMES`].
@@ -62,6 +62,7 @@ pub struct StageTimes {
     writer_wait: AtomicU64,
     encode: AtomicU64,
     write: AtomicU64,
+    commit: AtomicU64,
 }
 
 /// A reading of [`StageTimes`].
@@ -77,8 +78,10 @@ pub struct StageReading {
     pub writer_wait: Duration,
     /// PNG and EXR encoding.
     pub encode: Duration,
-    /// Hashing, writing, fsync and rename.
+    /// Hashing and writing under the temporary names.
     pub write: Duration,
+    /// fsync and rename of the staged files (writer thread).
+    pub commit: Duration,
 }
 
 impl StageTimes {
@@ -90,6 +93,7 @@ impl StageTimes {
             writer_wait: AtomicU64::new(0),
             encode: AtomicU64::new(0),
             write: AtomicU64::new(0),
+            commit: AtomicU64::new(0),
         }
     }
 
@@ -103,6 +107,7 @@ impl StageTimes {
             writer_wait: get(&self.writer_wait),
             encode: get(&self.encode),
             write: get(&self.write),
+            commit: get(&self.commit),
         }
     }
 
@@ -122,6 +127,7 @@ impl std::ops::Sub for StageReading {
             writer_wait: self.writer_wait.saturating_sub(earlier.writer_wait),
             encode: self.encode.saturating_sub(earlier.encode),
             write: self.write.saturating_sub(earlier.write),
+            commit: self.commit.saturating_sub(earlier.commit),
         }
     }
 }
@@ -793,25 +799,38 @@ fn test_frame<'a>(
     Ok(())
 }
 
+/// Encodes and stages a batch's files on the rayon workers, then commits them (fsync and rename)
+/// on this thread, whose waits leave the workers' cores to the other stages. Returns the
+/// records once every file is in place; on an error, the files not yet committed are removed.
 fn write_batch(
     inputs: &Inputs,
     out_dir: &Path,
     split: &'static str,
     batch: Vec<Accepted>,
 ) -> Result<Vec<SampleRecord>, GenerateError> {
-    batch
+    let finished: Vec<(SampleRecord, Vec<files::StagedFile>)> = batch
         .into_par_iter()
         .map(|accepted| finish_sample(inputs, out_dir, split, accepted))
-        .collect()
+        .collect::<Result<_, _>>()?;
+    let committing = Instant::now();
+    let mut records = Vec::with_capacity(finished.len());
+    for (record, staged) in finished {
+        for file in staged {
+            file.commit()?;
+        }
+        records.push(record);
+    }
+    StageTimes::add(&STAGE_TIMES.commit, committing);
+    Ok(records)
 }
 
-/// Labels, files and the record of one accepted sample.
+/// Labels, staged files and the record of one accepted sample.
 fn finish_sample(
     inputs: &Inputs,
     out_dir: &Path,
     split: &'static str,
     accepted: Accepted,
-) -> Result<SampleRecord, GenerateError> {
+) -> Result<(SampleRecord, Vec<files::StagedFile>), GenerateError> {
     let Accepted {
         pending,
         images,
@@ -848,16 +867,12 @@ fn finish_sample(
             .map(|&j| labels::in_frame(intrinsics, j).is_some())
             .collect(),
     };
-    let files = match &images {
-        Some(images) => Some(write_images(
-            out_dir,
-            split,
-            &id,
-            images,
-            &distortion,
-            recipe,
-        )?),
-        None => None,
+    let (files, staged) = match &images {
+        Some(images) => {
+            let (files, staged) = write_images(out_dir, split, &id, images, &distortion, recipe)?;
+            (Some(files), staged)
+        }
+        None => (None, Vec::new()),
     };
     let a = &pending.appearance;
     let environment = inputs
@@ -865,7 +880,7 @@ fn finish_sample(
         .get(a.environment)
         .map(|e| e.id.clone())
         .unwrap_or_default();
-    Ok(SampleRecord {
+    let record = SampleRecord {
         id,
         split: split.to_string(),
         index: pending.index,
@@ -926,7 +941,8 @@ fn finish_sample(
             .iter()
             .map(|(k, v)| (k.to_string(), *v))
             .collect(),
-    })
+    };
+    Ok((record, staged))
 }
 
 fn gender_name(recipe: &Recipe) -> String {
@@ -936,7 +952,8 @@ fn gender_name(recipe: &Recipe) -> String {
         .unwrap_or_default()
 }
 
-/// Encodes the four images, writes them atomically and returns their references.
+/// Encodes the four images, stages them (see [`files::stage`]) and returns their references and
+/// the staged files, which the caller commits.
 fn write_images(
     out_dir: &Path,
     split: &str,
@@ -944,7 +961,7 @@ fn write_images(
     images: &RenderedImages,
     distortion: &[f32],
     recipe: &Recipe,
-) -> Result<SampleFiles, GenerateError> {
+) -> Result<(SampleFiles, Vec<files::StagedFile>), GenerateError> {
     let (w, h) = (images.width, images.height);
     let encoding = Instant::now();
     let (rgb_bytes, rgb_ext) = match recipe.image.rgb_format {
@@ -975,9 +992,10 @@ fn write_images(
     StageTimes::add(&STAGE_TIMES.encode, encoding);
     let writing = Instant::now();
     let mut refs = Vec::with_capacity(4);
+    let mut staged = Vec::with_capacity(4);
     for (kind, ext, bytes) in encoded {
         let path = layout::image_path(split, kind, id, ext);
-        files::write_atomic(&out_dir.join(&path), &bytes)?;
+        staged.push(files::stage(&out_dir.join(&path), &bytes)?);
         refs.push(FileRef {
             path,
             sha256: files::sha256_hex(&bytes),
@@ -986,12 +1004,15 @@ fn write_images(
     StageTimes::add(&STAGE_TIMES.write, writing);
     let [rgb, iuv, depth, distortion] =
         <[FileRef; 4]>::try_from(refs).expect("four images were written");
-    Ok(SampleFiles {
-        rgb,
-        iuv,
-        depth,
-        distortion,
-    })
+    Ok((
+        SampleFiles {
+            rgb,
+            iuv,
+            depth,
+            distortion,
+        },
+        staged,
+    ))
 }
 
 #[cfg(test)]
@@ -1008,6 +1029,7 @@ mod tests {
             writer_wait: ms(1),
             encode: ms(7),
             write: ms(3),
+            commit: ms(6),
         };
         let earlier = StageReading {
             draw: ms(2),
@@ -1016,6 +1038,7 @@ mod tests {
             writer_wait: ms(1),
             encode: ms(9),
             write: ms(3),
+            commit: ms(2),
         };
         let expected = StageReading {
             draw: ms(3),
@@ -1024,6 +1047,7 @@ mod tests {
             writer_wait: ms(0),
             encode: ms(0),
             write: ms(0),
+            commit: ms(4),
         };
         assert_eq!(later - earlier, expected);
     }
