@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use pdhuman_pyio::{NpyArray, NpzReader, Origin};
 
 use crate::error::PoseError;
-use crate::joints::NUM_BODY_JOINTS;
+use crate::joints::NUM_BODY_POSE_JOINTS;
 use crate::library::{MotionFrame, SmplPose};
 use crate::rotation::{Mat3, apply, from_axis_angle, mul, to_axis_angle};
 
@@ -68,7 +68,11 @@ pub fn load_amass(path: impl AsRef<Path>, stride: usize) -> Result<AmassMotion, 
     }
     let values = finite_values(path, "poses", &poses, width)?;
     // SMPL-H and SMPL-X share SMPL's first 22 joints; SMPL's two hand joints then stay at zero.
-    let body_joints_in_file = if width == 72 { NUM_BODY_JOINTS } else { 21 };
+    let body_joints_in_file = if width == 72 {
+        NUM_BODY_POSE_JOINTS
+    } else {
+        21
+    };
 
     let trans = if npz.contains("trans") {
         let array = npz.get("trans")?;
@@ -125,7 +129,7 @@ pub fn load_amass(path: impl AsRef<Path>, stride: usize) -> Result<AmassMotion, 
         .map(|&t| {
             let row = &values[t * width..(t + 1) * width];
             let global = mul(&Z_UP_TO_Y_UP, &from_axis_angle([row[0], row[1], row[2]]));
-            let mut body_pose = [[0.0; 3]; NUM_BODY_JOINTS];
+            let mut body_pose = [[0.0; 3]; NUM_BODY_POSE_JOINTS];
             for (slot, rotation) in body_pose.iter_mut().take(body_joints_in_file).enumerate() {
                 let c = 3 + 3 * slot;
                 *rotation = [row[c], row[c + 1], row[c + 2]];

@@ -32,9 +32,10 @@ pub enum SmplJoint {
     RightHand,
 }
 
+/// All 24 SMPL joints, the root included (the body model's count).
 pub const NUM_JOINTS: usize = pdhuman_body::NUM_BODY_JOINTS;
 /// Joints 1..=23, the ones in `body_pose`.
-pub const NUM_BODY_JOINTS: usize = 23;
+pub const NUM_BODY_POSE_JOINTS: usize = 23;
 
 impl SmplJoint {
     pub const ALL: [SmplJoint; NUM_JOINTS] = [

@@ -27,7 +27,7 @@ pub use collision::{
 };
 pub use error::PoseError;
 pub use joints::{
-    JOINT_NAMES, NOMINAL_REST_JOINTS, NUM_BODY_JOINTS, NUM_JOINTS, PARENTS, SmplJoint,
+    JOINT_NAMES, NOMINAL_REST_JOINTS, NUM_BODY_POSE_JOINTS, NUM_JOINTS, PARENTS, SmplJoint,
 };
 pub use library::{EulerPose, LibraryPose, MotionFrame, SmplPose, library, library_pose};
 pub use limits::{BODY_LIMITS, JointLimits, anatomical_rotation, joint_limits};

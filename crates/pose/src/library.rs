@@ -18,7 +18,7 @@
 //! * global orientation (pelvis) uses the plain convention: `x > 0` tips the body forward, `x = -90`
 //!   lies it on its back, `z = -90` on its left side.
 
-use crate::joints::{NUM_BODY_JOINTS, SmplJoint};
+use crate::joints::{NUM_BODY_POSE_JOINTS, SmplJoint};
 use crate::limits::{anatomical_rotation, body_joint};
 use crate::rotation::{from_euler_deg, to_axis_angle};
 
@@ -27,7 +27,7 @@ use crate::rotation::{from_euler_deg, to_axis_angle};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EulerPose {
     pub global_deg: [f64; 3],
-    pub body_deg: [[f64; 3]; NUM_BODY_JOINTS],
+    pub body_deg: [[f64; 3]; NUM_BODY_POSE_JOINTS],
 }
 
 /// An SMPL pose in axis-angle (radians): what the body model consumes.
@@ -35,7 +35,7 @@ pub struct EulerPose {
 pub struct SmplPose {
     pub global_orient: [f64; 3],
     /// Joints 1..=23, each relative to its parent.
-    pub body_pose: [[f64; 3]; NUM_BODY_JOINTS],
+    pub body_pose: [[f64; 3]; NUM_BODY_POSE_JOINTS],
 }
 
 /// One frame of a motion file: its index in the file and its pose.
@@ -106,7 +106,7 @@ pub struct LibraryPose {
 
 impl LibraryPose {
     pub fn euler(&self) -> EulerPose {
-        let mut body_deg = [[0.0; 3]; NUM_BODY_JOINTS];
+        let mut body_deg = [[0.0; 3]; NUM_BODY_POSE_JOINTS];
         for row in self.rows {
             let (joints, angles): (&[SmplJoint], [f64; 3]) = match row {
                 Row::J(joint, angles) => (std::slice::from_ref(joint), *angles),
@@ -776,7 +776,7 @@ mod tests {
         for (i, a) in LIBRARY.iter().enumerate() {
             for b in &LIBRARY[i + 1..] {
                 let (ea, eb) = (a.euler(), b.euler());
-                let differs = (0..NUM_BODY_JOINTS)
+                let differs = (0..NUM_BODY_POSE_JOINTS)
                     .flat_map(|j| (0..3).map(move |k| (j, k)))
                     .any(|(j, k)| (ea.body_deg[j][k] - eb.body_deg[j][k]).abs() > 5.0)
                     || (0..3).any(|k| (ea.global_deg[k] - eb.global_deg[k]).abs() > 5.0);

@@ -7,7 +7,7 @@
 //! sagittal plane (x -> -x) keeps an X rotation and negates Y and Z rotations, so a right joint's
 //! SMPL rotation is `from_euler_deg([x, -y, -z])`. docs/POSES.md gives the reason for every range.
 
-use crate::joints::{NUM_BODY_JOINTS, SmplJoint};
+use crate::joints::{NUM_BODY_POSE_JOINTS, SmplJoint};
 use crate::rotation::{Mat3, from_euler_deg};
 
 /// Closed ranges `[min, max]` in degrees for the three anatomical Euler angles of one joint.
@@ -57,7 +57,7 @@ const WRIST: JointLimits = JointLimits::new([-40.0, 40.0], [-30.0, 30.0], [-70.0
 const HAND: JointLimits = JointLimits::new([-15.0, 15.0], [-15.0, 15.0], [-45.0, 15.0]);
 
 /// Limits of the 23 body joints in `body_pose` order (SMPL joints 1..=23).
-pub const BODY_LIMITS: [JointLimits; NUM_BODY_JOINTS] = [
+pub const BODY_LIMITS: [JointLimits; NUM_BODY_POSE_JOINTS] = [
     HIP, HIP, SPINE1, KNEE, KNEE, SPINE2, ANKLE, ANKLE, SPINE3, FOOT, FOOT, NECK, COLLAR, COLLAR,
     HEAD, SHOULDER, SHOULDER, ELBOW, ELBOW, WRIST, WRIST, HAND, HAND,
 ];
@@ -167,7 +167,7 @@ pub(crate) mod tests {
 
     #[test]
     fn body_limits_follow_smpl_joint_order() {
-        for slot in 0..NUM_BODY_JOINTS {
+        for slot in 0..NUM_BODY_POSE_JOINTS {
             let joint = body_joint(slot);
             let kind = joint
                 .name()

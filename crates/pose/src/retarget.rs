@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::bvh::Bvh;
 use crate::error::PoseError;
-use crate::joints::{NOMINAL_REST_JOINTS, NUM_BODY_JOINTS, NUM_JOINTS, PARENTS, SmplJoint};
+use crate::joints::{NOMINAL_REST_JOINTS, NUM_BODY_POSE_JOINTS, NUM_JOINTS, PARENTS, SmplJoint};
 use crate::library::{MotionFrame, SmplPose};
 use crate::rotation::{
     IDENTITY, Mat3, apply, between, cross, dot, mul, normalized, sub, to_axis_angle, transpose,
@@ -292,7 +292,7 @@ impl Plan {
                 None => PARENTS[s].map_or(IDENTITY, |p| world[p]),
             };
         }
-        let body_pose: [[f64; 3]; NUM_BODY_JOINTS] = std::array::from_fn(|slot| {
+        let body_pose: [[f64; 3]; NUM_BODY_POSE_JOINTS] = std::array::from_fn(|slot| {
             let s = slot + 1;
             let p = PARENTS[s].unwrap_or(0);
             to_axis_angle(&mul(&transpose(&world[p]), &world[s]))

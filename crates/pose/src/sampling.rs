@@ -13,7 +13,7 @@ use crate::amass::load_amass;
 use crate::bvh::read_bvh;
 use crate::collision::CollisionCheck;
 use crate::error::PoseError;
-use crate::joints::{NUM_BODY_JOINTS, SmplJoint};
+use crate::joints::{NUM_BODY_POSE_JOINTS, SmplJoint};
 use crate::library::{EulerPose, LibraryPose, MotionFrame, library};
 use crate::limits::{BODY_LIMITS, body_joint};
 use crate::retarget::{BvhSkeleton, retarget_bvh};
@@ -100,7 +100,7 @@ impl PoseSource {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampledPose {
     pub global_orient: [f64; 3],
-    pub body_pose: [[f64; 3]; NUM_BODY_JOINTS],
+    pub body_pose: [[f64; 3]; NUM_BODY_POSE_JOINTS],
     /// `library:<name>#<k>`, `amass:<file name>#<frame>` or `bvh:<file name>#<frame>`.
     pub source: String,
 }
