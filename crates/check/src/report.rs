@@ -302,8 +302,10 @@ impl Report {
             "pdhuman check {}: {} samples, {mode}",
             self.dataset, self.samples_checked
         );
+        // One column wider than the longest name, so every name stays apart from its verdict.
+        let width = self.checks.iter().map(|c| c.name.len()).max().unwrap_or(0) + 1;
         for c in &self.checks {
-            let _ = write!(out, "{:<16}", c.name);
+            let _ = write!(out, "{:<width$}", c.name);
             if let Some(reason) = &c.skipped {
                 let _ = writeln!(out, "skipped ({reason})");
                 continue;
@@ -398,5 +400,14 @@ mod tests {
         let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
         assert_eq!(json["failed"], 1);
         assert_eq!(json["checks"][1]["worst"]["sample"], "test/00000002");
+    }
+
+    #[test]
+    fn the_longest_check_name_stays_apart_from_its_verdict() {
+        let short = CheckResult::new("tau", "samples");
+        let long = CheckResult::new("weak_perspective", "samples");
+        let text = Report::new("d".into(), 0, false, vec![short, long]).to_text();
+        assert!(text.contains("\nweak_perspective ok "), "{text}");
+        assert!(text.contains("\ntau              ok "), "{text}");
     }
 }
