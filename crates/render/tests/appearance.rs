@@ -6,10 +6,13 @@
 mod quad;
 
 use pdhuman_render::{
-    Antialiasing, BackgroundLibrary, BackplateView, Bottom, Clothing, EnvironmentLibrary, Fabric,
-    FrameInput, Pattern, RenderError, RenderedImages, Top,
+    Antialiasing, Bottom, Clothing, EnvironmentLibrary, Fabric, FrameInput, Pattern, RenderError,
+    RenderedImages, Top,
 };
-use quad::{SIZE, frame, open_renderer, solid, top, two_band_quad};
+use quad::{
+    GREEN, SIZE, backplate, frame, library_with_green_photograph, open_renderer, solid, top,
+    two_band_quad,
+};
 
 /// Mean RGB over the pixels (i, j) of a box.
 fn mean_rgb(
@@ -143,26 +146,12 @@ fn stripes_alternate_on_the_body() {
 #[test]
 fn a_background_photograph_shows_behind_the_body() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("green.png");
-    image::RgbImage::from_pixel(64, 32, image::Rgb([30, 200, 60]))
-        .save(&path)
-        .unwrap();
-    let backgrounds = BackgroundLibrary::from_files(std::slice::from_ref(&path)).unwrap();
-    let library = EnvironmentLibrary::procedural().with_backgrounds(backgrounds.clone());
+    let library = library_with_green_photograph(dir.path());
     let (mesh, vertices) = two_band_quad();
     let Some(mut renderer) = open_renderer(&mesh, &library, Antialiasing::Msaa4) else {
         return;
     };
-    let view = BackplateView {
-        zoom: 1.0,
-        centre: [0.5, 0.5],
-        mirrored: false,
-    };
-    let plate = backgrounds
-        .get(0)
-        .unwrap()
-        .backplate(SIZE, SIZE, &view)
-        .unwrap();
+    let plate = backplate(&library, SIZE);
     let without = renderer.render(&frame(&vertices, None)).unwrap();
     let input = FrameInput {
         backplate: Some(&plate),
@@ -172,7 +161,7 @@ fn a_background_photograph_shows_behind_the_body() {
     // Every background pixel is the photograph, exactly; the body is unchanged and not green.
     for (p, &part) in images.part.iter().enumerate() {
         if part == 0 {
-            assert_eq!(&images.rgb[3 * p..3 * p + 3], &[30, 200, 60], "pixel {p}");
+            assert_eq!(&images.rgb[3 * p..3 * p + 3], &GREEN, "pixel {p}");
         }
     }
     assert_eq!(
@@ -181,7 +170,7 @@ fn a_background_photograph_shows_behind_the_body() {
     );
     assert_eq!(images.part, without.part);
     // A plate of the wrong size is an error naming the field.
-    let small = backgrounds.get(0).unwrap().backplate(8, 8, &view).unwrap();
+    let small = backplate(&library, 8);
     let err = renderer
         .render(&FrameInput {
             backplate: Some(&small),
@@ -249,28 +238,14 @@ fn clothing_on_an_undressable_mesh_is_an_error() {
 #[test]
 fn without_antialiasing_the_rgb_silhouette_is_the_label_silhouette() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("green.png");
-    image::RgbImage::from_pixel(64, 32, image::Rgb([30, 200, 60]))
-        .save(&path)
-        .unwrap();
-    let backgrounds = BackgroundLibrary::from_files(std::slice::from_ref(&path)).unwrap();
-    let library = EnvironmentLibrary::procedural().with_backgrounds(backgrounds.clone());
+    let library = library_with_green_photograph(dir.path());
     let (mesh, vertices) = two_band_quad();
     // Tilted so the square's edges cross pixels at an angle: MSAA blends them.
     let tilted: Vec<[f32; 3]> = vertices
         .iter()
         .map(|&[x, y, z]| [0.9 * x - 0.3 * y, 0.3 * x + 0.9 * y, z + 0.2 * x])
         .collect();
-    let view = BackplateView {
-        zoom: 1.0,
-        centre: [0.5, 0.5],
-        mirrored: false,
-    };
-    let plate = backgrounds
-        .get(0)
-        .unwrap()
-        .backplate(SIZE, SIZE, &view)
-        .unwrap();
+    let plate = backplate(&library, SIZE);
     let render = |antialiasing| {
         let mut renderer = open_renderer(&mesh, &library, antialiasing)?;
         let input = FrameInput {
@@ -287,8 +262,7 @@ fn without_antialiasing_the_rgb_silhouette_is_the_label_silhouette() {
     assert_eq!(single.part, msaa.part);
     assert_eq!(single.uv, msaa.uv);
     assert_eq!(single.depth, msaa.depth);
-    let is_plate =
-        |images: &RenderedImages, p: usize| images.rgb[3 * p..3 * p + 3] == [30, 200, 60];
+    let is_plate = |images: &RenderedImages, p: usize| images.rgb[3 * p..3 * p + 3] == GREEN;
     let body = single.part.iter().filter(|&&part| part != 0).count();
     assert!(body > 500, "the square covers {body} pixels");
     // One sample at the pixel centre: exactly the photograph where the labels see background,

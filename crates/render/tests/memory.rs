@@ -5,11 +5,10 @@
 
 mod quad;
 
-use pdhuman_render::{
-    Antialiasing, BackgroundLibrary, BackplateView, Bottom, Clothing, EnvironmentLibrary,
-    FrameInput,
+use pdhuman_render::{Antialiasing, Bottom, Clothing, FrameInput};
+use quad::{
+    SIZE, backplate, frame, library_with_green_photograph, open_renderer, solid, top, two_band_quad,
 };
-use quad::{SIZE, frame, open_renderer, solid, top, two_band_quad};
 
 /// Resident set size of this process in MiB, from /proc.
 fn resident_mib() -> f64 {
@@ -25,26 +24,12 @@ fn resident_mib() -> f64 {
 #[test]
 fn memory_stays_flat_over_hundreds_of_frames() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("plate.png");
-    image::RgbImage::from_pixel(64, 32, image::Rgb([30, 200, 60]))
-        .save(&path)
-        .unwrap();
-    let backgrounds = BackgroundLibrary::from_files(std::slice::from_ref(&path)).unwrap();
-    let library = EnvironmentLibrary::procedural().with_backgrounds(backgrounds.clone());
+    let library = library_with_green_photograph(dir.path());
     let (mesh, vertices) = two_band_quad();
     let Some(mut renderer) = open_renderer(&mesh, &library, Antialiasing::Msaa4) else {
         return;
     };
-    let view = BackplateView {
-        zoom: 1.0,
-        centre: [0.5, 0.5],
-        mirrored: false,
-    };
-    let plate = backgrounds
-        .get(0)
-        .unwrap()
-        .backplate(SIZE, SIZE, &view)
-        .unwrap();
+    let plate = backplate(&library, SIZE);
     let clothing = Clothing {
         top: Some(top([0.7, 0.2, 0.2])),
         bottom: Some(Bottom {

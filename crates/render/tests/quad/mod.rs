@@ -1,12 +1,40 @@
 //! The dressable test mesh shared by the appearance and memory tests: a square split into a
-//! chest band and a thigh band, with the helpers that open a renderer for it and frame it.
+//! chest band and a thigh band, with the helpers that open a renderer for it and frame it, and a
+//! flat photograph to put behind it.
+
+use std::path::Path;
 
 use pdhuman_render::{
-    Antialiasing, Clothing, EnvironmentLibrary, Fabric, FrameInput, GarmentCorner, MeshTopology,
-    Pattern, RenderError, Renderer, SkinAlbedo, Top,
+    Antialiasing, BackgroundLibrary, Backplate, BackplateView, Clothing, EnvironmentLibrary,
+    Fabric, FrameInput, GarmentCorner, MeshTopology, Pattern, RenderError, Renderer, SkinAlbedo,
+    Top,
 };
 
 pub const SIZE: u32 = 96;
+
+/// The colour of the flat photograph of [`library_with_green_photograph`].
+pub const GREEN: [u8; 3] = [30, 200, 60];
+
+/// The procedural environments plus one flat [`GREEN`] photograph, written into `dir`.
+pub fn library_with_green_photograph(dir: &Path) -> EnvironmentLibrary {
+    let path = dir.join("green.png");
+    image::RgbImage::from_pixel(64, 32, image::Rgb(GREEN))
+        .save(&path)
+        .unwrap();
+    let backgrounds = BackgroundLibrary::from_files(std::slice::from_ref(&path)).unwrap();
+    EnvironmentLibrary::procedural().with_backgrounds(backgrounds)
+}
+
+/// The library's first photograph cut to `size` x `size`, centred and unzoomed.
+pub fn backplate(library: &EnvironmentLibrary, size: u32) -> Backplate {
+    let view = BackplateView {
+        zoom: 1.0,
+        centre: [0.5, 0.5],
+        mirrored: false,
+    };
+    let photo = library.backgrounds().get(0).expect("a photograph");
+    photo.backplate(size, size, &view).unwrap()
+}
 
 /// A 1 m square facing the camera 2 m away, split at mid-height into a "chest" half (torso
 /// height 0.6) and a "thigh" half (leg coordinate 0.5, torso height -0.2), as two quads.
