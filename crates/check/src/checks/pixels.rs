@@ -5,7 +5,10 @@
 //! Then rays are cast through pixel centres: every pixel with `--full`, else the silhouette's
 //! neighbourhood (within 2 px) plus pseudo-random pixels inside and around the body's box.
 //! A mask disagreement is excepted within 1 px of the silhouette, i.e. when the ray through a
-//! neighbouring pixel's centre sees what the image stored.
+//! neighbouring pixel's centre sees what the image stored, and where a silhouette passes within
+//! [`JITTER_PX`] of the centre (a ray that close sees what the image stored): a see-through slit
+//! between two body parts, thinner than a pixel, can leave an isolated background pixel whose
+//! centre the exact surface covers by 1e-4 px, which vertex snapping decides either way.
 //!
 //! A pixel whose centre lies within float noise of a triangle edge may legitimately see the
 //! neighbouring triangle (another part, a UV seam, a sliver at a fold, an occluding limb). When a
@@ -424,7 +427,12 @@ pub fn check_images(p: &mut Probe, labels: &Labels, scene: &Scene, pixels: &[usi
             }
             None if !stored_body => {}
             // Within 1 px of the true silhouette: a neighbouring pixel's ray sees what we stored.
+            // Or a silhouette passes within JITTER_PX of the centre, where the rasteriser's vertex
+            // snapping decides either way: a ray that close to the centre sees what we stored.
+            // That is how a see-through slit between two body parts, thinner than a pixel,
+            // leaves a background pixel whose neighbours are all body.
             _ if neighbours(i, w as i64, width, height)
+                .chain(jittered(col, row))
                 .any(|(u, v)| scene.cast(u, v).is_some() == stored_body) => {}
             _ => {
                 let ray = if hit.is_some() { "body" } else { "background" };
@@ -629,6 +637,70 @@ mod tests {
         labels.depth[edge] = 0.0;
         labels.distortion[edge] = 0.0;
         assert!(!run(&labels).failed());
+    }
+
+    #[test]
+    fn a_slit_edge_through_a_pixel_centre_is_excepted_a_hole_is_not() {
+        // Two rectangles at depth 2 with a vertical slit between image columns 8.501 and 8.6:
+        // column 8's centre (8.5) is body by 1/1000 px, its neighbours' centres are body, and a
+        // ray 1/64 px to its right is in the slit.
+        let x = |u: f32| (u - 8.0) / 8.0;
+        let verts: [[f32; 3]; 8] = [
+            [x(4.0), -0.5, 2.0],
+            [x(8.501), -0.5, 2.0],
+            [x(8.501), 0.5, 2.0],
+            [x(4.0), 0.5, 2.0],
+            [x(8.6), -0.5, 2.0],
+            [x(12.0), -0.5, 2.0],
+            [x(12.0), 0.5, 2.0],
+            [x(8.6), 0.5, 2.0],
+        ];
+        let faces = [[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
+        let caster = RayCaster::new(&verts, &faces).unwrap();
+        let ring = vertex_triangles(&faces, verts.len());
+        let scene = Scene {
+            caster: &caster,
+            vertices: &verts,
+            faces: &faces,
+            vertex_triangles: &ring,
+            k: square_scene().2,
+            parts: &[3, 3, 5, 5],
+            uvs: None,
+            t_z: 1.5,
+        };
+        // The labels of the exact surface at every pixel centre.
+        let n = 16 * 16;
+        let mut labels = Labels {
+            size: [16, 16],
+            iuv: vec![0; 3 * n],
+            depth: vec![0.0; n],
+            distortion: vec![0.0; n],
+        };
+        for i in 0..n {
+            if let Some(hit) = scene.cast((i % 16) as f64 + 0.5, (i / 16) as f64 + 0.5) {
+                labels.iuv[3 * i] = u16::from(scene.parts[hit.triangle]);
+                labels.depth[i] = hit.z as f32;
+                labels.distortion[i] = (scene.t_z / hit.z) as f32;
+            }
+        }
+        let check = |labels: &Labels| {
+            let mut p = Probe::new("s");
+            check_images(&mut p, labels, &scene, &(0..n).collect::<Vec<_>>());
+            p.failed()
+        };
+        assert!(!check(&labels));
+        let background_at = |i: usize| {
+            let mut punched = labels.clone();
+            punched.iuv[3 * i] = 0;
+            punched.depth[i] = 0.0;
+            punched.distortion[i] = 0.0;
+            punched
+        };
+        assert!(!check(&background_at(7 * 16 + 8)), "on the slit's edge");
+        assert!(
+            check(&background_at(7 * 16 + 6)),
+            "a hole 2 px inside the body"
+        );
     }
 
     #[test]
