@@ -89,7 +89,7 @@ pub fn decode_exr(bytes: &[u8], channel: &str, size: [u32; 2]) -> Result<Vec<f32
             "channels {names:?}, expected exactly [{channel:?}]"
         ));
     };
-    if only.name != Text::from(channel) {
+    if only.name != *channel {
         return Err(format!(
             "channels {names:?}, expected exactly [{channel:?}]"
         ));

@@ -235,14 +235,13 @@ impl CheckResult {
         } else {
             self.passed += 1;
         }
-        if let Some(finding) = probe.worst {
-            if self
+        if let Some(finding) = probe.worst
+            && self
                 .worst
                 .as_ref()
                 .is_none_or(|w| finding.rank() > w.rank())
-            {
-                self.worst = Some(finding);
-            }
+        {
+            self.worst = Some(finding);
         }
     }
 

@@ -137,7 +137,7 @@ pub fn vertex_figures(
         tau_vertices,
         min_depth_m,
         visible_vertex_fraction: inside as f64 / vertices_cam.len().max(1) as f64,
-        projected_bbox: (inside > 0).then(|| [u0, v0, u1 - u0, v1 - v0]),
+        projected_bbox: (inside > 0).then_some([u0, v0, u1 - u0, v1 - v0]),
     }
 }
 

@@ -238,7 +238,7 @@ fn decode_exr_channel(path: &Path, size: Size, channel: &str) -> Result<Vec<f32>
         .map(|c| c.name.to_string())
         .collect();
     match layer.channel_data.list.as_slice() {
-        [only] if only.name == Text::from(channel) => match &only.sample_data {
+        [only] if only.name == *channel => match &only.sample_data {
             FlatSamples::F32(values) => Ok(values.clone()),
             FlatSamples::F16(_) => Err(content(
                 format!("float32 samples in channel {channel:?}"),

@@ -397,7 +397,7 @@ fn projected_box(record: &Record, vertices: &[[f64; 3]], near_m: f64) -> Option<
         u1 = u1.max(uv[0]);
         v1 = v1.max(uv[1]);
     }
-    u0.is_finite().then(|| [u0, v0, u1 - u0, v1 - v0])
+    u0.is_finite().then_some([u0, v0, u1 - u0, v1 - v0])
 }
 
 /// Check 5a: tau is the distortion image's maximum (f32, exactly), inside the split's filter;
@@ -514,7 +514,7 @@ fn read_files(p: &mut Probe, ctx: &Context, split: &str, record: &Record) -> Opt
             file.sha256.clone(),
         );
         let decoded = match *kind {
-            "rgb" => check_rgb(&bytes, extension, size).map(|()| ()),
+            "rgb" => check_rgb(&bytes, extension, size),
             "iuv" => decode_iuv(&bytes, size).map(|v| iuv = Some(v)),
             "depth" => decode_exr(&bytes, "Z", size).map(|v| depth = Some(v)),
             _ => decode_exr(&bytes, "Y", size).map(|v| distortion = Some(v)),

@@ -92,9 +92,7 @@ pub fn silhouette_band(mask: &[bool], [w, h]: [u32; 2], radius: usize) -> Vec<bo
     let window = |line: &[bool], target: bool| -> Vec<bool> {
         (0..line.len())
             .map(|i| {
-                line[i.saturating_sub(radius)..(i + radius + 1).min(line.len())]
-                    .iter()
-                    .any(|&b| b == target)
+                line[i.saturating_sub(radius)..(i + radius + 1).min(line.len())].contains(&target)
             })
             .collect()
     };
