@@ -14,7 +14,8 @@
 //! neighbouring triangle (another part, a UV seam, a sliver at a fold, an occluding limb). When a
 //! comparison fails, the pixel passes if some triangle whose image comes within [`JITTER_PX`] of
 //! the centre (found around the hit triangle and around the triangles seen at [`JITTER_PX`]
-//! beside the centre), extended to the centre ray, reproduces the stored labels, with depth and UV
+//! beside the centre, behind the nearest surface too where its silhouette passes that close),
+//! extended to the centre ray, reproduces the stored labels, with depth and UV
 //! tolerances widened by what changes on that triangle within [`SNAP_PX`]: rasterisers snap
 //! vertices to 1/256 px, far below the jitter, while a wrong label at a pixel's interior survives. Likewise where two surfaces lie within
 //! the depth tolerance of each other along the ray (interpenetrating skin at the neck or armpit),
@@ -185,23 +186,17 @@ impl Scene<'_> {
             })
     }
 
-    /// The surfaces behind `first` along the same ray that lie within the depth tolerance of it
-    /// (coincident or interpenetrating triangles, where a z-buffer may keep either one).
-    fn layers_within_depth_tolerance(
-        &self,
-        u: f64,
-        v: f64,
-        first: &Hit,
-    ) -> impl Iterator<Item = Hit> + '_ {
+    /// The surfaces along the ray through (u, v) beyond depth `from_z`, nearest first, at most
+    /// [`MAX_LAYERS`] of them.
+    fn hits_beyond(&self, u: f64, v: f64, from_z: f64) -> impl Iterator<Item = Hit> + '_ {
         let dir = self.k.ray_direction(u, v);
-        let limit = first.z * (1.0 + DEPTH_REL_TOL);
-        let mut z = first.z;
+        let mut z = from_z;
         std::iter::from_fn(move || {
             // With dir.z = 1 the ray parameter from the origin dir * start is the extra depth.
             let start = z * (1.0 + 1e-12);
             let (triangle, barycentric, t) = self.caster.cast(dir.map(|c| c * start), dir)?;
             z = start + t;
-            (z <= limit).then_some(Hit {
+            Some(Hit {
                 triangle,
                 barycentric,
                 z,
@@ -210,14 +205,36 @@ impl Scene<'_> {
         .take(MAX_LAYERS)
     }
 
+    /// The surfaces behind `first` along the same ray that lie within the depth tolerance of it
+    /// (coincident or interpenetrating triangles, where a z-buffer may keep either one).
+    fn layers_within_depth_tolerance(
+        &self,
+        u: f64,
+        v: f64,
+        first: &Hit,
+    ) -> impl Iterator<Item = Hit> + '_ {
+        let limit = first.z * (1.0 + DEPTH_REL_TOL);
+        self.hits_beyond(u, v, first.z)
+            .take_while(move |h| h.z <= limit)
+    }
+
     /// The surfaces a rasteriser may report at an edge pixel: every triangle around the corners
     /// of the hit triangle and of the triangles seen [`JITTER_PX`] beside the centre, whose image
-    /// comes within [`JITTER_PX`] of the centre, extended to the centre ray.
+    /// comes within [`JITTER_PX`] of the centre, extended to the centre ray. Where the hit's own
+    /// silhouette passes within [`JITTER_PX`] (a ray beside the centre misses it, or sees a
+    /// farther surface), the rays beside the centre look behind their nearest surface too: the
+    /// rasteriser may drop the front sheet there and report one behind it that shares no corner
+    /// with the front.
     fn edge_candidates(&self, hit: &Hit, col: f64, row: f64) -> impl Iterator<Item = Hit> + '_ {
+        let silhouette_near = jittered(col, row).any(|(u, v)| {
+            self.cast(u, v)
+                .is_none_or(|h| h.z > hit.z * (1.0 + DEPTH_REL_TOL))
+        });
+        let layers = if silhouette_near { MAX_LAYERS } else { 1 };
         let mut seeds = vec![hit.triangle];
         seeds.extend(
             jittered(col, row)
-                .filter_map(|(u, v)| self.cast(u, v))
+                .flat_map(|(u, v)| self.hits_beyond(u, v, 0.0).take(layers))
                 .map(|h| h.triangle),
         );
         let mut near: Vec<usize> = seeds
@@ -698,6 +715,75 @@ mod tests {
         assert!(
             check(&background_at(7 * 16 + 6)),
             "a hole 2 px inside the body"
+        );
+    }
+
+    #[test]
+    fn a_surface_behind_a_grazing_edge_is_a_candidate() {
+        // A square at depth 2 whose right edge (image column 8.501) covers column 8's centre by
+        // 1/1000 px, and behind it at depth 3 a triangle with no corner in common whose tip
+        // stops 1/2000 px short of that centre: a rasteriser's snapping may report either.
+        let x = |u: f64, z: f64| ((u - 8.0) * z / 16.0) as f32;
+        let y = |v: f64, z: f64| ((v - 8.0) * z / 16.0) as f32;
+        let verts: [[f32; 3]; 7] = [
+            [x(4.0, 2.0), y(4.0, 2.0), 2.0],
+            [x(8.501, 2.0), y(4.0, 2.0), 2.0],
+            [x(8.501, 2.0), y(12.0, 2.0), 2.0],
+            [x(4.0, 2.0), y(12.0, 2.0), 2.0],
+            [x(6.0, 3.0), y(5.0, 3.0), 3.0],
+            [x(8.4995, 3.0), y(7.5, 3.0), 3.0],
+            [x(6.0, 3.0), y(10.0, 3.0), 3.0],
+        ];
+        let faces = [[0, 1, 2], [0, 2, 3], [4, 5, 6]];
+        let caster = RayCaster::new(&verts, &faces).unwrap();
+        let ring = vertex_triangles(&faces, verts.len());
+        let scene = Scene {
+            caster: &caster,
+            vertices: &verts,
+            faces: &faces,
+            vertex_triangles: &ring,
+            k: square_scene().2,
+            parts: &[3, 3, 5],
+            uvs: None,
+            t_z: 1.5,
+        };
+        let n = 16 * 16;
+        let mut labels = Labels {
+            size: [16, 16],
+            iuv: vec![0; 3 * n],
+            depth: vec![0.0; n],
+            distortion: vec![0.0; n],
+        };
+        let mut set = |i: usize, part: u8, z: f64| {
+            labels.iuv[3 * i] = u16::from(part);
+            labels.depth[i] = z as f32;
+            labels.distortion[i] = (1.5 / z) as f32;
+        };
+        for i in 0..n {
+            if let Some(hit) = scene.cast((i % 16) as f64 + 0.5, (i / 16) as f64 + 0.5) {
+                set(i, scene.parts[hit.triangle], hit.z);
+            }
+        }
+        let check = |labels: &Labels| {
+            let mut p = Probe::new("s");
+            check_images(&mut p, labels, &scene, &(0..n).collect::<Vec<_>>());
+            p.failed()
+        };
+        assert!(!check(&labels));
+        let mut behind = labels.clone();
+        let at = 7 * 16 + 8;
+        behind.iuv[3 * at] = 5;
+        behind.depth[at] = 3.0;
+        behind.distortion[at] = 0.5;
+        assert!(!check(&behind), "the surface behind the grazing edge");
+        let mut inside = labels.clone();
+        let deep = 7 * 16 + 6;
+        inside.iuv[3 * deep] = 5;
+        inside.depth[deep] = 3.0;
+        inside.distortion[deep] = 0.5;
+        assert!(
+            check(&inside),
+            "the surface behind, 2 px inside the front square"
         );
     }
 
