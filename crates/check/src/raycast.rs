@@ -266,6 +266,23 @@ impl RayCaster {
             })
     }
 
+    /// The surfaces along the camera ray `dir` (with dir.z = 1) beyond depth `from_z`, nearest
+    /// first: what a z-buffer could show there if the nearer ones were missing.
+    pub fn hits_beyond(&self, dir: [f64; 3], from_z: f64) -> impl Iterator<Item = Hit> + '_ {
+        let mut z = from_z;
+        std::iter::from_fn(move || {
+            // From the origin dir * start the ray parameter is the extra depth.
+            let start = z * (1.0 + 1e-12);
+            let (triangle, barycentric, t) = self.cast(dir.map(|c| c * start), dir)?;
+            z = start + t;
+            Some(Hit {
+                triangle,
+                barycentric,
+                z,
+            })
+        })
+    }
+
     /// Number of triangles the caster was built from.
     pub fn triangle_count(&self) -> usize {
         self.corners.len()

@@ -42,7 +42,7 @@ pub const JITTER_PX: f64 = 1.0 / 64.0;
 /// may legitimately differ from the exact surface.
 pub const SNAP_PX: f64 = 1.0 / 256.0;
 /// Coincident surfaces looked at behind the nearest hit.
-const MAX_LAYERS: usize = 4;
+pub const MAX_LAYERS: usize = 4;
 /// Pseudo-random pixels per sample inside the body's box, and over the whole image.
 pub const BOX_PIXELS: usize = 500;
 pub const IMAGE_PIXELS: usize = 100;
@@ -189,20 +189,9 @@ impl Scene<'_> {
     /// The surfaces along the ray through (u, v) beyond depth `from_z`, nearest first, at most
     /// [`MAX_LAYERS`] of them.
     fn hits_beyond(&self, u: f64, v: f64, from_z: f64) -> impl Iterator<Item = Hit> + '_ {
-        let dir = self.k.ray_direction(u, v);
-        let mut z = from_z;
-        std::iter::from_fn(move || {
-            // With dir.z = 1 the ray parameter from the origin dir * start is the extra depth.
-            let start = z * (1.0 + 1e-12);
-            let (triangle, barycentric, t) = self.caster.cast(dir.map(|c| c * start), dir)?;
-            z = start + t;
-            Some(Hit {
-                triangle,
-                barycentric,
-                z,
-            })
-        })
-        .take(MAX_LAYERS)
+        self.caster
+            .hits_beyond(self.k.ray_direction(u, v), from_z)
+            .take(MAX_LAYERS)
     }
 
     /// The surfaces behind `first` along the same ray that lie within the depth tolerance of it

@@ -10,12 +10,14 @@
 //! - distortion: where all 3x3 pixels are body, Zolly's `transl_z / z` at the crop sample lies
 //!   within the range of our 3x3 values converted to `transl_z` (the sample lies inside the hull
 //!   of their centres), widened by [`RANGE_SLACK`] for curvature, except on at most
-//!   [`MAX_OUTLIER_FRACTION`] of the interior (sub-pixel features).
+//!   [`MAX_OUTLIER_FRACTION`] of the interior (sub-pixel features). A crop sample that sees,
+//!   through a gap thinner than a pixel, a surface that lies behind the nearest surface at one
+//!   of the nine pixel centres (within the slack) is not an outlier: both images are right.
 //!
 //! Crop samples whose neighbourhood leaves the image are not comparable (Zolly renders the mesh
 //! past the image border; our images stop there) and are skipped.
 
-use super::pixels::Labels;
+use super::pixels::{Labels, MAX_LAYERS};
 use crate::geometry::zolly_crop_intrinsics;
 use crate::raycast::{Intrinsics, RayCaster};
 use crate::report::Probe;
@@ -94,7 +96,20 @@ pub fn check_zolly(
             let hi = ours.fold(f64::NEG_INFINITY, f64::max);
             let zolly = transl_z / hit.z;
             let outside = (zolly - zolly.clamp(lo, hi)).abs() / (RANGE_SLACK * zolly);
-            if outside > 1.0 {
+            let behind_ours = || {
+                (-1..=1)
+                    .flat_map(|dv| (-1..=1).map(move |du| (du, dv)))
+                    .any(|(du, dv)| {
+                        let centre = ((pu + du) as f64 + 0.5, (pv + dv) as f64 + 0.5);
+                        caster
+                            .hits_beyond(k.ray_direction(centre.0, centre.1), 0.0)
+                            // Behind the nearest surface: that one is what our pixel shows.
+                            .skip(1)
+                            .take(MAX_LAYERS)
+                            .any(|h| (transl_z / h.z - zolly).abs() <= RANGE_SLACK * zolly)
+                    })
+            };
+            if outside > 1.0 && !behind_ours() {
                 outliers += 1;
                 if outside > worst.0 {
                     worst = (outside, pixel, zolly, [lo, hi]);
@@ -199,5 +214,65 @@ mod tests {
         let stats = check_zolly(&mut p, &shifted, &caster, &k, bbox, t_z, transl_z);
         assert!(p.failed());
         assert!(stats.mask_disagreements > 0);
+    }
+
+    /// A plane at z = 2 with a slit between image columns 31.6 and 31.9 (between two pixel
+    /// centres), in front of a plane at z = 3: one column of crop samples sees the back plane
+    /// through the slit while every full-image pixel centre sees the front.
+    #[test]
+    fn a_crop_sample_through_a_slit_is_no_outlier_a_wrong_distortion_is() {
+        let k = Intrinsics {
+            fx: 64.0,
+            fy: 64.0,
+            cx: 32.0,
+            cy: 32.0,
+        };
+        let at = |u: f64, v: f64, z: f64| {
+            [(u - 32.0) * z / 64.0, (v - 32.0) * z / 64.0, z].map(|c| c as f32)
+        };
+        let mut verts = Vec::new();
+        let mut faces = Vec::new();
+        for (u0, u1, z) in [(16.0, 31.6, 2.0), (31.9, 48.0, 2.0), (16.0, 48.0, 3.0)] {
+            let first = verts.len() as u32;
+            verts.extend([
+                at(u0, 16.0, z),
+                at(u1, 16.0, z),
+                at(u1, 48.0, z),
+                at(u0, 48.0, z),
+            ]);
+            faces.extend([[first, first + 1, first + 2], [first, first + 2, first + 3]]);
+        }
+        let caster = RayCaster::new(&verts, &faces).unwrap();
+        let (t_z, transl_z) = (2.0, 1.8);
+        let n = 64 * 64;
+        let mut labels = Labels {
+            size: [64, 64],
+            iuv: vec![0; 3 * n],
+            depth: vec![0.0; n],
+            distortion: vec![0.0; n],
+        };
+        for i in 0..n {
+            if let Some(hit) = caster.cast_pixel(&k, (i % 64) as u32, (i / 64) as u32) {
+                labels.iuv[3 * i] = 1;
+                labels.depth[i] = hit.z as f32;
+                labels.distortion[i] = (t_z / hit.z) as f32;
+            }
+        }
+        assert!(labels.depth.iter().all(|&z| z == 0.0 || z == 2.0));
+        let bbox = [16.0, 16.0, 32.0, 32.0];
+        let mut p = Probe::new("s");
+        check_zolly(&mut p, &labels, &caster, &k, bbox, t_z, transl_z);
+        assert!(
+            !p.failed(),
+            "the slit's crop samples see a surface behind ours"
+        );
+
+        let mut scaled = labels.clone();
+        for d in &mut scaled.distortion {
+            *d *= 1.01;
+        }
+        let mut p = Probe::new("s");
+        check_zolly(&mut p, &scaled, &caster, &k, bbox, t_z, transl_z);
+        assert!(p.failed(), "a distortion 1 % off everywhere");
     }
 }
