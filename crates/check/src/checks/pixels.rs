@@ -643,6 +643,42 @@ mod tests {
         assert!(!run(&labels).failed());
     }
 
+    /// The 16x16 labels of `scene`'s exact surface at every pixel centre.
+    fn exact_labels(scene: &Scene) -> Labels {
+        let n = 16 * 16;
+        let mut labels = Labels {
+            size: [16, 16],
+            iuv: vec![0; 3 * n],
+            depth: vec![0.0; n],
+            distortion: vec![0.0; n],
+        };
+        for i in 0..n {
+            if let Some(hit) = scene.cast((i % 16) as f64 + 0.5, (i / 16) as f64 + 0.5) {
+                set_label(&mut labels, i, scene.parts[hit.triangle], hit.z, scene.t_z);
+            }
+        }
+        labels
+    }
+
+    /// Stores part `part` at depth `z` in pixel `i` (part 0 and z 0: background).
+    fn set_label(labels: &mut Labels, i: usize, part: u8, z: f64, t_z: f64) {
+        labels.iuv[3 * i] = u16::from(part);
+        labels.depth[i] = z as f32;
+        labels.distortion[i] = if z > 0.0 { (t_z / z) as f32 } else { 0.0 };
+    }
+
+    /// Whether the images check fails `labels` of `scene`, every pixel cast.
+    fn fails(scene: &Scene, labels: &Labels) -> bool {
+        let mut p = Probe::new("s");
+        check_images(
+            &mut p,
+            labels,
+            scene,
+            &(0..labels.depth.len()).collect::<Vec<_>>(),
+        );
+        p.failed()
+    }
+
     #[test]
     fn a_slit_edge_through_a_pixel_centre_is_excepted_a_hole_is_not() {
         // Two rectangles at depth 2 with a vertical slit between image columns 8.501 and 8.6:
@@ -672,37 +708,19 @@ mod tests {
             uvs: None,
             t_z: 1.5,
         };
-        // The labels of the exact surface at every pixel centre.
-        let n = 16 * 16;
-        let mut labels = Labels {
-            size: [16, 16],
-            iuv: vec![0; 3 * n],
-            depth: vec![0.0; n],
-            distortion: vec![0.0; n],
-        };
-        for i in 0..n {
-            if let Some(hit) = scene.cast((i % 16) as f64 + 0.5, (i / 16) as f64 + 0.5) {
-                labels.iuv[3 * i] = u16::from(scene.parts[hit.triangle]);
-                labels.depth[i] = hit.z as f32;
-                labels.distortion[i] = (scene.t_z / hit.z) as f32;
-            }
-        }
-        let check = |labels: &Labels| {
-            let mut p = Probe::new("s");
-            check_images(&mut p, labels, &scene, &(0..n).collect::<Vec<_>>());
-            p.failed()
-        };
-        assert!(!check(&labels));
+        let labels = exact_labels(&scene);
+        assert!(!fails(&scene, &labels));
         let background_at = |i: usize| {
             let mut punched = labels.clone();
-            punched.iuv[3 * i] = 0;
-            punched.depth[i] = 0.0;
-            punched.distortion[i] = 0.0;
+            set_label(&mut punched, i, 0, 0.0, scene.t_z);
             punched
         };
-        assert!(!check(&background_at(7 * 16 + 8)), "on the slit's edge");
         assert!(
-            check(&background_at(7 * 16 + 6)),
+            !fails(&scene, &background_at(7 * 16 + 8)),
+            "on the slit's edge"
+        );
+        assert!(
+            fails(&scene, &background_at(7 * 16 + 6)),
             "a hole 2 px inside the body"
         );
     }
@@ -736,42 +754,19 @@ mod tests {
             uvs: None,
             t_z: 1.5,
         };
-        let n = 16 * 16;
-        let mut labels = Labels {
-            size: [16, 16],
-            iuv: vec![0; 3 * n],
-            depth: vec![0.0; n],
-            distortion: vec![0.0; n],
+        let labels = exact_labels(&scene);
+        assert!(!fails(&scene, &labels));
+        let behind_at = |i: usize| {
+            let mut shown = labels.clone();
+            set_label(&mut shown, i, 5, 3.0, scene.t_z);
+            shown
         };
-        let mut set = |i: usize, part: u8, z: f64| {
-            labels.iuv[3 * i] = u16::from(part);
-            labels.depth[i] = z as f32;
-            labels.distortion[i] = (1.5 / z) as f32;
-        };
-        for i in 0..n {
-            if let Some(hit) = scene.cast((i % 16) as f64 + 0.5, (i / 16) as f64 + 0.5) {
-                set(i, scene.parts[hit.triangle], hit.z);
-            }
-        }
-        let check = |labels: &Labels| {
-            let mut p = Probe::new("s");
-            check_images(&mut p, labels, &scene, &(0..n).collect::<Vec<_>>());
-            p.failed()
-        };
-        assert!(!check(&labels));
-        let mut behind = labels.clone();
-        let at = 7 * 16 + 8;
-        behind.iuv[3 * at] = 5;
-        behind.depth[at] = 3.0;
-        behind.distortion[at] = 0.5;
-        assert!(!check(&behind), "the surface behind the grazing edge");
-        let mut inside = labels.clone();
-        let deep = 7 * 16 + 6;
-        inside.iuv[3 * deep] = 5;
-        inside.depth[deep] = 3.0;
-        inside.distortion[deep] = 0.5;
         assert!(
-            check(&inside),
+            !fails(&scene, &behind_at(7 * 16 + 8)),
+            "the surface behind the grazing edge"
+        );
+        assert!(
+            fails(&scene, &behind_at(7 * 16 + 6)),
             "the surface behind, 2 px inside the front square"
         );
     }
