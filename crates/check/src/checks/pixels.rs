@@ -57,6 +57,20 @@ pub struct Labels {
     pub distortion: Vec<f32>,
 }
 
+#[cfg(test)]
+impl Labels {
+    /// A `width` x `height` image of background only, for tests to paint.
+    pub fn background(width: u32, height: u32) -> Self {
+        let n = (width * height) as usize;
+        Labels {
+            size: [width, height],
+            iuv: vec![0; 3 * n],
+            depth: vec![0.0; n],
+            distortion: vec![0.0; n],
+        }
+    }
+}
+
 impl Labels {
     pub fn part(&self, i: usize) -> u16 {
         self.iuv[3 * i]
@@ -646,12 +660,7 @@ mod tests {
     /// The 16x16 labels of `scene`'s exact surface at every pixel centre.
     fn exact_labels(scene: &Scene) -> Labels {
         let n = 16 * 16;
-        let mut labels = Labels {
-            size: [16, 16],
-            iuv: vec![0; 3 * n],
-            depth: vec![0.0; n],
-            distortion: vec![0.0; n],
-        };
+        let mut labels = Labels::background(16, 16);
         for i in 0..n {
             if let Some(hit) = scene.cast((i % 16) as f64 + 0.5, (i / 16) as f64 + 0.5) {
                 set_label(&mut labels, i, scene.parts[hit.triangle], hit.z, scene.t_z);

@@ -176,13 +176,7 @@ mod tests {
         };
         // The plane covers pixels 16..48.
         let (t_z, transl_z) = (2.0, 1.8);
-        let n = 64 * 64;
-        let mut labels = Labels {
-            size: [64, 64],
-            iuv: vec![0; 3 * n],
-            depth: vec![0.0; n],
-            distortion: vec![0.0; n],
-        };
+        let mut labels = Labels::background(64, 64);
         for y in 16..48 {
             for x in 16..48 {
                 let i = y * 64 + x;
@@ -245,12 +239,7 @@ mod tests {
         let caster = RayCaster::new(&verts, &faces).unwrap();
         let (t_z, transl_z) = (2.0, 1.8);
         let n = 64 * 64;
-        let mut labels = Labels {
-            size: [64, 64],
-            iuv: vec![0; 3 * n],
-            depth: vec![0.0; n],
-            distortion: vec![0.0; n],
-        };
+        let mut labels = Labels::background(64, 64);
         for i in 0..n {
             if let Some(hit) = caster.cast_pixel(&k, (i % 64) as u32, (i / 64) as u32) {
                 labels.iuv[3 * i] = 1;
