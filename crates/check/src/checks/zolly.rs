@@ -97,17 +97,15 @@ pub fn check_zolly(
             let zolly = transl_z / hit.z;
             let outside = (zolly - zolly.clamp(lo, hi)).abs() / (RANGE_SLACK * zolly);
             let behind_ours = || {
-                (-1..=1)
-                    .flat_map(|dv| (-1..=1).map(move |du| (du, dv)))
-                    .any(|(du, dv)| {
-                        let centre = ((pu + du) as f64 + 0.5, (pv + dv) as f64 + 0.5);
-                        caster
-                            .hits_beyond(k.ray_direction(centre.0, centre.1), 0.0)
-                            // Behind the nearest surface: that one is what our pixel shows.
-                            .skip(1)
-                            .take(MAX_LAYERS)
-                            .any(|h| (transl_z / h.z - zolly).abs() <= RANGE_SLACK * zolly)
-                    })
+                block.iter().any(|&i| {
+                    let (col, row) = (i as i64 % width, i as i64 / width);
+                    caster
+                        .hits_beyond(k.ray_direction(col as f64 + 0.5, row as f64 + 0.5), 0.0)
+                        // Behind the nearest surface: that one is what our pixel shows.
+                        .skip(1)
+                        .take(MAX_LAYERS)
+                        .any(|h| (transl_z / h.z - zolly).abs() <= RANGE_SLACK * zolly)
+                })
             };
             if outside > 1.0 && !behind_ours() {
                 outliers += 1;
