@@ -3,6 +3,15 @@
 import numpy as np
 
 from .dataset import PDHumanDataset
+from .fields import IMAGE_FIELDS
+
+
+def _import_torch():
+    try:
+        import torch
+    except ImportError as e:
+        raise ImportError("pdhuman_reader's torch adapter needs torch: pip install './python[torch]'") from e
+    return torch
 
 
 def _to_torch(value, torch):
@@ -13,18 +22,19 @@ def _to_torch(value, torch):
     return value
 
 
-def torch_dataset(root, split="train", protocol=None, transform=None):
-    """A torch Dataset yielding the samples of :class:`PDHumanDataset` with arrays as tensors
-    (uint16 IUV widened to int32, which torch lacks); ``transform`` is applied last."""
-    try:
-        import torch
-        from torch.utils.data import Dataset
-    except ImportError as e:
-        raise ImportError("pdhuman_reader.torch_dataset needs torch: pip install './python[torch]'") from e
+def sample_to_torch(sample):
+    """A sample dict with its arrays as tensors (uint16 IUV widened to int32, which torch lacks)."""
+    return _to_torch(sample, _import_torch())
 
-    class PDHumanTorchDataset(Dataset):
+
+def torch_dataset(root, split="train", protocol=None, transform=None, fields=IMAGE_FIELDS):
+    """A torch Dataset yielding the samples of :class:`PDHumanDataset` (with the image ``fields``
+    asked for) as :func:`sample_to_torch` gives them; ``transform`` is applied last."""
+    torch = _import_torch()
+
+    class PDHumanTorchDataset(torch.utils.data.Dataset):
         def __init__(self):
-            self.inner = PDHumanDataset(root, split, protocol)
+            self.inner = PDHumanDataset(root, split, protocol, fields)
 
         def __len__(self):
             return len(self.inner)

@@ -1,0 +1,97 @@
+"""Decoders for the four image files of a sample, from bytes (a WebDataset member) or from a path.
+
+Chosen by measurement (scripts/bench_python_reader.py, figures in docs/EXPORTS.md): OpenCV for both
+PNGs and JPEG, the OpenEXR wheel for EXR (OpenCV's wheels are built without OpenEXR). Every decoder
+checks what it got and raises ``ValueError`` naming the file, what was expected and what was found:
+nothing is converted silently (Pillow, for one, reads the 16-bit IUV PNG as 8-bit without a word).
+"""
+
+import io
+import struct
+
+import cv2
+import numpy as np
+import OpenEXR
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+PNG_COLOUR_TYPES = {0: "grey", 2: "RGB", 3: "palette", 4: "grey+alpha", 6: "RGBA"}
+
+
+def read_bytes(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
+def _imdecode(data, name):
+    """OpenCV's decode with the file's own bit depth and channels (IMREAD_UNCHANGED), channels in
+    OpenCV's BGR order."""
+    image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise ValueError(f"{name}: OpenCV cannot decode this image")
+    return image
+
+
+def _bgr_to_rgb_in_place(image):
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB, dst=image)
+
+
+def png_header(data, name):
+    """(bit depth, colour type name) from the PNG's IHDR chunk, which the PNG standard puts first."""
+    if data[:8] != PNG_SIGNATURE or data[12:16] != b"IHDR":
+        raise ValueError(f"{name}: expected a PNG file, found no PNG signature and IHDR chunk")
+    bit_depth, colour_type = struct.unpack(">BB", data[24:26])
+    return bit_depth, PNG_COLOUR_TYPES.get(colour_type, f"unknown ({colour_type})")
+
+
+def decode_rgb(data, name="<rgb>"):
+    """The 8-bit RGB image (PNG or JPEG bytes) as an (H, W, 3) uint8 array."""
+    image = _imdecode(data, name)
+    channels = image.shape[2] if image.ndim == 3 else 1
+    if image.dtype != np.uint8 or channels != 3:
+        raise ValueError(f"{name}: expected an 8-bit RGB image, found {8 * image.dtype.itemsize}-bit samples with {channels} channel(s)")
+    return _bgr_to_rgb_in_place(image)
+
+
+def decode_iuv_png(data, name="<iuv>"):
+    """The 16-bit IUV PNG bytes as an (H, W, 3) uint16 array: part index, round(U*65535), round(V*65535)."""
+    bit_depth, colour = png_header(data, name)
+    if (bit_depth, colour) != (16, "RGB"):
+        raise ValueError(f"{name}: expected a 16-bit RGB PNG (the IUV image), found bit depth {bit_depth}, colour type {colour}")
+    return _bgr_to_rgb_in_place(_imdecode(data, name))
+
+
+def decode_exr_channel(data, channel, name="<exr>"):
+    """The bytes of a single-channel float32 EXR (channel "Z" for depth, "Y" for distortion) as an
+    (H, W) float32 array."""
+    try:
+        exr = OpenEXR.File(io.BytesIO(data), separate_channels=True)
+    except RuntimeError as e:
+        raise ValueError(f"{name}: expected an EXR file, OpenEXR cannot read it ({e})") from e
+    with exr:
+        channels = exr.channels()
+        if list(channels) != [channel]:
+            raise ValueError(f"{name}: expected the single channel {channel!r}, found {sorted(channels)}")
+        pixels = channels[channel].pixels
+    if pixels.dtype != np.float32:
+        raise ValueError(f"{name}: expected float32 samples in {channel!r}, found {pixels.dtype}")
+    return np.ascontiguousarray(pixels)
+
+
+def part_and_uv(iuv):
+    """The IUV array split into the part index (H, W) uint8 and UV (H, W, 2) float32 in [0, 1]."""
+    return iuv[..., 0].astype(np.uint8), np.divide(iuv[..., 1:], np.float32(65535.0), dtype=np.float32)
+
+
+def read_rgb(path):
+    """The 8-bit RGB image file (PNG or JPEG) as an (H, W, 3) uint8 array."""
+    return decode_rgb(read_bytes(path), str(path))
+
+
+def read_iuv_png(path):
+    """The 16-bit IUV PNG file as an (H, W, 3) uint16 array (see :func:`decode_iuv_png`)."""
+    return decode_iuv_png(read_bytes(path), str(path))
+
+
+def read_exr_channel(path, channel):
+    """A single-channel float32 EXR file as an (H, W) float32 array (see :func:`decode_exr_channel`)."""
+    return decode_exr_channel(read_bytes(path), channel, str(path))
