@@ -30,6 +30,6 @@ def decode_field(field, data, name):
 def add_image(sample, field, image):
     """Puts a decoded image under its field's keys of ``sample``; ``None`` (a records-only dataset)
     fills every key with ``None``."""
+    sample[field] = image
     if field == "iuv":
         sample["part"], sample["uv"] = part_and_uv(image) if image is not None else (None, None)
-    sample[field] = image

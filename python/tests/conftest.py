@@ -6,6 +6,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
@@ -32,3 +33,25 @@ def dataset_dir(tmp_path_factory):
     cmd = pdhuman_command() + ["generate", "--recipe", str(REPO / "manifests" / "ci-tiny.toml"), "--out", str(out), "--quiet", "--force"]
     subprocess.run(cmd, check=True, env=env)
     return out
+
+
+@pytest.fixture(scope="session")
+def shards_dir(dataset_dir, tmp_path_factory):
+    """The dataset's test split as WebDataset shards of 3 samples, from `pdhuman export webdataset`."""
+    out = tmp_path_factory.mktemp("wds")
+    cmd = pdhuman_command() + ["export", "webdataset", str(dataset_dir), "--out", str(out), "--shard-size", "3", "--split", "test"]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    return out
+
+
+def assert_samples_equal(actual, expected):
+    """Two sample dicts hold the same keys and values, arrays equal in dtype and every element."""
+    assert sorted(actual) == sorted(expected)
+    for key, value in expected.items():
+        if isinstance(value, dict):
+            assert_samples_equal(actual[key], value)
+        elif hasattr(value, "dtype"):
+            assert actual[key].dtype == value.dtype, key
+            np.testing.assert_array_equal(actual[key], value, err_msg=key)
+        else:
+            assert actual[key] == value, key
