@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""Samples per second of pdhuman_reader.PDHumanDataset against a bare decode loop, in one process.
+
+The bare loop decodes the same four files per sample with the fastest decoders found, without checks,
+conversions or annotations: the floor the reader is measured against. Variants run in turns within
+each round (A, B, C, A, B, C, ...) so that load from other processes falls on all of them alike; the
+table gives the median over rounds. `--candidates` also times the decoders the reader did not choose.
+
+    python3 scripts/bench_python_reader.py DATASET [--split test] [--rounds 5] [--candidates]
+"""
+
+import argparse
+import json
+import os
+import statistics
+import time
+
+# OpenCV reads EXR only where built with OpenEXR and allowed before it is imported (a candidate).
+os.environ.setdefault("OPENCV_IO_ENABLE_OPENEXR", "1")
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+import OpenEXR  # noqa: E402
+
+from pdhuman_reader import IMAGE_FIELDS, PDHumanDataset  # noqa: E402
+
+
+def bare_sample(paths):
+    cv2.imread(paths["rgb"], cv2.IMREAD_UNCHANGED)
+    cv2.imread(paths["iuv"], cv2.IMREAD_UNCHANGED)
+    for kind in ("depth", "distortion"):
+        with OpenEXR.File(paths[kind], separate_channels=True) as exr:
+            exr.channels()
+
+
+def opencv_has_openexr():
+    lines = [line.strip() for line in cv2.getBuildInformation().splitlines() if line.strip().startswith("OpenEXR:")]
+    return bool(lines) and not lines[0].endswith("NO")
+
+
+def candidate_decoders():
+    """Decoders not chosen, by name: each takes the sample's paths and decodes one file."""
+    candidates = {}
+    try:
+        from PIL import Image
+
+        candidates["RGB, Pillow"] = lambda paths: np.asarray(Image.open(paths["rgb"]))
+    except ImportError:
+        pass
+    try:
+        import png
+
+        candidates["IUV, pypng"] = lambda paths: np.vstack(list(png.Reader(filename=paths["iuv"]).asDirect()[2]))
+    except ImportError:
+        pass
+    if opencv_has_openexr():
+        candidates["depth, OpenCV"] = lambda paths: cv2.imread(paths["depth"], cv2.IMREAD_UNCHANGED)
+    return candidates
+
+
+def time_per_sample(run, n):
+    start = time.perf_counter()
+    for i in range(n):
+        run(i)
+    return (time.perf_counter() - start) / n
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("dataset")
+    parser.add_argument("--split", default="test")
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--candidates", action="store_true", help="also time the decoders not chosen (pypng: a few samples only)")
+    args = parser.parse_args()
+
+    with open(os.path.join(args.dataset, "samples", f"{args.split}.jsonl")) as f:
+        records = [json.loads(line) for line in f if line.strip()]
+    paths = [{k: os.path.join(args.dataset, v["path"]) for k, v in r["files"].items()} for r in records]
+    n = len(paths)
+    readers = {
+        "reader, full sample": PDHumanDataset(args.dataset, args.split),
+        "reader, RGB + annotations": PDHumanDataset(args.dataset, args.split, fields=["rgb"]),
+        "reader, annotations only": PDHumanDataset(args.dataset, args.split, fields=[]),
+        **{f"reader, {f} + annotations": PDHumanDataset(args.dataset, args.split, fields=[f]) for f in IMAGE_FIELDS if f != "rgb"},
+    }
+    variants = {"bare loop (OpenCV PNGs, OpenEXR)": lambda i: bare_sample(paths[i])}
+    variants.update({name: ds.__getitem__ for name, ds in readers.items()})
+    if args.candidates:
+        for name, decode in candidate_decoders().items():
+            variants[f"candidate: {name}"] = lambda i, decode=decode: decode(paths[i])
+
+    times = {name: [] for name in variants}
+    for _ in range(args.rounds):
+        for name, run in variants.items():
+            count = min(n, 3) if "pypng" in name else n
+            run(0)
+            times[name].append(time_per_sample(run, count))
+
+    bare = times["bare loop (OpenCV PNGs, OpenEXR)"]
+    full = times["reader, full sample"]
+    print(f"{n} samples of {args.dataset} ({args.split}), {records[0]['image_size'][0]}x{records[0]['image_size'][1]}, median of {args.rounds} rounds\n")
+    print("| variant | ms per sample | samples/s |")
+    print("|---|---:|---:|")
+    for name, ts in times.items():
+        t = statistics.median(ts)
+        print(f"| {name} | {t * 1e3:.1f} | {1 / t:.1f} |")
+    ratio = statistics.median(f / b for f, b in zip(full, bare))
+    print(f"\nreader full sample / bare loop, median of the per-round ratios: {ratio:.3f}")
+
+
+if __name__ == "__main__":
+    main()
