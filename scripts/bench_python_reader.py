@@ -102,7 +102,7 @@ def main():
     print("|---|---:|---:|")
     for name, ts in times.items():
         t = statistics.median(ts)
-        print(f"| {name} | {t * 1e3:.1f} | {1 / t:.1f} |")
+        print(f"| {name} | {t * 1e3:.2f} | {1 / t:.0f} |")
     ratio = statistics.median(f / b for f, b in zip(full, bare))
     print(f"\nreader full sample / bare loop, median of the per-round ratios: {ratio:.3f}")
 
