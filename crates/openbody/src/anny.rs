@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Matrix4, Vector3};
 use rayon::prelude::*;
 
-use crate::cached::CachedRig;
+use crate::anny_bone_data::AnnyBoneData;
 use crate::error::OpenBodyError;
 use crate::phenotype::{AGE, Phenotype, age_anchors, shape_coefficient, variation_weights};
 use crate::rig::{Rig, parse_skeleton, reduce_rig};
@@ -16,7 +16,7 @@ const BASE_OBJ: &str = "mpfb2/3dobjs/base.obj";
 const RIG_JSON: &str = "mpfb2/rigs/standard/rig.default.json";
 const WEIGHTS_JSON: &str = "mpfb2/rigs/standard/weights.default.json";
 
-/// The Anny model: mesh, rig, phenotype blend shapes and the cached bone data.
+/// The Anny model: mesh, rig, phenotype blend shapes and the precomputed bone data.
 ///
 /// Blend shapes are loaded only for the ages the caller asks for (a shape whose age anchor cannot get a
 /// nonzero weight would only cost parse time and memory); evaluating another age is an error.
@@ -27,7 +27,7 @@ pub struct AnnyModel {
     /// Per shape, its offsets when loaded.
     offsets: Vec<Option<SparseShape>>,
     ages: (f64, f64),
-    cached: CachedRig,
+    bone_data: AnnyBoneData,
 }
 
 /// The unposed body for one phenotype.
@@ -49,7 +49,7 @@ pub struct PosedBody {
 }
 
 impl AnnyModel {
-    /// Reads the mesh, rig, cached bone data and the phenotype shapes reachable for anny ages in
+    /// Reads the mesh, rig, precomputed bone data and the phenotype shapes reachable for anny ages in
     /// `[min_age, max_age]` (a sub-range of [0, 1]) from the wheel. `progress` receives one line per stage.
     pub fn load(
         wheel: &Wheel,
@@ -81,12 +81,12 @@ impl AnnyModel {
         let archive = wheel.archive()?;
         let shapes = phenotype_shapes(|member| wheel.has_data(&archive, member));
         drop(archive);
-        let cached = CachedRig::load(wheel, &shapes)?;
+        let bone_data = AnnyBoneData::load(wheel, &shapes)?;
         let skeleton = parse_skeleton(&wheel.read_data(RIG_JSON)?)
             .map_err(|e| wheel.content_error(RIG_JSON, &e.what, e.expected, e.found))?;
         let rig = reduce_rig(
             &skeleton,
-            &cached.bone_labels,
+            &bone_data.bone_labels,
             &wheel.read_data(WEIGHTS_JSON)?,
             &topology.base_vertex_indices,
             obj.positions.len(),
@@ -134,7 +134,7 @@ impl AnnyModel {
             shapes,
             offsets,
             ages: (min_age, max_age),
-            cached,
+            bone_data,
         })
     }
 
@@ -170,8 +170,8 @@ impl AnnyModel {
     pub fn rest(&self, phenotype: &Phenotype) -> Result<RestBody, OpenBodyError> {
         let coefficients = self.coefficients(phenotype)?;
         let mut vertices = self.topology.template.clone();
-        let mut heads = self.cached.heads.clone();
-        let mut covariances = self.cached.orientation_covariances.clone();
+        let mut heads = self.bone_data.heads.clone();
+        let mut covariances = self.bone_data.orientation_covariances.clone();
         for &(shape, c) in &coefficients {
             // Guaranteed by the age check in `coefficients`: a shape with c != 0 was loaded.
             let Some(offsets) = &self.offsets[shape] else {
@@ -186,12 +186,12 @@ impl AnnyModel {
                     p[k] += c * d[k];
                 }
             }
-            for (head, delta) in heads.iter_mut().zip(&self.cached.head_shapes[shape]) {
+            for (head, delta) in heads.iter_mut().zip(&self.bone_data.head_shapes[shape]) {
                 *head += delta * c;
             }
             for (m, delta) in covariances
                 .iter_mut()
-                .zip(&self.cached.covariance_shapes[shape])
+                .zip(&self.bone_data.covariance_shapes[shape])
             {
                 *m += delta * c;
             }
@@ -259,7 +259,7 @@ impl AnnyModel {
                 found: deltas.len().to_string(),
             });
         }
-        let reference = &self.cached.reference_orientations;
+        let reference = &self.bone_data.reference_orientations;
         let (h, r) = (&rest.heads, &rest.orientations);
         let mut frames: Vec<Matrix4<f64>> = Vec::with_capacity(bones);
         for (j, delta) in deltas.iter().enumerate() {
@@ -318,7 +318,7 @@ impl AnnyModel {
 
     /// Bone reference orientations `U_j` (fixed, shape independent).
     pub fn reference_orientations(&self) -> &[Matrix3<f64>] {
-        &self.cached.reference_orientations
+        &self.bone_data.reference_orientations
     }
 }
 

@@ -6,9 +6,9 @@
 //! `docs/OPEN_BODY.md`.
 
 mod anny;
+mod anny_bone_data;
+mod body_cache;
 mod build;
-mod cache;
-mod cached;
 mod calibration;
 mod convert;
 mod error;
@@ -23,11 +23,11 @@ mod topology;
 mod wheel;
 
 pub use anny::{AnnyModel, PosedBody, RestBody, nearest_rotation};
+pub use body_cache::{OPEN_BODY_FILE, default_cache_dir, ensure_open_body, resolve_wheel};
 pub use build::{
     BuildReport, HELD_OUT_SAMPLES, NUM_BETAS, OpenBody, SEED, TRAINING_SAMPLES, YEARS,
     build_open_body,
 };
-pub use cache::{OPEN_BODY_FILE, default_cache_dir, ensure_open_body, resolve_wheel};
 pub use calibration::Calibration;
 pub use convert::{JOINT_BONES, smpl_segment, to_smpl, tpose_deltas};
 pub use error::OpenBodyError;

@@ -10,9 +10,10 @@ use crate::wheel::Wheel;
 
 const MEMBER: &str = "cached/anny.pth";
 
-/// The cached rig data, with blend-shape rows already matched (by label) to the phenotype shapes.
+/// Anny's precomputed bone data, with blend-shape rows already matched (by label) to the phenotype
+/// shapes.
 #[derive(Clone, Debug)]
-pub struct CachedRig {
+pub struct AnnyBoneData {
     /// The 104 bones of the anny rig, in rig order.
     pub bone_labels: Vec<String>,
     /// `template_bone_heads` (J, 3).
@@ -27,7 +28,7 @@ pub struct CachedRig {
     pub covariance_shapes: Vec<Vec<Matrix3<f64>>>,
 }
 
-impl CachedRig {
+impl AnnyBoneData {
     pub fn load(wheel: &Wheel, shapes: &[ShapeSpec]) -> Result<Self, OpenBodyError> {
         let bytes = wheel.read_data(MEMBER)?;
         let member = format!("anny/data/{MEMBER}");

@@ -1,4 +1,4 @@
-//! Finding the anny wheel and keeping the built open body in a cache directory.
+//! Finding the anny wheel, and building the open body once into a cache directory for later runs.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
