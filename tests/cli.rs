@@ -1,6 +1,8 @@
 //! Bad input at the command line: each a clear error naming the file and the field, a non-zero
 //! exit code, and never a panic.
 
+use pdhuman_testkit::{stick_figure, write_smpl_npz};
+
 use crate::util::*;
 
 /// Asserts a failed run with a clean error message that mentions every `needle`.
@@ -78,23 +80,17 @@ fn bad_recipes_name_the_file_and_the_field() {
 fn bad_body_files_name_the_file_and_the_key() {
     let tmp = temp_dir();
     let dir = path_str(tmp.path());
-    python(&format!(
-        r#"
-import numpy as np, os, zipfile
-d = {dir:?}
-V = 8
-good = dict(v_template=np.zeros((V, 3)), shapedirs=np.zeros((V, 3, 10)), posedirs=np.zeros((V, 3, 207)),
-            J_regressor=np.full((24, V), 1.0 / V), weights=np.tile(np.eye(24)[:1], (V, 1)),
-            kintree_table=np.array([[-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21],
-                                    list(range(24))]), f=np.array([[0, 1, 2]]))
-np.savez(os.path.join(d, "good.npz"), **good)
-raw = open(os.path.join(d, "good.npz"), "rb").read()
-open(os.path.join(d, "truncated.npz"), "wb").write(raw[: len(raw) // 2])
-bad = dict(good); bad["shapedirs"] = np.zeros((V + 1, 3, 10)); np.savez(os.path.join(d, "shape.npz"), **bad)
-bad = dict(good); bad["v_template"] = np.full((V, 3), np.nan); np.savez(os.path.join(d, "nan.npz"), **bad)
-bad = dict(good); del bad["weights"]; np.savez(os.path.join(d, "missing.npz"), **bad)
-"#
-    ));
+    let body = stick_figure(10, true);
+    let good = write_smpl_npz(tmp.path(), "good.npz", &body, "");
+    let raw = std::fs::read(&good).unwrap();
+    std::fs::write(tmp.path().join("truncated.npz"), &raw[..raw.len() / 2]).unwrap();
+    for (file, edit) in [
+        ("shape.npz", r#"a["shapedirs"] = np.zeros((V + 1, 3, 10))"#),
+        ("nan.npz", r#"a["v_template"][:] = np.nan"#),
+        ("missing.npz", r#"del a["weights"]"#),
+    ] {
+        write_smpl_npz(tmp.path(), file, &body, edit);
+    }
     for (file, needles) in [
         ("truncated.npz", vec!["truncated.npz"]),
         ("shape.npz", vec!["shape.npz", "shapedirs"]),

@@ -8,8 +8,6 @@ mod forward;
 mod joints;
 mod model;
 mod parts;
-#[cfg(test)]
-mod test_support;
 
 pub use error::BodyError;
 pub use forward::{PosedBody, SmplParams};

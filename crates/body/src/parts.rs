@@ -32,26 +32,3 @@ impl BodyModel {
             .collect()
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use crate::model::BodyModel;
-    use crate::test_support::{add_vertex, marker_model};
-
-    #[test]
-    fn each_face_takes_the_joint_with_the_largest_summed_weight() {
-        let mut parts = marker_model(0, false);
-        let a = add_vertex(&mut parts, [0.0; 3], &[(4, 0.6), (7, 0.4)]) as u32;
-        let b = add_vertex(&mut parts, [0.0; 3], &[(7, 1.0)]) as u32;
-        let c = add_vertex(&mut parts, [0.0; 3], &[(4, 0.5), (23, 0.5)]) as u32;
-        let d = add_vertex(&mut parts, [0.0; 3], &[(23, 0.5), (4, 0.5)]) as u32;
-        parts.faces = vec![
-            [a, a, b],  // joint 4: 1.2, joint 7: 1.4
-            [a, c, c],  // joint 4: 1.6
-            [c, d, 23], // joint 23: 2.0, joint 4: 1.0
-            [c, d, c],  // tie 1.5 / 1.5 between joints 4 and 23: the lower index wins
-        ];
-        let model = BodyModel::from_parts("parts", parts).unwrap();
-        assert_eq!(model.triangle_parts(), vec![8, 5, 24, 5]);
-    }
-}

@@ -183,13 +183,14 @@ pub fn to_text(rows: &[DollyZoomRow]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pdhuman_body::{BodyModelParts, Gender, NUM_BODY_JOINTS, SMPL_PARENTS};
+    use pdhuman_body::NUM_BODY_JOINTS;
+    use pdhuman_testkit::{add_vertex, marker_parts};
 
     /// A flat body: a 6x8 grid in the plane z = 0, each joint regressed from one vertex and
     /// every vertex skinned to one joint, so any pose that turns about Z keeps it flat.
     fn planar_model() -> BodyModel {
         let (nx, ny) = (6usize, 8usize);
-        let v_template: Vec<[f64; 3]> = (0..nx * ny)
+        let grid: Vec<[f64; 3]> = (0..nx * ny)
             .map(|i| {
                 [
                     0.1 * (i % nx) as f64 - 0.25,
@@ -198,41 +199,20 @@ mod tests {
                 ]
             })
             .collect();
-        let mut faces = Vec::new();
+        let markers = std::array::from_fn(|j| grid[j]);
+        let mut parts = marker_parts(&markers, 1, false);
+        for (v, &location) in grid.iter().enumerate().skip(NUM_BODY_JOINTS) {
+            add_vertex(&mut parts, location, &[(v % NUM_BODY_JOINTS, 1.0)]);
+        }
         for y in 0..ny - 1 {
             for x in 0..nx - 1 {
                 let i = (y * nx + x) as u32;
                 let n = nx as u32;
-                faces.push([i, i + 1, i + n + 1]);
-                faces.push([i, i + n + 1, i + n]);
+                parts.faces.push([i, i + 1, i + n + 1]);
+                parts.faces.push([i, i + n + 1, i + n]);
             }
         }
-        let weights = (0..nx * ny)
-            .map(|v| {
-                let mut w = [0.0; NUM_BODY_JOINTS];
-                w[v % NUM_BODY_JOINTS] = 1.0;
-                w
-            })
-            .collect();
-        BodyModel::from_parts(
-            "planar test body",
-            BodyModelParts {
-                v_template,
-                faces,
-                uvs: None,
-                parents: SMPL_PARENTS,
-                shapedirs: vec![0.0; nx * ny * 3],
-                num_betas: 1,
-                posedirs: None,
-                j_regressor: (0..NUM_BODY_JOINTS)
-                    .map(|j| vec![(j as u32, 1.0)])
-                    .collect(),
-                weights,
-                gender: Gender::Neutral,
-                extras: Default::default(),
-            },
-        )
-        .unwrap()
+        BodyModel::from_parts("planar test body", parts).unwrap()
     }
 
     #[test]

@@ -1,0 +1,14 @@
+//! Test fixtures shared by the pdhuman crates (a dev-dependency only, never shipped).
+//!
+//! [`stick_figure`] is a small synthetic SMPL-format body: SMPL's 24-joint tree with one marker
+//! vertex per joint (so `J_regressor` picks joint j's location from vertex j), plus whatever
+//! vertices a test adds with [`add_vertex`]. [`write_smpl_npz`] and [`write_smpl_pkl`] write such a
+//! body with python3 and numpy the way the SMPL release files are laid out, optionally broken.
+
+mod body;
+mod python;
+
+pub use body::{
+    STICK_FIGURE_JOINTS, add_vertex, busy_parts, marker_parts, noise, rounded_to_f32, stick_figure,
+};
+pub use python::{python, write_smpl_npz, write_smpl_pkl};
