@@ -2,6 +2,8 @@
 //! basis, the weak-perspective error bound and Zolly's crop intrinsics. Written from the contract,
 //! not shared with the generator's camera crate.
 
+use glam::DVec3;
+
 use crate::raycast::Intrinsics;
 
 pub type Mat3 = [[f64; 3]; 3];
@@ -28,31 +30,6 @@ pub fn det(m: &Mat3) -> f64 {
     m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
         - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
-}
-
-pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-pub fn norm(a: [f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
-}
-
-pub fn normalize(a: [f64; 3]) -> [f64; 3] {
-    let n = norm(a);
-    a.map(|c| c / n)
 }
 
 /// Largest absolute entry of `R R^T - I`.
@@ -97,13 +74,17 @@ pub fn in_image([u, v]: [f64; 2], [width, height]: [u32; 2]) -> bool {
 /// rolled by `roll_deg` about the optical axis (positive turns the image content clockwise).
 /// Rows are the camera's right, down and forward axes in world coordinates.
 pub fn look_at_rotation(position: [f64; 3], target: [f64; 3], roll_deg: f64) -> Mat3 {
-    let forward = normalize(sub(target, position));
-    let right = normalize(cross(forward, [0.0, 1.0, 0.0]));
-    let down = cross(forward, right);
+    // `v / v.length()` rather than glam's `normalize` (a multiply by the reciprocal), so the axes
+    // keep the rounding the checker was validated with.
+    let direction = DVec3::from(target) - DVec3::from(position);
+    let forward = direction / direction.length();
+    let across = forward.cross(DVec3::Y);
+    let right = across / across.length();
+    let down = forward.cross(right);
     let (s, c) = roll_deg.to_radians().sin_cos();
-    let rolled_right = [0, 1, 2].map(|k| c * right[k] - s * down[k]);
-    let rolled_down = [0, 1, 2].map(|k| s * right[k] + c * down[k]);
-    [rolled_right, rolled_down, forward]
+    let rolled_right = c * right - s * down;
+    let rolled_down = s * right + c * down;
+    [rolled_right, rolled_down, forward].map(|axis| axis.to_array())
 }
 
 /// Where a camera at `distance` from `centre` sits for an azimuth (0 = in front of the body on

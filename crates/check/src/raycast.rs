@@ -5,6 +5,8 @@
 //! own triangle test (Möller–Trumbore in f64, with inclusive edges so a ray through a shared edge
 //! hits one of the two triangles instead of slipping between them).
 
+use glam::DVec3;
+
 /// Triangles per BVH leaf; small leaves keep queries fast on meshes of a few 10k triangles.
 const LEAF_SIZE: usize = 4;
 
@@ -293,43 +295,29 @@ fn centroid(c: &[[f64; 3]; 3]) -> [f64; 3] {
     [0, 1, 2].map(|k| (c[0][k] + c[1][k] + c[2][k]) / 3.0)
 }
 
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
 /// Möller–Trumbore, two-sided, edges inclusive. Returns barycentrics and the ray parameter.
 fn intersect(c: &[[f64; 3]; 3], origin: [f64; 3], dir: [f64; 3]) -> Option<([f64; 3], f64)> {
-    let e1 = sub(c[1], c[0]);
-    let e2 = sub(c[2], c[0]);
-    let p = cross(dir, e2);
-    let det = dot(e1, p);
+    let [c0, c1, c2] = c.map(DVec3::from);
+    let (origin, dir) = (DVec3::from(origin), DVec3::from(dir));
+    let e1 = c1 - c0;
+    let e2 = c2 - c0;
+    let p = dir.cross(e2);
+    let det = e1.dot(p);
     if det == 0.0 || !det.is_finite() {
         return None;
     }
     let inv_det = 1.0 / det;
-    let s = sub(origin, c[0]);
-    let b1 = dot(s, p) * inv_det;
+    let s = origin - c0;
+    let b1 = s.dot(p) * inv_det;
     if !(0.0..=1.0).contains(&b1) {
         return None;
     }
-    let q = cross(s, e1);
-    let b2 = dot(dir, q) * inv_det;
+    let q = s.cross(e1);
+    let b2 = dir.dot(q) * inv_det;
     if b2 < 0.0 || b1 + b2 > 1.0 {
         return None;
     }
-    let t = dot(e2, q) * inv_det;
+    let t = e2.dot(q) * inv_det;
     (t > 0.0).then_some(([1.0 - b1 - b2, b1, b2], t))
 }
 

@@ -9,7 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::joints::{NUM_JOINTS, SmplJoint};
-use crate::rotation::{dot, sub};
+use glam::DVec3;
 
 /// The body height the default radii are sized for, metres.
 pub const ADULT_HEIGHT_M: f64 = 1.70;
@@ -211,21 +211,22 @@ pub fn intersects_itself(
 /// Shortest distance between segments `p0-p1` and `q0-q1` (clamped closest points; handles
 /// degenerate and parallel segments).
 fn segment_distance((p0, p1): ([f64; 3], [f64; 3]), (q0, q1): ([f64; 3], [f64; 3])) -> f64 {
-    let d1 = sub(p1, p0);
-    let d2 = sub(q1, q0);
-    let r = sub(p0, q0);
-    let (a, e, f) = (dot(d1, d1), dot(d2, d2), dot(d2, r));
+    let [p0, p1, q0, q1] = [p0, p1, q0, q1].map(DVec3::from);
+    let d1 = p1 - p0;
+    let d2 = q1 - q0;
+    let r = p0 - q0;
+    let (a, e, f) = (d1.dot(d1), d2.dot(d2), d2.dot(r));
     const EPS: f64 = 1e-12;
     let (s, t) = if a <= EPS && e <= EPS {
         (0.0, 0.0)
     } else if a <= EPS {
         (0.0, (f / e).clamp(0.0, 1.0))
     } else {
-        let c = dot(d1, r);
+        let c = d1.dot(r);
         if e <= EPS {
             ((-c / a).clamp(0.0, 1.0), 0.0)
         } else {
-            let b = dot(d1, d2);
+            let b = d1.dot(d2);
             let denom = a * e - b * b;
             let mut s = if denom > EPS {
                 ((b * f - c * e) / denom).clamp(0.0, 1.0)
@@ -243,9 +244,9 @@ fn segment_distance((p0, p1): ([f64; 3], [f64; 3]), (q0, q1): ([f64; 3], [f64; 3
             (s, t)
         }
     };
-    let cp = [0, 1, 2].map(|i| p0[i] + d1[i] * s);
-    let cq = [0, 1, 2].map(|i| q0[i] + d2[i] * t);
-    crate::rotation::norm(sub(cp, cq))
+    let cp = p0 + d1 * s;
+    let cq = q0 + d2 * t;
+    (cp - cq).length()
 }
 
 #[cfg(test)]

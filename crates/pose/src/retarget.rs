@@ -15,15 +15,14 @@
 
 use std::path::PathBuf;
 
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::bvh::Bvh;
 use crate::error::PoseError;
 use crate::joints::{NOMINAL_REST_JOINTS, NUM_BODY_POSE_JOINTS, NUM_JOINTS, PARENTS, SmplJoint};
 use crate::library::{MotionFrame, SmplPose};
-use crate::rotation::{
-    IDENTITY, Mat3, apply, between, cross, dot, mul, normalized, sub, to_axis_angle, transpose,
-};
+use crate::rotation::{IDENTITY, Mat3, apply, between, mul, normalized, to_axis_angle, transpose};
 
 /// Which joint-name map to use for a BVH file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -259,8 +258,10 @@ impl Plan {
                 Some((c, bvh_child)) => {
                     let carrier = bvh.joints[bvh_child].parent.unwrap_or(own);
                     source[s] = Some(carrier);
-                    let bvh_dir = normalized(apply(&align_t, bvh.joints[bvh_child].offset));
-                    let smpl_dir = normalized(sub(NOMINAL_REST_JOINTS[c], NOMINAL_REST_JOINTS[s]));
+                    let bvh_dir = normalized(apply(&align_t, bvh.joints[bvh_child].offset).into());
+                    let smpl_dir = normalized(
+                        DVec3::from(NOMINAL_REST_JOINTS[c]) - DVec3::from(NOMINAL_REST_JOINTS[s]),
+                    );
                     if let (Some(from), Some(to)) = (smpl_dir, bvh_dir) {
                         correction[s] = between(from, to);
                     }
@@ -311,14 +312,14 @@ fn body_frame(
     left_hip: [f64; 3],
     right_hip: [f64; 3],
 ) -> Option<Mat3> {
-    let up = normalized(sub(head, pelvis))?;
-    let across = sub(left_hip, right_hip);
-    let left = normalized(sub(across, up.map(|c| c * dot(across, up))))?;
-    let forward = cross(left, up);
+    let up = normalized(DVec3::from(head) - DVec3::from(pelvis))?;
+    let across = DVec3::from(left_hip) - DVec3::from(right_hip);
+    let left = normalized(across - up * across.dot(up))?;
+    let forward = left.cross(up);
     Some([
-        [left[0], up[0], forward[0]],
-        [left[1], up[1], forward[1]],
-        [left[2], up[2], forward[2]],
+        [left.x, up.x, forward.x],
+        [left.y, up.y, forward.y],
+        [left.z, up.z, forward.z],
     ])
 }
 
@@ -418,7 +419,7 @@ pub(crate) mod tests {
             let pad = "  ".repeat(depth);
             let joint = &joints[j];
             let base = joint.parent.map_or([0.0; 3], |p| joints[p].position);
-            let off = sub(joint.position, base);
+            let off = (DVec3::from(joint.position) - DVec3::from(base)).to_array();
             let (keyword, channels) = match joint.parent {
                 None => ("ROOT", format!("CHANNELS 6 {ROOT_CHANNELS}")),
                 Some(_) => ("JOINT", format!("CHANNELS 3 {CHANNELS}")),
@@ -481,7 +482,9 @@ pub(crate) mod tests {
             );
             match joint.parent {
                 Some(p) => {
-                    let bone = apply(&global[p], sub(joint.position, joints[p].position));
+                    let bone =
+                        (DVec3::from(joint.position) - DVec3::from(joints[p].position)).to_array();
+                    let bone = apply(&global[p], bone);
                     pos[j] = [0, 1, 2].map(|i| pos[p][i] + bone[i]);
                     global[j] = mul(&global[p], &local);
                 }
@@ -630,9 +633,10 @@ pub(crate) mod tests {
             let Some(child_name) = map[c] else { continue };
             let child = index(child_name);
             let carrier = joints[child].parent.unwrap();
-            let want = normalized(apply(to_smpl, sub(bvh[child], bvh[carrier]))).unwrap();
-            let got = normalized(sub(smpl[c], smpl[s])).unwrap();
-            let angle = dot(want, got).clamp(-1.0, 1.0).acos().to_degrees();
+            let bone = (DVec3::from(bvh[child]) - DVec3::from(bvh[carrier])).to_array();
+            let want = normalized(apply(to_smpl, bone).into()).unwrap();
+            let got = normalized(DVec3::from(smpl[c]) - DVec3::from(smpl[s])).unwrap();
+            let angle = want.dot(got).clamp(-1.0, 1.0).acos().to_degrees();
             assert!(
                 angle < 1e-4,
                 "bone {} -> {}: {angle} degrees off",
@@ -801,8 +805,8 @@ pub(crate) mod tests {
         );
         // Arms down at rest: the SMPL upper arms point straight down.
         let smpl = posed_joints(&NOMINAL_REST_JOINTS, &rest);
-        let upper = normalized(sub(smpl[18], smpl[16])).unwrap();
-        assert!((upper[1] + 1.0).abs() < 1e-9, "{upper:?}");
+        let upper = normalized(DVec3::from(smpl[18]) - DVec3::from(smpl[16])).unwrap();
+        assert!((upper.y + 1.0).abs() < 1e-9, "{upper:?}");
         // SMPL's left_hand (22) is not in the Mixamo map and stays at zero.
         assert_eq!(motion.frames[1].pose.body_pose[21], [0.0; 3]);
         let to_smpl = transpose(&facing);

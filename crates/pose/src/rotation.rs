@@ -1,8 +1,10 @@
 //! Small f64 rotation toolkit: row-major 3x3 matrices, axis-angle (Rodrigues) in both directions,
 //! the crate's Euler convention and the shortest rotation between two directions.
 //!
-//! Kept local (instead of pulling in a linear-algebra crate) because the crate needs only these few
-//! operations and their exact conventions matter more than generality.
+//! Matrices stay row-major arrays, whose exact conventions (and arithmetic order) the crate relies
+//! on; vector arithmetic is glam's `DVec3`.
+
+use glam::DVec3;
 
 /// A rotation matrix, row-major: `m[row][col]`, acting on column vectors (`v' = m v`).
 pub type Mat3 = [[f64; 3]; 3];
@@ -33,37 +35,18 @@ pub fn apply(m: &Mat3, v: [f64; 3]) -> [f64; 3] {
     [0, 1, 2].map(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
 }
 
-pub fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-pub fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-pub fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-pub fn norm(v: [f64; 3]) -> f64 {
-    dot(v, v).sqrt()
-}
-
-/// `v / |v|`, or `None` for a (near-)zero vector, which has no direction.
-pub fn normalized(v: [f64; 3]) -> Option<[f64; 3]> {
-    let n = norm(v);
-    (n > 1e-12).then(|| v.map(|c| c / n))
+/// `v / |v|`, or `None` for a (near-)zero vector, which has no direction. Divides by the length
+/// (glam's `normalize` multiplies by its reciprocal, which rounds differently).
+pub fn normalized(v: DVec3) -> Option<DVec3> {
+    let n = v.length();
+    (n > 1e-12).then(|| v / n)
 }
 
 /// Rotation by `angle` radians about the unit `axis` (Rodrigues' formula).
-pub fn about_axis(axis: [f64; 3], angle: f64) -> Mat3 {
+pub fn about_axis(axis: DVec3, angle: f64) -> Mat3 {
     let (s, c) = angle.sin_cos();
     let t = 1.0 - c;
-    let [x, y, z] = axis;
+    let [x, y, z] = axis.to_array();
     [
         [t * x * x + c, t * x * y - s * z, t * x * z + s * y],
         [t * x * y + s * z, t * y * y + c, t * y * z - s * x],
@@ -73,8 +56,9 @@ pub fn about_axis(axis: [f64; 3], angle: f64) -> Mat3 {
 
 /// Axis-angle vector (direction = axis, length = angle in radians) to a matrix.
 pub fn from_axis_angle(v: [f64; 3]) -> Mat3 {
+    let v = DVec3::from(v);
     match normalized(v) {
-        Some(axis) => about_axis(axis, norm(v)),
+        Some(axis) => about_axis(axis, v.length()),
         None => IDENTITY,
     }
 }
@@ -120,7 +104,7 @@ pub fn to_axis_angle(m: &Mat3) -> [f64; 3] {
     // q and -q are the same rotation; w >= 0 picks the angle in [0, pi].
     let sign = if q[0] < 0.0 { -1.0 } else { 1.0 };
     let (w, v) = (q[0] * sign, [q[1] * sign, q[2] * sign, q[3] * sign]);
-    let sin_half = norm(v);
+    let sin_half = DVec3::from(v).length();
     if sin_half < 1e-15 {
         return [0.0; 3];
     }
@@ -153,18 +137,18 @@ pub fn from_euler_deg(e: [f64; 3]) -> Mat3 {
 
 /// The shortest rotation that turns unit vector `from` into unit vector `to`. Antiparallel inputs
 /// turn by pi about any axis perpendicular to `from`.
-pub fn between(from: [f64; 3], to: [f64; 3]) -> Mat3 {
-    let c = dot(from, to).clamp(-1.0, 1.0);
-    match normalized(cross(from, to)) {
+pub fn between(from: DVec3, to: DVec3) -> Mat3 {
+    let c = from.dot(to).clamp(-1.0, 1.0);
+    match normalized(from.cross(to)) {
         Some(axis) => about_axis(axis, c.acos()),
         None if c > 0.0 => IDENTITY,
         None => {
-            let helper = if from[0].abs() < 0.9 {
-                [1.0, 0.0, 0.0]
+            let helper = if from.x.abs() < 0.9 {
+                DVec3::X
             } else {
-                [0.0, 1.0, 0.0]
+                DVec3::Y
             };
-            let axis = normalized(cross(from, helper)).unwrap_or([0.0, 0.0, 1.0]);
+            let axis = normalized(from.cross(helper)).unwrap_or(DVec3::Z);
             about_axis(axis, std::f64::consts::PI)
         }
     }
@@ -216,7 +200,7 @@ pub(crate) mod tests {
             let m = from_axis_angle(v);
             let back = to_axis_angle(&m);
             assert_mat_close(&from_axis_angle(back), &m, 1e-9);
-            if norm(v) < std::f64::consts::PI {
+            if DVec3::from(v).length() < std::f64::consts::PI {
                 for i in 0..3 {
                     assert!((back[i] - v[i]).abs() < 1e-6, "{v:?} -> {back:?}");
                 }
@@ -243,7 +227,7 @@ pub(crate) mod tests {
             ([0.0, 0.0, 1.0], [0.0, 0.0, -1.0]),
         ];
         for (from, to) in pairs {
-            let v = apply(&between(from, to), from);
+            let v = apply(&between(from.into(), to.into()), from);
             assert!(
                 (0..3).all(|i| (v[i] - to[i]).abs() < 1e-12),
                 "{v:?} vs {to:?}"

@@ -4,9 +4,11 @@
 use std::path::Path;
 use std::process::Command;
 
+use glam::DVec3;
+
 use crate::joints::{NUM_JOINTS, PARENTS};
 use crate::library::SmplPose;
-use crate::rotation::{IDENTITY, Mat3, apply, from_axis_angle, mul, sub};
+use crate::rotation::{IDENTITY, Mat3, apply, from_axis_angle, mul};
 
 /// Global rotations of all 24 joints.
 pub(crate) fn global_rotations(pose: &SmplPose) -> [Mat3; NUM_JOINTS] {
@@ -34,7 +36,10 @@ pub(crate) fn posed_joints(
     let mut out = [[0.0; 3]; NUM_JOINTS];
     for j in 1..NUM_JOINTS {
         if let Some(p) = PARENTS[j] {
-            let bone = apply(&global[p], sub(rest[j], rest[p]));
+            let bone = apply(
+                &global[p],
+                (DVec3::from(rest[j]) - DVec3::from(rest[p])).to_array(),
+            );
             out[j] = [0, 1, 2].map(|i| out[p][i] + bone[i]);
         }
     }

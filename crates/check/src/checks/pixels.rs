@@ -21,9 +21,9 @@
 //! the depth tolerance of each other along the ray (interpenetrating skin at the neck or armpit),
 //! a z-buffer may keep either, so the labels of any such surface are accepted.
 
+use glam::DVec3;
 use pdhuman_body::Uvs;
 
-use crate::geometry::{cross, dot, sub};
 use crate::raycast::{Hit, Intrinsics, RayCaster};
 use crate::report::Probe;
 
@@ -279,20 +279,22 @@ impl Scene<'_> {
             .faces
             .get(triangle)?
             .map(|i| self.vertices.get(i as usize).map(|p| p.map(f64::from)));
-        let [Some(a), Some(b), Some(c)] = corners else {
+        let [Some(a), Some(b), Some(c)] = corners.map(|p| p.map(DVec3::from)) else {
             return None;
         };
-        let dir = self.k.ray_direction(u, v);
+        let dir = DVec3::from(self.k.ray_direction(u, v));
         // Solve a + s (b - a) + t (c - a) = z dir by Cramer's rule (dir.z = 1, so z is the depth).
-        let (e1, e2) = (sub(b, a), sub(c, a));
-        let p = cross(dir, e2);
-        let det = dot(e1, p);
+        let (e1, e2) = (b - a, c - a);
+        let p = dir.cross(e2);
+        let det = e1.dot(p);
         if det == 0.0 || !det.is_finite() {
             return None;
         }
-        let q = cross(sub([0.0; 3], a), e1);
-        let (s, t) = (dot(sub([0.0; 3], a), p) / det, dot(dir, q) / det);
-        let z = dot(e2, q) / det;
+        // 0 - a, not -a: the same rounding (and signed zeros) as the scalar form.
+        let to_origin = DVec3::ZERO - a;
+        let q = to_origin.cross(e1);
+        let (s, t) = (to_origin.dot(p) / det, dir.dot(q) / det);
+        let z = e2.dot(q) / det;
         (z > 0.0).then_some(Hit {
             triangle,
             barycentric: [1.0 - s - t, s, t],
