@@ -54,7 +54,8 @@ pub use environment::{Environment, EnvironmentError, EnvironmentLibrary, Environ
 pub use renderer::{FRAMES_IN_FLIGHT, NEAR_PLANE_M, Renderer};
 
 /// How the RGB image is antialiased; label images never are.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Antialiasing {
     /// 4x MSAA resolved: smooth silhouettes, about twice the render time on lavapipe.
     #[default]
