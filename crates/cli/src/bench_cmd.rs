@@ -15,8 +15,8 @@ use pdhuman_body::{BodyModel, SmplParams};
 use pdhuman_dataset::generate::{Inputs, RunOptions, STAGE_TIMES, Shard, generate};
 use pdhuman_dataset::progress::ProgressMode;
 use pdhuman_dataset::scene;
-use pdhuman_recipe::{Antialiasing, Recipe};
-use pdhuman_render::FrameInput;
+use pdhuman_recipe::Recipe;
+use pdhuman_render::{Antialiasing, FrameInput};
 
 use crate::CacheArgs;
 use crate::inputs::load_body;

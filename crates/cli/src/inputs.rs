@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use pdhuman_body::BodyModel;
 use pdhuman_dataset::manifest::BodyInfo;
-use pdhuman_recipe::{BodyModel as RecipeBody, Recipe};
+use pdhuman_recipe::{BodySource, Recipe};
 
 use crate::CacheArgs;
 
@@ -42,8 +42,8 @@ pub fn load_body(
 ) -> Result<LoadedBody> {
     let (path, kind) = match (body_override, &recipe.body.model) {
         (Some(path), _) => (path.to_path_buf(), "file"),
-        (None, RecipeBody::File(path)) => (path.resolved.clone(), "file"),
-        (None, RecipeBody::Open) => (open_body_file(cache)?, "open"),
+        (None, BodySource::File(path)) => (path.resolved.clone(), "file"),
+        (None, BodySource::Open) => (open_body_file(cache)?, "open"),
     };
     let model = BodyModel::load(&path)
         .with_context(|| format!("loading the body model {}", path.display()))?;

@@ -890,7 +890,7 @@ fn finish_sample(
         camera: CameraRecord::from(camera),
         body: BodyRecord {
             model_sha256: inputs.body.sha256.clone(),
-            gender: gender_name(recipe),
+            gender: recipe.body.gender.to_string(),
             betas: draw.betas.clone(),
             global_orient: draw.params_cam.global_orient,
             body_pose: draw.params_cam.body_pose.to_vec(),
@@ -943,13 +943,6 @@ fn finish_sample(
             .collect(),
     };
     Ok((record, staged))
-}
-
-fn gender_name(recipe: &Recipe) -> String {
-    serde_json::to_value(recipe.body.gender)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_owned))
-        .unwrap_or_default()
 }
 
 /// Encodes the four images, stages them (see [`files::stage`]) and returns their references and

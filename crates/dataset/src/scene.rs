@@ -7,8 +7,8 @@ use std::f64::consts::{PI, TAU};
 use pdhuman_body::{BodyModel, NUM_BODY_JOINTS};
 use pdhuman_recipe::{Backgrounds, Environments, Recipe};
 use pdhuman_render::{
-    AlbedoMask, Antialiasing, BackgroundError, BackgroundLibrary, EnvironmentError,
-    EnvironmentLibrary, GarmentCorner, MeshTopology, RenderError, Renderer, SkinAlbedo,
+    AlbedoMask, BackgroundError, BackgroundLibrary, EnvironmentError, EnvironmentLibrary,
+    GarmentCorner, MeshTopology, RenderError, Renderer, SkinAlbedo,
 };
 
 /// The renderer for the recipe's images (size, antialiasing) of `model` in `environments`.
@@ -17,17 +17,13 @@ pub fn open_renderer(
     model: &BodyModel,
     environments: &EnvironmentLibrary,
 ) -> Result<Renderer, RenderError> {
-    let antialiasing = match recipe.image.antialiasing {
-        pdhuman_recipe::Antialiasing::Msaa4 => Antialiasing::Msaa4,
-        pdhuman_recipe::Antialiasing::None => Antialiasing::None,
-    };
     Renderer::new(
         recipe.image.width,
         recipe.image.height,
         &mesh_topology(model),
         &skin_albedo(model),
         environments,
-        antialiasing,
+        recipe.image.antialiasing,
     )
 }
 

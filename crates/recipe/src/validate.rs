@@ -1,0 +1,312 @@
+//! The pass after parsing: every written value is typed, range-checked and combined with the
+//! defaults into a [`Recipe`]. Errors name the key and where it is written.
+
+use std::path::Path;
+
+use pdhuman_camera::CameraRanges;
+use pdhuman_pose::PoseSampling;
+
+use crate::assets;
+use crate::error::RecipeError;
+use crate::file::{
+    AppearanceTable, BodyTable, CameraTable, ImageTable, RecipeFile, Section, SplitTable,
+    SplitsTable, Written,
+};
+use crate::spec::{
+    AppearanceSpec, BodySpec, CameraSpec, ImageSpec, MAX_IMAGE_SIDE_PX, MAX_SPLIT_COUNT, Recipe,
+    SplitSpec, Splits,
+};
+use crate::written::{Source, Table};
+
+/// Checks `file` (the text of `source`) and resolves its paths against `base_dir`.
+pub(crate) fn recipe(
+    file: RecipeFile,
+    source: Source,
+    base_dir: &Path,
+) -> Result<Recipe, RecipeError> {
+    let root = Table::new(source, "");
+    let name = root.required_string("name", file.name.as_ref(), "a non-empty recipe name")?;
+    if name.trim().is_empty() {
+        let expected = "a non-empty recipe name";
+        return Err(root.invalid("name", file.name.as_ref(), expected, "an empty string"));
+    }
+    let seed = root.integer("seed", file.seed.as_ref(), 0)?;
+    let seed = u64::try_from(seed).map_err(|_| {
+        root.invalid(
+            "seed",
+            file.seed.as_ref(),
+            "an integer >= 0",
+            seed.to_string(),
+        )
+    })?;
+    let Section(pose) = file.pose;
+    Ok(Recipe {
+        name,
+        seed,
+        image: image(&Table::new(source, "image"), &file.image.0)?,
+        camera: camera(&Table::new(source, "camera"), &file.camera.0)?,
+        body: body(&Table::new(source, "body"), &file.body.0, base_dir)?,
+        splits: splits(source, &file.splits.0)?,
+        appearance: appearance(
+            &Table::new(source, "appearance"),
+            &file.appearance.0,
+            base_dir,
+        )?,
+        pose: checked_pose(&root, pose)?,
+        base_dir: base_dir.to_path_buf(),
+    })
+}
+
+fn bounded_integer<T: TryFrom<i64>>(
+    table: &Table,
+    key: &str,
+    value: Option<&Written>,
+    default: T,
+    range: std::ops::RangeInclusive<i64>,
+    expected: &str,
+) -> Result<T, RecipeError>
+where
+    i64: From<T>,
+{
+    let number = table.integer(key, value, i64::from(default))?;
+    let out_of_range = || table.invalid(key, value, expected, number.to_string());
+    if !range.contains(&number) {
+        return Err(out_of_range());
+    }
+    T::try_from(number).map_err(|_| out_of_range())
+}
+
+fn image(table: &Table, written: &ImageTable) -> Result<ImageSpec, RecipeError> {
+    let default = ImageSpec::default();
+    let side = |key, value, default| {
+        let expected = "an image side of 1..=8192 pixels";
+        bounded_integer(table, key, value, default, 1..=MAX_IMAGE_SIDE_PX, expected)
+    };
+    let rgb_format = table.keyword(
+        "rgb_format",
+        written.rgb_format.as_ref(),
+        default.rgb_format,
+        "\"png\" or \"jpeg\"",
+    )?;
+    let antialiasing = table.keyword(
+        "antialiasing",
+        written.antialiasing.as_ref(),
+        default.antialiasing,
+        "\"msaa4\" or \"none\"",
+    )?;
+    Ok(ImageSpec {
+        width: side("width", written.width.as_ref(), default.width)?,
+        height: side("height", written.height.as_ref(), default.height)?,
+        rgb_format,
+        jpeg_quality: bounded_integer(
+            table,
+            "jpeg_quality",
+            written.jpeg_quality.as_ref(),
+            default.jpeg_quality,
+            1..=100,
+            "a JPEG quality of 1..=100",
+        )?,
+        antialiasing,
+    })
+}
+
+fn camera(table: &Table, written: &CameraTable) -> Result<CameraSpec, RecipeError> {
+    let default = CameraSpec::default();
+    let d = &default.ranges;
+    let ranges = CameraRanges {
+        fov_deg: table.pair("fov_deg", written.fov_deg.as_ref(), d.fov_deg)?,
+        distance_m: table.pair("distance_m", written.distance_m.as_ref(), d.distance_m)?,
+        fill: table.pair("fill", written.fill.as_ref(), d.fill)?,
+        azimuth_deg: table.pair("azimuth_deg", written.azimuth_deg.as_ref(), d.azimuth_deg)?,
+        elevation_deg: table.pair(
+            "elevation_deg",
+            written.elevation_deg.as_ref(),
+            d.elevation_deg,
+        )?,
+        roll_deg: table.number("roll_deg", written.roll_deg.as_ref(), d.roll_deg)?,
+        look_at_offset_m: table.number(
+            "look_at_offset_m",
+            written.look_at_offset_m.as_ref(),
+            d.look_at_offset_m,
+        )?,
+    };
+    // The camera crate owns the rules for its ranges; only the file, table and place are added.
+    ranges.validate().map_err(|e| {
+        let value = written.range(e.field);
+        table.invalid(e.field, value, e.expected, e.found)
+    })?;
+    let near_m = table.number("near_m", written.near_m.as_ref(), default.near_m)?;
+    if !(near_m > 0.0 && near_m < ranges.distance_m[0]) {
+        return Err(table.invalid(
+            "near_m",
+            written.near_m.as_ref(),
+            format!(
+                "a near plane > 0 and below distance_m's minimum {} m",
+                ranges.distance_m[0]
+            ),
+            near_m.to_string(),
+        ));
+    }
+    let min_visible_fraction = table.number(
+        "min_visible_fraction",
+        written.min_visible_fraction.as_ref(),
+        default.min_visible_fraction,
+    )?;
+    if !(min_visible_fraction > 0.0 && min_visible_fraction <= 1.0) {
+        return Err(table.invalid(
+            "min_visible_fraction",
+            written.min_visible_fraction.as_ref(),
+            "a fraction in (0, 1]",
+            min_visible_fraction.to_string(),
+        ));
+    }
+    Ok(CameraSpec {
+        ranges,
+        near_m,
+        min_visible_fraction,
+    })
+}
+
+fn positive(
+    table: &Table,
+    key: &str,
+    value: Option<&Written>,
+    default: f64,
+) -> Result<f64, RecipeError> {
+    let number = table.number(key, value, default)?;
+    if number > 0.0 {
+        Ok(number)
+    } else {
+        Err(table.invalid(key, value, "a number > 0", number.to_string()))
+    }
+}
+
+fn body(table: &Table, written: &BodyTable, base_dir: &Path) -> Result<BodySpec, RecipeError> {
+    let default = BodySpec::default();
+    Ok(BodySpec {
+        model: assets::body_source(table, written.model.as_ref(), base_dir)?,
+        betas_std: positive(
+            table,
+            "betas_std",
+            written.betas_std.as_ref(),
+            default.betas_std,
+        )?,
+        betas_clip: positive(
+            table,
+            "betas_clip",
+            written.betas_clip.as_ref(),
+            default.betas_clip,
+        )?,
+        gender: table.keyword(
+            "gender",
+            written.gender.as_ref(),
+            default.gender,
+            "\"neutral\", \"male\" or \"female\"",
+        )?,
+    })
+}
+
+fn splits(source: Source, written: &SplitsTable) -> Result<Splits, RecipeError> {
+    let default = Splits::default();
+    Ok(Splits {
+        train: split(
+            &Table::new(source, "splits.train"),
+            &written.train.0,
+            &default.train,
+        )?,
+        test: split(
+            &Table::new(source, "splits.test"),
+            &written.test.0,
+            &default.test,
+        )?,
+    })
+}
+
+fn split(
+    table: &Table,
+    written: &SplitTable,
+    default: &SplitSpec,
+) -> Result<SplitSpec, RecipeError> {
+    let count = table.integer("count", written.count.as_ref(), default.count as i64)?;
+    if !(1..=MAX_SPLIT_COUNT).contains(&count) {
+        return Err(table.invalid(
+            "count",
+            written.count.as_ref(),
+            "a sample count of 1..=100000000 (ids have 8 digits)",
+            count.to_string(),
+        ));
+    }
+    let tau_min = table.number("tau_min", written.tau_min.as_ref(), default.tau_min)?;
+    if tau_min < 0.0 {
+        return Err(table.invalid(
+            "tau_min",
+            written.tau_min.as_ref(),
+            "a tau threshold >= 0",
+            tau_min.to_string(),
+        ));
+    }
+    let tau_max = table.number("tau_max", written.tau_max.as_ref(), default.tau_max)?;
+    if tau_max <= tau_min {
+        return Err(table.invalid(
+            "tau_max",
+            written.tau_max.as_ref(),
+            format!("a value above tau_min = {tau_min}"),
+            tau_max.to_string(),
+        ));
+    }
+    let protocols = table.numbers("protocols", written.protocols.as_ref(), &default.protocols)?;
+    let in_range = protocols.iter().all(|t| (tau_min..tau_max).contains(t));
+    let increasing = protocols.windows(2).all(|w| w[0] < w[1]);
+    if !(in_range && increasing) {
+        return Err(table.invalid(
+            "protocols",
+            written.protocols.as_ref(),
+            format!(
+                "strictly increasing thresholds in [tau_min, tau_max) = [{tau_min}, {tau_max})"
+            ),
+            format!("{protocols:?}"),
+        ));
+    }
+    Ok(SplitSpec {
+        count: count as u64,
+        tau_min,
+        tau_max,
+        protocols,
+    })
+}
+
+/// `[pose]` was read by the pose crate's own serde schema; its values are validated by the pose
+/// crate too, and errors are reported as this recipe's.
+fn checked_pose(root: &Table, pose: PoseSampling) -> Result<PoseSampling, RecipeError> {
+    pose.validate()
+        .map_err(|e| root.invalid("pose", None, "valid pose settings", e.to_string()))?;
+    Ok(pose)
+}
+
+fn appearance(
+    table: &Table,
+    written: &AppearanceTable,
+    base_dir: &Path,
+) -> Result<AppearanceSpec, RecipeError> {
+    let environments = assets::environments(table, written.environments.as_ref(), base_dir)?;
+    let default = AppearanceSpec::default();
+    let background_probability = table.number(
+        "background_probability",
+        written.background_probability.as_ref(),
+        default.background_probability,
+    )?;
+    if !(0.0..=1.0).contains(&background_probability) {
+        return Err(table.invalid(
+            "background_probability",
+            written.background_probability.as_ref(),
+            "a probability in [0, 1]",
+            background_probability.to_string(),
+        ));
+    }
+    Ok(AppearanceSpec {
+        environments,
+        clothing: table.boolean("clothing", written.clothing.as_ref(), default.clothing)?,
+        backgrounds: assets::backgrounds(table, written.backgrounds.as_ref(), base_dir)?,
+        background_probability,
+    })
+}
