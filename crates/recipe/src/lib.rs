@@ -8,9 +8,9 @@
 //! order with every default written out; dataset identity is checked by comparing that form.
 //! The key-by-key reference is the table in this crate's README.
 //!
-//! Modules: [`file`] is the file as written (serde schema), [`validate`] turns it into a
-//! [`Recipe`] ([`spec`]) using [`written`]'s typed reads, [`assets`] checks the keys that name
-//! files, [`defaults`] holds every default, [`suggest`] the did-you-mean, [`error`] the errors.
+//! Modules: `file` is the file as written (the serde schema), `validate` turns it into a
+//! [`Recipe`] (`spec`) using `written`'s typed reads, `assets` checks the keys that name files,
+//! `defaults` holds every default, `suggest` the did-you-mean and `error` the errors.
 
 mod assets;
 mod defaults;
