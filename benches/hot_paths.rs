@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use pdhuman_body::{BodyModel, SmplParams};
 use pdhuman_check::raycast::{Intrinsics, RayCaster};
-use pdhuman_dataset::files::{encode_exr_channel, encode_iuv_png, encode_rgb_png};
+use pdhuman_format::files::{encode_exr_channel, encode_iuv_png, encode_rgb_png};
 
 const SIZE: u32 = 512;
 

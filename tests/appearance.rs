@@ -5,7 +5,8 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-use pdhuman_dataset::appearance::{GARMENT_TYPES, PATTERNS, SKIN_TONES};
+use pdhuman_format::record::{GARMENT_TYPES, PATTERNS};
+use pdhuman_generator::appearance::SKIN_TONES;
 use pdhuman_pose::{BODY_LIMITS, JOINT_NAMES};
 use serde_json::Value;
 

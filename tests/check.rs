@@ -156,7 +156,7 @@ fn a_scaled_distortion_image_fails_the_image_check() {
         "test",
         0,
         "distortion",
-        &pdhuman_dataset::files::encode_exr_channel(&scaled, 128, 128, "Y").unwrap(),
+        &pdhuman_format::files::encode_exr_channel(&scaled, 128, 128, "Y").unwrap(),
     );
     let (code, report) = check(root, &[]);
     assert_eq!(code, 1);
@@ -212,7 +212,7 @@ fn one_flipped_part_index_fails_the_image_check() {
         "train",
         3,
         "iuv",
-        &pdhuman_dataset::files::encode_iuv_png(&parts, &uv, 128, 128).unwrap(),
+        &pdhuman_format::files::encode_iuv_png(&parts, &uv, 128, 128).unwrap(),
     );
     let (code, report) = check(root, &["--full"]);
     assert_eq!(code, 1);

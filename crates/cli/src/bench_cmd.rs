@@ -12,9 +12,10 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use pdhuman_body::{BodyModel, SmplParams};
-use pdhuman_dataset::generate::{Inputs, RunOptions, STAGE_TIMES, Shard, generate};
-use pdhuman_dataset::progress::ProgressMode;
-use pdhuman_dataset::scene;
+use pdhuman_format::Split;
+use pdhuman_generator::generate::{Inputs, RunOptions, Shard, generate};
+use pdhuman_generator::progress::ProgressMode;
+use pdhuman_generator::scene;
 use pdhuman_recipe::{Antialiasing, Recipe};
 use pdhuman_render::FrameInput;
 
@@ -113,7 +114,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
 
     let options = RunOptions {
         out_dir: scratch.clone(),
-        splits: vec!["train"],
+        splits: vec![Split::Train],
         shard: Shard::WHOLE,
         resume: false,
         force: false,
@@ -126,13 +127,11 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         poses: &poses,
         environments: &environments,
     };
-    let before = STAGE_TIMES.read();
     let started = Instant::now();
     let generated = generate(&inputs, &options, Some(&mut renderer));
     let wall = started.elapsed();
-    let stages = STAGE_TIMES.read() - before;
     let removed = std::fs::remove_dir_all(&scratch);
-    generated?;
+    let stages = generated?.stage_times;
     removed.with_context(|| format!("removing the scratch dataset {}", scratch.display()))?;
 
     let per_sample = |d: Duration| format!("{:8.2} ms", d.as_secs_f64() * 1e3 / args.count as f64);

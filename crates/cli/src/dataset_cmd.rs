@@ -31,7 +31,7 @@ pub struct StatsArgs {
 }
 
 pub fn run_merge(args: &MergeArgs) -> Result<ExitCode> {
-    let manifest = pdhuman_dataset::merge::merge(&args.out, &args.shards)?;
+    let manifest = pdhuman_format::merge::merge(&args.out, &args.shards)?;
     for (split, s) in &manifest.splits {
         eprintln!(
             "{split}: {} samples merged into {}",
@@ -43,12 +43,12 @@ pub fn run_merge(args: &MergeArgs) -> Result<ExitCode> {
 }
 
 pub fn run_stats(args: &StatsArgs) -> Result<ExitCode> {
-    let columns = pdhuman_dataset::stats::dataset_columns(&args.dir)?;
-    let manifest = pdhuman_dataset::manifest::DatasetManifest::read(&args.dir)?;
+    let columns = pdhuman_format::stats::dataset_columns(&args.dir)?;
+    let manifest = pdhuman_format::manifest::DatasetManifest::read(&args.dir)?;
     let width = manifest
         .and_then(|m| m.recipe["image"]["width"].as_u64())
         .unwrap_or(512) as u32;
-    print!("{}", pdhuman_dataset::stats::render_table(&columns, width));
+    print!("{}", pdhuman_format::stats::render_table(&columns, width));
     if let Some(dir) = &args.plots {
         let dataset = pdhuman_export::source::Dataset::open(&args.dir)?;
         let written = pdhuman_export::plots::write_plots(&dataset, dir)?;

@@ -92,7 +92,7 @@ pub fn run(command: &ExportCommand) -> Result<ExitCode> {
             let file = coco::export_coco(&dataset, &args.splits)?;
             let mut json = serde_json::to_string(&file).context("serialising the COCO file")?;
             json.push('\n');
-            pdhuman_dataset::files::write_atomic(&args.out, json.as_bytes())?;
+            pdhuman_format::files::write_atomic(&args.out, json.as_bytes())?;
             eprintln!(
                 "{}: {} images, {} person annotations",
                 args.out.display(),
@@ -115,7 +115,7 @@ pub fn run(command: &ExportCommand) -> Result<ExitCode> {
             let model = BodyModel::load(&body_path)
                 .with_context(|| format!("loading the body model {}", body_path.display()))?;
             glb::check_body(&dataset.manifest, &model)?;
-            pdhuman_dataset::files::write_atomic(&args.out, &glb::sample_glb(&model, &record)?)?;
+            pdhuman_format::files::write_atomic(&args.out, &glb::sample_glb(&model, &record)?)?;
             eprintln!(
                 "{}: sample {}/{} with its camera",
                 args.out.display(),

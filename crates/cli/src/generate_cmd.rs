@@ -5,9 +5,10 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use pdhuman_dataset::generate::{Inputs, RunOptions, Shard, generate};
-use pdhuman_dataset::progress::ProgressMode;
-use pdhuman_dataset::scene;
+use pdhuman_format::Split;
+use pdhuman_generator::generate::{FrameRenderer, Inputs, RunOptions, Shard, generate};
+use pdhuman_generator::progress::ProgressMode;
+use pdhuman_generator::scene;
 use pdhuman_recipe::Recipe;
 
 use crate::CacheArgs;
@@ -72,10 +73,10 @@ enum SplitChoice {
 
 pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
     let mut recipe = Recipe::from_path(&args.recipe)?;
-    let splits: Vec<&'static str> = match args.split {
-        SplitChoice::Train => vec!["train"],
-        SplitChoice::Test => vec!["test"],
-        SplitChoice::All => vec!["train", "test"],
+    let splits: Vec<Split> = match args.split {
+        SplitChoice::Train => vec![Split::Train],
+        SplitChoice::Test => vec![Split::Test],
+        SplitChoice::All => Split::ALL.to_vec(),
     };
     if let Some(seed) = args.seed {
         recipe.seed = seed;
@@ -85,9 +86,9 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
             bail!("--count must be at least 1");
         }
         for split in &splits {
-            match *split {
-                "train" => recipe.splits.train.count = count,
-                _ => recipe.splits.test.count = count,
+            match split {
+                Split::Train => recipe.splits.train.count = count,
+                Split::Test => recipe.splits.test.count = count,
             }
         }
     }
@@ -121,7 +122,8 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
             ProgressMode::Auto
         },
     };
-    let summary = generate(&inputs, &options, renderer.as_mut())?;
+    let renderer = renderer.as_mut().map(|r| r as &mut dyn FrameRenderer);
+    let summary = generate(&inputs, &options, renderer)?;
     if !args.quiet {
         for (split, s) in &summary.manifest.splits {
             let rejected: u64 = s.rejections.values().sum();

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use pdhuman_body::BodyModel;
-use pdhuman_dataset::manifest::BodyInfo;
+use pdhuman_format::manifest::BodyInfo;
 use pdhuman_recipe::{BodyModel as RecipeBody, Recipe};
 
 use crate::CacheArgs;

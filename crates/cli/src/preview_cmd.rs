@@ -42,7 +42,7 @@ pub fn run(args: &PreviewArgs) -> Result<ExitCode> {
         tile_width: args.tile,
     };
     let sheet = contact_sheet(&dataset, &options)?;
-    pdhuman_dataset::files::write_atomic(&args.out, &sheet.encode_png()?)?;
+    pdhuman_format::files::write_atomic(&args.out, &sheet.encode_png()?)?;
     eprintln!(
         "{}: {}x{} contact sheet of {} {} samples",
         args.out.display(),

@@ -11,8 +11,8 @@
 
 use serde::Serialize;
 
-use pdhuman_dataset::humandata::record_tau;
-use pdhuman_dataset::record::SampleRecord;
+use pdhuman_format::humandata::record_tau;
+use pdhuman_format::record::SampleRecord;
 
 use crate::ExportError;
 use crate::source::Dataset;

@@ -175,7 +175,7 @@ impl Canvas {
     }
 
     pub fn encode_png(&self) -> Result<Vec<u8>, ExportError> {
-        pdhuman_dataset::files::encode_rgb_png(&self.pixels, self.width, self.height)
+        pdhuman_format::files::encode_rgb_png(&self.pixels, self.width, self.height)
             .map_err(ExportError::from)
     }
 }

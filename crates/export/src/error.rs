@@ -9,11 +9,11 @@ pub enum ExportError {
     #[error("{0} holds no pdhuman dataset (no dataset.json)")]
     NotADataset(PathBuf),
     #[error(transparent)]
-    Manifest(#[from] pdhuman_dataset::manifest::ManifestError),
+    Manifest(#[from] pdhuman_format::manifest::ManifestError),
     #[error(transparent)]
-    Records(#[from] pdhuman_dataset::finish::FinishError),
+    Records(#[from] pdhuman_format::finish::FinishError),
     #[error(transparent)]
-    Stats(#[from] pdhuman_dataset::stats::StatsError),
+    Stats(#[from] pdhuman_format::stats::StatsError),
     #[error("{dir}: split {split:?} is not in this dataset (it has {available:?})")]
     UnknownSplit {
         dir: PathBuf,
@@ -32,7 +32,7 @@ pub enum ExportError {
     )]
     NoImages {
         dir: PathBuf,
-        split: String,
+        split: pdhuman_format::Split,
         id: String,
         what: &'static str,
     },
@@ -63,7 +63,7 @@ pub enum ExportError {
         source: image::ImageError,
     },
     #[error(transparent)]
-    Write(#[from] pdhuman_dataset::files::FileError),
+    Write(#[from] pdhuman_format::files::FileError),
     #[error("writing {path}: {source}")]
     WriteIo {
         path: PathBuf,
@@ -89,7 +89,7 @@ pub enum ExportError {
     },
     #[error("posing the body of sample {split}/{id}: {source}")]
     Body {
-        split: String,
+        split: pdhuman_format::Split,
         id: String,
         source: pdhuman_body::BodyError,
     },

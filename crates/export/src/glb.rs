@@ -16,8 +16,8 @@ use std::collections::BTreeMap;
 
 use glam::{DMat3, DQuat, DVec3};
 use pdhuman_body::{BodyModel, SmplParams, Uvs};
-use pdhuman_dataset::manifest::DatasetManifest;
-use pdhuman_dataset::record::{CameraRecord, SampleRecord};
+use pdhuman_format::manifest::DatasetManifest;
+use pdhuman_format::record::{CameraRecord, SampleRecord};
 use serde_json::json;
 
 use crate::ExportError;
@@ -138,7 +138,7 @@ pub fn sample_glb(model: &BodyModel, record: &SampleRecord) -> Result<Vec<u8>, E
     let posed = model
         .forward(&world_params(record)?)
         .map_err(|source| ExportError::Body {
-            split: record.split.clone(),
+            split: record.split,
             id: record.id.clone(),
             source,
         })?;

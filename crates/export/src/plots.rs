@@ -7,9 +7,9 @@
 
 use std::path::{Path, PathBuf};
 
-use pdhuman_dataset::humandata::record_tau;
-use pdhuman_dataset::record::SampleRecord;
-use pdhuman_dataset::stats::PAPER_TABLE;
+use pdhuman_format::humandata::record_tau;
+use pdhuman_format::record::SampleRecord;
+use pdhuman_format::stats::PAPER_TABLE;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -101,7 +101,7 @@ pub fn write_plots(dataset: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>, Ex
     let mut written = Vec::new();
     for (name, png) in render_plots(&series)? {
         let path = out_dir.join(name);
-        pdhuman_dataset::files::write_atomic(&path, &png)?;
+        pdhuman_format::files::write_atomic(&path, &png)?;
         written.push(path);
     }
     Ok(written)

@@ -9,8 +9,8 @@
 //! at the tile's scale, pixel for pixel.
 
 use pdhuman_body::SMPL_PARENTS;
-use pdhuman_dataset::humandata::record_tau;
-use pdhuman_dataset::record::SampleRecord;
+use pdhuman_format::humandata::record_tau;
+use pdhuman_format::record::SampleRecord;
 
 use crate::ExportError;
 use crate::draw::{Canvas, Rgb, font, part_colour, viridis};
@@ -162,7 +162,7 @@ pub fn contact_sheet(dataset: &Dataset, options: &PreviewOptions) -> Result<Canv
     for (row, record) in shown.iter().enumerate() {
         if record.image_size != first.image_size {
             return Err(ExportError::Content {
-                path: pdhuman_dataset::layout::samples_path(&dataset.root, &options.split),
+                path: pdhuman_format::layout::samples_path(&dataset.root, first.split),
                 expected: format!(
                     "every sample {}x{} like the first",
                     first.image_size[0], first.image_size[1]

@@ -3,10 +3,10 @@
 
 use std::path::{Path, PathBuf};
 
-use pdhuman_dataset::finish::read_records;
-use pdhuman_dataset::layout::SPLITS;
-use pdhuman_dataset::manifest::DatasetManifest;
-use pdhuman_dataset::record::{FileRef, SampleRecord};
+use pdhuman_format::Split;
+use pdhuman_format::finish::read_records;
+use pdhuman_format::manifest::DatasetManifest;
+use pdhuman_format::record::{FileRef, SampleRecord};
 
 use crate::ExportError;
 
@@ -29,29 +29,30 @@ impl Dataset {
 
     /// The splits this directory holds, in generation order (train before test).
     pub fn splits(&self) -> Vec<String> {
-        SPLITS
+        Split::ALL
             .iter()
-            .filter(|s| self.manifest.splits.contains_key(**s))
+            .filter(|s| self.manifest.splits.contains_key(*s))
             .map(|s| s.to_string())
             .collect()
     }
 
-    /// `requested` if the dataset holds it, else an error listing the splits it does hold.
-    pub fn check_split(&self, requested: &str) -> Result<(), ExportError> {
-        if self.manifest.splits.contains_key(requested) {
-            Ok(())
-        } else {
-            Err(ExportError::UnknownSplit {
+    /// The split named `requested` if the dataset holds it, else an error listing the splits it
+    /// does hold.
+    pub fn check_split(&self, requested: &str) -> Result<Split, ExportError> {
+        requested
+            .parse()
+            .ok()
+            .filter(|split| self.manifest.splits.contains_key(split))
+            .ok_or_else(|| ExportError::UnknownSplit {
                 dir: self.root.clone(),
                 split: requested.to_string(),
                 available: self.splits(),
             })
-        }
     }
 
     /// The records of `split`, in index order.
     pub fn records(&self, split: &str) -> Result<Vec<SampleRecord>, ExportError> {
-        self.check_split(split)?;
+        let split = self.check_split(split)?;
         Ok(read_records(&self.root, split)?)
     }
 
@@ -82,7 +83,7 @@ impl Dataset {
             .map(|f| f.all())
             .ok_or_else(|| ExportError::NoImages {
                 dir: self.root.clone(),
-                split: record.split.clone(),
+                split: record.split,
                 id: record.id.clone(),
                 what,
             })
@@ -259,7 +260,7 @@ fn decode_exr_channel(path: &Path, size: Size, channel: &str) -> Result<Vec<f32>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pdhuman_dataset::files::{encode_exr_channel, encode_iuv_png};
+    use pdhuman_format::files::{encode_exr_channel, encode_iuv_png};
 
     #[test]
     fn iuv_and_exr_decode_to_what_the_generator_encoded() {

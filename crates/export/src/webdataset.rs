@@ -10,8 +10,8 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use pdhuman_dataset::files::sha256_hex;
-use pdhuman_dataset::record::SampleRecord;
+use pdhuman_format::files::sha256_hex;
+use pdhuman_format::record::SampleRecord;
 
 use crate::ExportError;
 use crate::source::Dataset;

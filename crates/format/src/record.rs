@@ -7,6 +7,8 @@ use serde::{Deserialize, Serialize};
 
 use pdhuman_camera::{Camera, WeakPerspective};
 
+use crate::split::Split;
+
 /// A file of the sample, relative to the dataset root, with its SHA-256.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FileRef {
@@ -120,10 +122,72 @@ pub struct AppearanceRecord {
     /// photograph (the tint comes from its pixels).
     pub light_tint: Option<[f64; 3]>,
     /// The painted outfit; `None` when the recipe has `clothing = false`.
-    pub clothing: Option<crate::appearance::Outfit>,
+    pub clothing: Option<Outfit>,
     /// Hair painted on the scalp; `None` is bald.
-    pub hair: Option<crate::appearance::Garment>,
+    pub hair: Option<Garment>,
 }
+
+/// A top, a bottom and maybe shoes: `appearance.clothing`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Outfit {
+    pub top: Garment,
+    pub bottom: Garment,
+    pub shoes: Option<Garment>,
+}
+
+impl Outfit {
+    /// The garments worn, top first.
+    pub fn garments(&self) -> impl Iterator<Item = &Garment> {
+        [Some(&self.top), Some(&self.bottom), self.shoes.as_ref()]
+            .into_iter()
+            .flatten()
+    }
+}
+
+/// One garment: its type, where it ends on the body and its fabric.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Garment {
+    /// One of [`GARMENT_TYPES`].
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// The region limits in garment coordinates (docs/CLOTHING.md): for tops `hem` (torso
+    /// height), `sleeve_end` (arm), `neck_radius_m`, `neck_drop_m`; for bottoms `waist` (torso
+    /// height) and `hem` (leg); for shoes `top` (leg).
+    pub region: std::collections::BTreeMap<String, f64>,
+    pub fabric: FabricRecord,
+}
+
+/// A fabric as drawn: linear RGB colours, pattern and its parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FabricRecord {
+    pub colour: [f64; 3],
+    pub accent: [f64; 3],
+    /// `solid`, `stripes_across`, `stripes_along`, `checks` or `noise`.
+    pub pattern: String,
+    /// Stripes: accent share of each period; noise: seed; otherwise 0.
+    pub pattern_parameter: f64,
+    pub period_m: f64,
+    pub roughness: f64,
+}
+
+/// Every garment type a draw can produce, as recorded.
+pub const GARMENT_TYPES: [&str; 6] = [
+    "short_sleeve_top",
+    "long_sleeve_top",
+    "trousers",
+    "shorts",
+    "skirt",
+    "shoes",
+];
+
+/// Every pattern a fabric can have, as recorded.
+pub const PATTERNS: [&str; 5] = [
+    "solid",
+    "stripes_across",
+    "stripes_along",
+    "checks",
+    "noise",
+];
 
 /// A background photograph as shown: its id and the crop (`BackplateView`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -138,7 +202,7 @@ pub struct BackgroundRecord {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampleRecord {
     pub id: String,
-    pub split: String,
+    pub split: Split,
     pub index: u64,
     pub seed: u64,
     /// `None` in records-only mode.

@@ -8,6 +8,7 @@ use crate::finish::{FinishError, read_records};
 use crate::humandata::record_tau;
 use crate::manifest::{DatasetManifest, ManifestError};
 use crate::protocols::{ProtocolEntry, build_protocols};
+use crate::split::Split;
 
 /// One column of the table: a split, or a protocol of the test split.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,7 +49,7 @@ pub fn dataset_columns(root: &Path) -> Result<Vec<Column>, StatsError> {
     let manifest = DatasetManifest::read(root)?
         .ok_or_else(|| StatsError::NotADataset(root.display().to_string()))?;
     let mut columns = Vec::new();
-    for split in manifest.splits.keys() {
+    for &split in manifest.splits.keys() {
         let records = read_records(root, split)?;
         let entries: Vec<ProtocolEntry> = records
             .iter()
@@ -60,17 +61,17 @@ pub fn dataset_columns(root: &Path) -> Result<Vec<Column>, StatsError> {
                 t_z: r.t_z,
             })
             .collect();
-        let thresholds: Vec<f64> = manifest.recipe["splits"][split]["protocols"]
+        let thresholds: Vec<f64> = manifest.recipe["splits"][split.name()]["protocols"]
             .as_array()
             .map(|v| v.iter().filter_map(serde_json::Value::as_f64).collect())
             .unwrap_or_default();
         if thresholds.is_empty() {
-            let min = manifest.recipe["splits"][split]["tau_min"]
+            let min = manifest.recipe["splits"][split.name()]["tau_min"]
                 .as_f64()
                 .unwrap_or(0.0);
             let p = &build_protocols(&entries, &[min])[0];
             columns.push(Column {
-                label: split.clone(),
+                label: split.to_string(),
                 samples: p.count,
                 tau_threshold: min,
                 mean_focal_px: p.mean_focal_px,
@@ -82,7 +83,11 @@ pub fn dataset_columns(root: &Path) -> Result<Vec<Column>, StatsError> {
                 columns.push(Column {
                     label: format!(
                         "{}p{}",
-                        if split == "test" { "" } else { split.as_str() },
+                        if split == Split::Test {
+                            ""
+                        } else {
+                            split.name()
+                        },
                         p.k
                     ),
                     samples: p.count,

@@ -8,6 +8,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::split::Split;
+
 /// Bumped when the layout or a field's meaning changes.
 pub const SCHEMA_VERSION: u32 = 1;
 
@@ -82,7 +84,7 @@ pub struct DatasetManifest {
     /// The adapter that rendered the images (`None` in records-only mode).
     pub renderer: Option<serde_json::Value>,
     pub shard: Option<ShardInfo>,
-    pub splits: BTreeMap<String, SplitSummary>,
+    pub splits: BTreeMap<Split, SplitSummary>,
 }
 
 /// Why two manifests do not describe the same dataset.

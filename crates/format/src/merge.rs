@@ -14,6 +14,7 @@ use crate::finish::{FinishError, finish_dataset, read_records};
 use crate::layout;
 use crate::manifest::{DatasetManifest, ManifestError, SplitSummary};
 use crate::record::SampleRecord;
+use crate::split::Split;
 
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -33,7 +34,7 @@ pub enum MergeError {
         field: &'static str,
     },
     #[error("the shards do not cover the {split} split exactly once: {problem}")]
-    Coverage { split: String, problem: String },
+    Coverage { split: Split, problem: String },
     #[error("{dir} is not empty; merge into a new or empty directory")]
     OutputNotEmpty { dir: PathBuf },
     #[error("{path}: {source}")]
@@ -77,11 +78,11 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
     }
 
     let mut splits = BTreeMap::new();
-    for (split, summary) in &first.splits {
+    for (&split, summary) in &first.splits {
         let mut parts: Vec<(&Path, &SplitSummary)> = shards
             .iter()
             .zip(&manifests)
-            .map(|(d, m)| (d.as_path(), &m.splits[split]))
+            .map(|(d, m)| (d.as_path(), &m.splits[&split]))
             .collect();
         parts.sort_by_key(|(_, s)| s.range);
         let mut next = 0;
@@ -92,16 +93,13 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
                 } else {
                     format!("indices {next}..{} are in no shard", s.range[0])
                 };
-                return Err(MergeError::Coverage {
-                    split: split.clone(),
-                    problem,
-                });
+                return Err(MergeError::Coverage { split, problem });
             }
             next = s.range[1];
         }
         if next != summary.count {
             return Err(MergeError::Coverage {
-                split: split.clone(),
+                split,
                 problem: format!("indices {next}..{} are in no shard", summary.count),
             });
         }
@@ -113,7 +111,7 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
         }
         let done = parts.iter().map(|(_, s)| s.done).sum();
         splits.insert(
-            split.clone(),
+            split,
             (
                 parts
                     .iter()
@@ -136,11 +134,11 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
     for (split, (dirs, summary)) in splits {
         let mut records: Vec<SampleRecord> = Vec::new();
         for dir in &dirs {
-            let shard_records = read_records(dir, &split)?;
+            let shard_records = read_records(dir, split)?;
             copy_files(dir, out, &shard_records)?;
             records.extend(shard_records);
         }
-        crate::journal::rewrite(&layout::samples_path(out, &split), records.iter())?;
+        crate::journal::rewrite(&layout::samples_path(out, split), records.iter())?;
         merged.splits.insert(split, summary);
     }
     finish_dataset(out, &mut merged)?;

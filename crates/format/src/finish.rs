@@ -14,6 +14,7 @@ use crate::layout;
 use crate::manifest::DatasetManifest;
 use crate::protocols::{Protocol, ProtocolEntry, build_protocols, member_list};
 use crate::record::SampleRecord;
+use crate::split::Split;
 
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -39,7 +40,7 @@ pub enum FinishError {
 }
 
 /// Reads every record of a split's journal, in file order.
-pub fn read_records(root: &Path, split: &str) -> Result<Vec<SampleRecord>, FinishError> {
+pub fn read_records(root: &Path, split: Split) -> Result<Vec<SampleRecord>, FinishError> {
     let mut records = Vec::new();
     for_each_record(root, split, |record| records.push(record))?;
     Ok(records)
@@ -49,7 +50,7 @@ pub fn read_records(root: &Path, split: &str) -> Result<Vec<SampleRecord>, Finis
 /// one record is in memory however long the split.
 pub fn for_each_record(
     root: &Path,
-    split: &str,
+    split: Split,
     mut use_record: impl FnMut(SampleRecord),
 ) -> Result<(), FinishError> {
     let path = layout::samples_path(root, split);
@@ -82,7 +83,7 @@ struct SplitProtocols {
 /// whole range).
 pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(), FinishError> {
     let mut all = BTreeMap::new();
-    for split in manifest.splits.keys() {
+    for &split in manifest.splits.keys() {
         // The compact rows HumanData needs, not the records: memory stays small at full scale.
         let mut entries = Vec::new();
         let mut rows = Vec::new();
@@ -125,7 +126,7 @@ pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(),
             )?;
         }
         all.insert(
-            split.clone(),
+            split,
             SplitProtocols {
                 samples: rows.len(),
                 thresholds,
@@ -147,8 +148,8 @@ pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(),
     Ok(())
 }
 
-fn protocol_thresholds(manifest: &DatasetManifest, split: &str) -> Vec<f64> {
-    manifest.recipe["splits"][split]["protocols"]
+fn protocol_thresholds(manifest: &DatasetManifest, split: Split) -> Vec<f64> {
+    manifest.recipe["splits"][split.name()]["protocols"]
         .as_array()
         .map(|values| {
             values

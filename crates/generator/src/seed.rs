@@ -4,13 +4,14 @@
 //! sharding, thread count or how often the run was resumed. Hashing the three with SHA-256 gives
 //! independent, well-mixed seeds whose derivation anyone can reproduce from the record alone.
 
+use pdhuman_format::Split;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
 /// The per-sample seed recorded in `samples/{split}.jsonl`: the first 8 bytes (little-endian) of
 /// `SHA-256("pdhuman-sample-v1:{master}:{split}:{index}")`.
-pub fn sample_seed(master: u64, split: &str, index: u64) -> u64 {
+pub fn sample_seed(master: u64, split: Split, index: u64) -> u64 {
     let digest = Sha256::digest(format!("pdhuman-sample-v1:{master}:{split}:{index}"));
     let mut first = [0u8; 8];
     first.copy_from_slice(&digest[..8]);
@@ -31,15 +32,15 @@ mod tests {
     fn seed_matches_an_independent_sha256_derivation() {
         // Computed with Python's hashlib:
         // int.from_bytes(hashlib.sha256(b"pdhuman-sample-v1:7:test:3").digest()[:8], "little")
-        assert_eq!(sample_seed(7, "test", 3), 3148715137093983245);
+        assert_eq!(sample_seed(7, Split::Test, 3), 3148715137093983245);
     }
 
     #[test]
     fn seeds_differ_across_split_index_and_master() {
-        let a = sample_seed(0, "train", 0);
-        assert_ne!(a, sample_seed(0, "train", 1));
-        assert_ne!(a, sample_seed(0, "test", 0));
-        assert_ne!(a, sample_seed(1, "train", 0));
+        let a = sample_seed(0, Split::Train, 0);
+        assert_ne!(a, sample_seed(0, Split::Train, 1));
+        assert_ne!(a, sample_seed(0, Split::Test, 0));
+        assert_ne!(a, sample_seed(1, Split::Train, 0));
     }
 
     #[test]

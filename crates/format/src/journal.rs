@@ -12,8 +12,26 @@ use std::io::{BufRead, BufReader, BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use crate::files::{self, FileError, sha256_hex};
-use crate::generate::GenerateError;
 use crate::record::SampleRecord;
+
+/// Why a journal could not be read, written or sorted.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum JournalError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: line {line} is not a sample record: {source}")]
+    NotARecord {
+        path: PathBuf,
+        line: usize,
+        source: serde_json::Error,
+    },
+    #[error(transparent)]
+    File(#[from] FileError),
+}
 
 /// An open journal, appending.
 pub struct Journal {
@@ -22,8 +40,8 @@ pub struct Journal {
 }
 
 impl Journal {
-    pub fn append(path: &Path) -> Result<Self, GenerateError> {
-        let io = |source| GenerateError::Io {
+    pub fn append(path: &Path) -> Result<Self, JournalError> {
+        let io = |source| JournalError::Io {
             path: path.to_path_buf(),
             source,
         };
@@ -41,19 +59,19 @@ impl Journal {
         })
     }
 
-    pub fn push(&mut self, record: &SampleRecord) -> Result<(), GenerateError> {
+    pub fn push(&mut self, record: &SampleRecord) -> Result<(), JournalError> {
         let line = record_line(record);
         self.out
             .write_all(line.as_bytes())
-            .map_err(|source| GenerateError::Io {
+            .map_err(|source| JournalError::Io {
                 path: self.path.clone(),
                 source,
             })
     }
 
     /// Makes every pushed record durable.
-    pub fn flush(&mut self) -> Result<(), GenerateError> {
-        let io = |source| GenerateError::Io {
+    pub fn flush(&mut self) -> Result<(), JournalError> {
+        let io = |source| JournalError::Io {
             path: self.path.clone(),
             source,
         };
@@ -83,12 +101,12 @@ pub fn rewrite<'r>(
 /// position in memory (24 bytes a sample), so memory stays flat however long the split. A run
 /// appends its samples in index order after the records a resume kept, so only a resumed
 /// journal is out of order; a sorted one is left untouched. Lines are copied byte for byte.
-pub fn sort_by_index(path: &Path) -> Result<(), GenerateError> {
+pub fn sort_by_index(path: &Path) -> Result<(), JournalError> {
     #[derive(serde::Deserialize)]
     struct IndexOnly {
         index: u64,
     }
-    let io = |source| GenerateError::Io {
+    let io = |source| JournalError::Io {
         path: path.to_path_buf(),
         source,
     };
@@ -104,11 +122,10 @@ pub fn sort_by_index(path: &Path) -> Result<(), GenerateError> {
             break;
         }
         let index = serde_json::from_str::<IndexOnly>(&line)
-            .map_err(|e| {
-                io(std::io::Error::new(
-                    std::io::ErrorKind::InvalidData,
-                    format!("line {} is not a sample record: {e}", lines.len() + 1),
-                ))
+            .map_err(|source| JournalError::NotARecord {
+                path: path.to_path_buf(),
+                line: lines.len() + 1,
+                source,
             })?
             .index;
         lines.push((index, offset, len));
@@ -135,10 +152,10 @@ pub fn sort_by_index(path: &Path) -> Result<(), GenerateError> {
 
 /// Removes the temporary files an interrupted run left behind ([`files::write_atomic`] names
 /// them `.NAME.tmp`), so a resumed dataset holds exactly the files of an uninterrupted one.
-pub fn remove_temp_files(root: &Path) -> Result<(), GenerateError> {
+pub fn remove_temp_files(root: &Path) -> Result<(), JournalError> {
     let mut stack = vec![root.to_path_buf()];
     while let Some(dir) = stack.pop() {
-        let io = |source| GenerateError::Io {
+        let io = |source| JournalError::Io {
             path: dir.clone(),
             source,
         };
@@ -147,7 +164,7 @@ pub fn remove_temp_files(root: &Path) -> Result<(), GenerateError> {
             if path.is_dir() {
                 stack.push(path);
             } else if files::is_temp_file(&path) {
-                fs::remove_file(&path).map_err(|source| GenerateError::Io {
+                fs::remove_file(&path).map_err(|source| JournalError::Io {
                     path: path.clone(),
                     source,
                 })?;
@@ -164,12 +181,12 @@ pub fn verified_records(
     root: &Path,
     path: &Path,
     range: [u64; 2],
-) -> Result<BTreeMap<u64, SampleRecord>, GenerateError> {
+) -> Result<BTreeMap<u64, SampleRecord>, JournalError> {
     let text = match fs::read_to_string(path) {
         Ok(text) => text,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
         Err(source) => {
-            return Err(GenerateError::Io {
+            return Err(JournalError::Io {
                 path: path.to_path_buf(),
                 source,
             });

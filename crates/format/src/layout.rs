@@ -2,8 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-/// The two splits, in the order they are generated.
-pub const SPLITS: [&str; 2] = ["train", "test"];
+use crate::split::Split;
 
 /// The four per-sample images: folder name and file extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,14 +32,14 @@ impl ImageKind {
 }
 
 /// Relative path of a sample's image, with `/` separators (as records store it).
-pub fn image_path(split: &str, kind: ImageKind, id: &str, extension: &str) -> String {
+pub fn image_path(split: Split, kind: ImageKind, id: &str, extension: &str) -> String {
     format!("images/{split}/{}/{id}.{extension}", kind.folder())
 }
 
 pub const DATASET_JSON: &str = "dataset.json";
 pub const LOCK_FILE: &str = ".pdhuman.lock";
 
-pub fn samples_path(root: &Path, split: &str) -> PathBuf {
+pub fn samples_path(root: &Path, split: Split) -> PathBuf {
     root.join("samples").join(format!("{split}.jsonl"))
 }
 
@@ -48,11 +47,11 @@ pub fn protocols_json_path(root: &Path) -> PathBuf {
     root.join("protocols").join("protocols.json")
 }
 
-pub fn protocol_list_path(root: &Path, split: &str, k: usize) -> PathBuf {
+pub fn protocol_list_path(root: &Path, split: Split, k: usize) -> PathBuf {
     root.join("protocols").join(format!("{split}_p{k}.txt"))
 }
 
-pub fn humandata_path(root: &Path, split: &str, protocol: Option<usize>) -> PathBuf {
+pub fn humandata_path(root: &Path, split: Split, protocol: Option<usize>) -> PathBuf {
     let name = match protocol {
         None => format!("pdhuman_{split}.npz"),
         Some(k) => format!("pdhuman_{split}_p{k}.npz"),

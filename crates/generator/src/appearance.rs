@@ -7,8 +7,8 @@
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
+use pdhuman_format::record::{FabricRecord, Garment, Outfit};
 use pdhuman_render::{
     Backplate, BackplateView, Bottom, Clothing, Fabric, Hair, Pattern, Shoes, Top,
 };
@@ -135,59 +135,6 @@ impl BackgroundChoice {
     }
 }
 
-/// A top, a bottom and maybe shoes; the record's `appearance.clothing`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Outfit {
-    pub top: Garment,
-    pub bottom: Garment,
-    pub shoes: Option<Garment>,
-}
-
-/// One garment: its type, where it ends on the body and its fabric.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Garment {
-    /// One of [`GARMENT_TYPES`].
-    #[serde(rename = "type")]
-    pub kind: String,
-    /// The region limits in garment coordinates (docs/CLOTHING.md): for tops `hem` (torso
-    /// height), `sleeve_end` (arm), `neck_radius_m`, `neck_drop_m`; for bottoms `waist` (torso
-    /// height) and `hem` (leg); for shoes `top` (leg).
-    pub region: std::collections::BTreeMap<String, f64>,
-    pub fabric: FabricRecord,
-}
-
-/// A fabric as drawn: linear RGB colours, pattern and its parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FabricRecord {
-    pub colour: [f64; 3],
-    pub accent: [f64; 3],
-    /// `solid`, `stripes_across`, `stripes_along`, `checks` or `noise`.
-    pub pattern: String,
-    /// Stripes: accent share of each period; noise: seed; otherwise 0.
-    pub pattern_parameter: f64,
-    pub period_m: f64,
-    pub roughness: f64,
-}
-
-/// Every garment type a draw can produce, as recorded.
-pub const GARMENT_TYPES: [&str; 6] = [
-    "short_sleeve_top",
-    "long_sleeve_top",
-    "trousers",
-    "shorts",
-    "skirt",
-    "shoes",
-];
-
-/// Every pattern a fabric can have, as recorded.
-pub const PATTERNS: [&str; 5] = [
-    "solid",
-    "stripes_across",
-    "stripes_along",
-    "checks",
-    "noise",
-];
-
 /// Draws an appearance within `settings`.
 pub fn draw_appearance(rng: &mut ChaCha8Rng, settings: &AppearanceSettings) -> Appearance {
     let environment = rng.random_range(0..settings.environment_count.max(1));
@@ -242,11 +189,11 @@ impl Appearance {
         let mut clothing = self
             .outfit
             .as_ref()
-            .map(Outfit::clothing)
+            .map(outfit_clothing)
             .unwrap_or_default();
         clothing.hair = self.hair.as_ref().map(|h| Hair {
-            hairline_m: h.at("hairline_m"),
-            fabric: h.fabric.fabric(),
+            hairline_m: limit(h, "hairline_m"),
+            fabric: fabric(&h.fabric),
         });
         Some(clothing)
     }
@@ -415,70 +362,60 @@ fn srgb_to_linear(code: u8) -> f64 {
     }
 }
 
-impl FabricRecord {
-    fn fabric(&self) -> Fabric {
-        let pattern = match self.pattern.as_str() {
-            "stripes_across" | "stripes_along" => Pattern::Stripes {
-                across: self.pattern == "stripes_across",
-                accent_fraction: self.pattern_parameter as f32,
-            },
-            "checks" => Pattern::Checks,
-            "noise" => Pattern::Noise {
-                seed: self.pattern_parameter as u32,
-            },
-            _ => Pattern::Solid,
-        };
-        Fabric {
-            base: self.colour.map(|c| c as f32),
-            accent: self.accent.map(|c| c as f32),
-            pattern,
-            period_m: self.period_m as f32,
-            roughness: self.roughness as f32,
-        }
+/// A recorded fabric as the renderer paints it.
+fn fabric(record: &FabricRecord) -> Fabric {
+    let pattern = match record.pattern.as_str() {
+        "stripes_across" | "stripes_along" => Pattern::Stripes {
+            across: record.pattern == "stripes_across",
+            accent_fraction: record.pattern_parameter as f32,
+        },
+        "checks" => Pattern::Checks,
+        "noise" => Pattern::Noise {
+            seed: record.pattern_parameter as u32,
+        },
+        _ => Pattern::Solid,
+    };
+    Fabric {
+        base: record.colour.map(|c| c as f32),
+        accent: record.accent.map(|c| c as f32),
+        pattern,
+        period_m: record.period_m as f32,
+        roughness: record.roughness as f32,
     }
 }
 
-impl Garment {
-    fn at(&self, key: &str) -> f32 {
-        self.region.get(key).copied().unwrap_or_default() as f32
-    }
+/// A region limit of `garment` (0 when the garment has no such limit).
+fn limit(garment: &Garment, key: &str) -> f32 {
+    garment.region.get(key).copied().unwrap_or_default() as f32
 }
 
-impl Outfit {
-    /// The outfit as the renderer paints it.
-    pub fn clothing(&self) -> Clothing {
-        Clothing {
-            top: Some(Top {
-                hem: self.top.at("hem"),
-                sleeve_end: self.top.at("sleeve_end"),
-                neck_radius_m: self.top.at("neck_radius_m"),
-                neck_drop_m: self.top.at("neck_drop_m"),
-                fabric: self.top.fabric.fabric(),
-            }),
-            bottom: Some(Bottom {
-                waist: self.bottom.at("waist"),
-                hem: self.bottom.at("hem"),
-                fabric: self.bottom.fabric.fabric(),
-            }),
-            shoes: self.shoes.as_ref().map(|s| Shoes {
-                top: s.at("top"),
-                fabric: s.fabric.fabric(),
-            }),
-            hair: None,
-        }
-    }
-
-    /// The garments worn, top first.
-    pub fn garments(&self) -> impl Iterator<Item = &Garment> {
-        [Some(&self.top), Some(&self.bottom), self.shoes.as_ref()]
-            .into_iter()
-            .flatten()
+/// The outfit as the renderer paints it.
+fn outfit_clothing(outfit: &Outfit) -> Clothing {
+    Clothing {
+        top: Some(Top {
+            hem: limit(&outfit.top, "hem"),
+            sleeve_end: limit(&outfit.top, "sleeve_end"),
+            neck_radius_m: limit(&outfit.top, "neck_radius_m"),
+            neck_drop_m: limit(&outfit.top, "neck_drop_m"),
+            fabric: fabric(&outfit.top.fabric),
+        }),
+        bottom: Some(Bottom {
+            waist: limit(&outfit.bottom, "waist"),
+            hem: limit(&outfit.bottom, "hem"),
+            fabric: fabric(&outfit.bottom.fabric),
+        }),
+        shoes: outfit.shoes.as_ref().map(|s| Shoes {
+            top: limit(s, "top"),
+            fabric: fabric(&s.fabric),
+        }),
+        hair: None,
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use pdhuman_format::record::{GARMENT_TYPES, PATTERNS};
     use rand::SeedableRng;
 
     const SETTINGS: AppearanceSettings = AppearanceSettings {

@@ -347,13 +347,13 @@ pub fn bounding_sphere(vertices: &[[f64; 3]]) -> BodyExtent {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use pdhuman_body::{BodyModelParts, Gender, SMPL_PARENTS};
     use pdhuman_camera::{Intrinsics, Orbit};
 
     /// A skeleton-only model: vertex j sits at joint j, is skinned only to it and regresses it.
-    fn skeleton_model() -> BodyModel {
+    pub(crate) fn skeleton_model() -> BodyModel {
         let v_template: Vec<[f64; 3]> = (0..NUM_BODY_JOINTS)
             .map(|j| {
                 [

@@ -1,0 +1,123 @@
+//! The drawing stage: a sample's geometry and look from its own stream, before rendering, and
+//! again after a rendered image rejected it.
+
+use std::time::Instant;
+
+use pdhuman_render::Backplate;
+use rayon::prelude::*;
+
+use crate::appearance::{Appearance, AppearanceSettings, draw_appearance};
+use crate::sample::{Draw, Rejection, SampleStream};
+use crate::seed::sample_seed;
+
+use super::GenerateError;
+use super::pipeline::SplitRun;
+use super::timing::Stage;
+
+/// A drawn sample waiting for (or back from) the renderer.
+pub(super) struct Pending<'a> {
+    pub index: u64,
+    pub seed: u64,
+    pub stream: SampleStream<'a>,
+    pub draw: Draw,
+    pub appearance: Appearance,
+    /// The photograph cut for this frame (rendered samples with a background only).
+    pub backplate: Option<Backplate>,
+}
+
+/// Draws the samples `batch` of the split, in parallel.
+pub(super) fn draw_batch<'a>(
+    run: &'a SplitRun,
+    batch: &[u64],
+) -> Result<Vec<Pending<'a>>, GenerateError> {
+    batch
+        .par_iter()
+        .map(|&index| draw_sample(run, index))
+        .collect()
+}
+
+/// The first accepted draw of sample `index`.
+pub(super) fn draw_sample<'a>(run: &'a SplitRun, index: u64) -> Result<Pending<'a>, GenerateError> {
+    let started = Instant::now();
+    let inputs = run.inputs;
+    let seed = sample_seed(inputs.recipe.seed, run.split, index);
+    let mut stream =
+        SampleStream::new(inputs.model, run.cameras, inputs.poses, &run.settings, seed);
+    let draw = stream
+        .next_draw(run.records_only)
+        .map_err(|source| GenerateError::Draw {
+            split: run.split,
+            index,
+            source,
+        })?;
+    let (appearance, backplate) = draw_look(run, &mut stream, index)?;
+    run.clock.add(Stage::Draw, started);
+    Ok(Pending {
+        index,
+        seed,
+        stream,
+        draw,
+        appearance,
+        backplate,
+    })
+}
+
+/// Counts `reason` against the sample and replaces its draw and look with the next ones from
+/// its stream, to be rendered again.
+pub(super) fn redraw(
+    run: &SplitRun,
+    pending: &mut Pending,
+    reason: Rejection,
+) -> Result<(), GenerateError> {
+    let started = Instant::now();
+    pending.stream.reject(reason);
+    let index = pending.index;
+    pending.draw = pending
+        .stream
+        .next_draw(run.records_only)
+        .map_err(|source| GenerateError::Draw {
+            split: run.split,
+            index,
+            source,
+        })?;
+    (pending.appearance, pending.backplate) = draw_look(run, &mut pending.stream, index)?;
+    run.clock.add(Stage::Draw, started);
+    Ok(())
+}
+
+/// Draws a sample's appearance (after its camera, from its stream) and, when the sample is
+/// rendered with a photograph behind it, cuts the photograph's backplate.
+fn draw_look(
+    run: &SplitRun,
+    stream: &mut SampleStream,
+    index: u64,
+) -> Result<(Appearance, Option<Backplate>), GenerateError> {
+    let inputs = run.inputs;
+    let spec = &inputs.recipe.appearance;
+    let backgrounds = inputs.environments.backgrounds();
+    let settings = AppearanceSettings {
+        environment_count: inputs.environments.len(),
+        background_count: backgrounds.len(),
+        background_probability: spec.background_probability,
+        clothing: spec.clothing,
+    };
+    let appearance = draw_appearance(stream.rng(), &settings);
+    let backplate = match (&appearance.background, run.records_only) {
+        (Some(choice), false) => {
+            let image = &inputs.recipe.image;
+            let photo = backgrounds
+                .get(choice.index)
+                .expect("drawn photograph indices are below the library's size");
+            let plate = photo
+                .backplate(image.width, image.height, &choice.view())
+                .map_err(|source| GenerateError::Background {
+                    split: run.split,
+                    index,
+                    source,
+                })?;
+            Some(plate)
+        }
+        _ => None,
+    };
+    Ok((appearance, backplate))
+}

@@ -1,0 +1,274 @@
+//! `pdhuman generate`: a recipe in, a dataset directory out.
+//!
+//! The stages, one module each: `directory` (refuse to overwrite, lock), `draw`, `render`
+//! (behind [`FrameRenderer`]), `test` (image tests and redraws), `write` (encode, stage,
+//! commit) and `record`; `pipeline` runs them for one split.
+//!
+//! Work goes in batches of [`BATCH_SIZE`] samples through three overlapping stages: a drawing
+//! thread draws the next batch (shape, pose, camera, forward pass, in parallel within the batch)
+//! while the main thread renders this one, keeping two frames in flight and testing each
+//! finished frame while the next ones render, and a writing thread encodes and writes the
+//! previous one. At most one batch waits between stages, so memory stays flat however many
+//! samples a run makes. A sample's result never depends on its batch: every random number comes from the
+//! sample's own stream.
+//!
+//! Crash safety: every file is written under a temporary name and renamed; a sample's record is
+//! appended to `samples/{split}.jsonl` only after all its files are in place, so the journal
+//! lists exactly the finished samples. `--resume` keeps the records whose files still match their
+//! sha256, regenerates the rest, and rewrites the journal in index order: the final bytes equal
+//! an uninterrupted run's.
+
+mod directory;
+mod draw;
+mod pipeline;
+mod record;
+mod render;
+mod test;
+mod timing;
+mod write;
+
+#[cfg(test)]
+mod tests;
+
+use std::path::PathBuf;
+
+use pdhuman_body::BodyModel;
+use pdhuman_camera::CameraSampler;
+use pdhuman_format::files::{self, FileError};
+use pdhuman_format::journal::{self, JournalError};
+use pdhuman_format::layout;
+use pdhuman_format::manifest::{
+    AssetInfo, BodyInfo, DatasetManifest, GeneratorInfo, SCHEMA_VERSION, ShardInfo, SplitSummary,
+};
+use pdhuman_format::{Split, finish};
+use pdhuman_recipe::{Recipe, SplitSpec};
+use pdhuman_render::EnvironmentLibrary;
+
+use crate::progress::ProgressMode;
+use crate::sample::{DrawError, PoseProvider};
+
+pub use render::FrameRenderer;
+pub use timing::StageTimes;
+
+use directory::{lock_directory, prepare_directory, unlock_directory};
+use pipeline::{SplitRun, run_split};
+use timing::StageClock;
+
+/// Samples drawn, rendered and written together.
+pub const BATCH_SIZE: usize = 32;
+
+/// What a dataset is made from.
+pub struct Inputs<'a> {
+    /// The resolved recipe, with command-line overrides (seed, counts) already applied.
+    pub recipe: &'a Recipe,
+    pub model: &'a BodyModel,
+    pub body: BodyInfo,
+    pub poses: &'a dyn PoseProvider,
+    pub environments: &'a EnvironmentLibrary,
+}
+
+/// `--shard K/N`: this run makes the K-th of N contiguous index ranges of every split.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// The half-open index range of this shard in a split of `total` samples.
+    pub fn range(self, total: u64) -> [u64; 2] {
+        let bound = |k: u64| ((u128::from(total) * u128::from(k)) / u128::from(self.count)) as u64;
+        [bound(self.index), bound(self.index + 1)]
+    }
+}
+
+/// How to run.
+pub struct RunOptions {
+    pub out_dir: PathBuf,
+    /// The splits to make, in order.
+    pub splits: Vec<Split>,
+    pub shard: Shard,
+    pub resume: bool,
+    pub force: bool,
+    pub progress: ProgressMode,
+}
+
+/// Why a run stopped.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GenerateError {
+    #[error(
+        "{dir} is not empty and holds no pdhuman dataset; choose an empty or new directory, or pass --force to write into it anyway"
+    )]
+    NotEmpty { dir: PathBuf },
+    #[error(
+        "{dir} holds a pdhuman dataset made with a different {field}; choose another directory, or pass --force to overwrite it"
+    )]
+    DifferentDataset { dir: PathBuf, field: &'static str },
+    #[error(
+        "{dir} already holds this dataset ({state}); pass --resume to continue or verify it, or --force to regenerate it"
+    )]
+    Exists { dir: PathBuf, state: &'static str },
+    #[error(
+        "another pdhuman generate is writing into {dir}; wait for it to finish (or stop it) first"
+    )]
+    Locked { dir: PathBuf },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error(transparent)]
+    Journal(#[from] JournalError),
+    #[error(transparent)]
+    Manifest(#[from] pdhuman_format::manifest::ManifestError),
+    #[error("the recipe's camera ranges: {0}")]
+    CameraRanges(#[source] pdhuman_camera::CameraError),
+    #[error("{split} sample {index}: {source}")]
+    Draw {
+        split: Split,
+        index: u64,
+        source: DrawError,
+    },
+    #[error("background of {split} sample {index}: {source}")]
+    Background {
+        split: Split,
+        index: u64,
+        source: pdhuman_render::BackgroundError,
+    },
+    #[error("rendering {split} sample {index}: {source}")]
+    Render {
+        split: Split,
+        index: u64,
+        source: pdhuman_render::RenderError,
+    },
+    /// Reading a finished frame back failed; the renderer does not say which frame it was.
+    #[error("rendering the {split} split: {source}")]
+    Collect {
+        split: Split,
+        source: pdhuman_render::RenderError,
+    },
+    #[error("camera of {split} sample {index}: {source}")]
+    Camera {
+        split: Split,
+        index: u64,
+        source: pdhuman_camera::CameraError,
+    },
+    #[error("finishing the dataset: {0}")]
+    Finish(#[from] finish::FinishError),
+}
+
+/// What a finished run made.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    pub manifest: DatasetManifest,
+    /// Time spent in each stage of this run.
+    pub stage_times: StageTimes,
+}
+
+/// Runs the generator. With `renderer = None` only records are made (`--records-only`).
+pub fn generate(
+    inputs: &Inputs,
+    options: &RunOptions,
+    mut renderer: Option<&mut dyn FrameRenderer>,
+) -> Result<Summary, GenerateError> {
+    let dir = options.out_dir.as_path();
+    let mut manifest = initial_manifest(inputs, options, renderer.as_deref())?;
+    prepare_directory(dir, &manifest, options)?;
+    let lock = lock_directory(dir)?;
+    // Whatever an interrupted run left half-written is never part of a dataset.
+    journal::remove_temp_files(dir)?;
+    write_manifest(dir, &manifest)?;
+
+    let cameras =
+        CameraSampler::new(&inputs.recipe.camera.ranges).map_err(GenerateError::CameraRanges)?;
+    let clock = StageClock::default();
+    for &split in &options.splits {
+        let run = SplitRun::new(inputs, &cameras, split, renderer.is_none(), dir, &clock);
+        let summary = run_split(&run, options, renderer.as_deref_mut())?;
+        manifest.splits.insert(split, summary);
+        write_manifest(dir, &manifest)?;
+    }
+    finish::finish_dataset(dir, &mut manifest)?;
+    unlock_directory(dir, lock)?;
+    Ok(Summary {
+        manifest,
+        stage_times: clock.read(),
+    })
+}
+
+/// The recipe's settings for `split`.
+fn split_spec(recipe: &Recipe, split: Split) -> &SplitSpec {
+    match split {
+        Split::Train => &recipe.splits.train,
+        Split::Test => &recipe.splits.test,
+    }
+}
+
+fn initial_manifest(
+    inputs: &Inputs,
+    options: &RunOptions,
+    renderer: Option<&dyn FrameRenderer>,
+) -> Result<DatasetManifest, GenerateError> {
+    let recipe = inputs.recipe;
+    let splits = options
+        .splits
+        .iter()
+        .map(|&split| {
+            let count = split_spec(recipe, split).count;
+            let summary = SplitSummary {
+                count,
+                range: options.shard.range(count),
+                done: 0,
+                rejections: Default::default(),
+            };
+            (split, summary)
+        })
+        .collect();
+    Ok(DatasetManifest {
+        schema_version: SCHEMA_VERSION,
+        generator: GeneratorInfo::current(),
+        complete: false,
+        mode: if renderer.is_some() {
+            "images"
+        } else {
+            "records-only"
+        }
+        .to_string(),
+        recipe: serde_json::to_value(recipe).expect("a recipe serialises to JSON"),
+        seed: recipe.seed,
+        body: inputs.body.clone(),
+        assets: inputs
+            .environments
+            .iter()
+            .map(|e| AssetInfo {
+                kind: "environment".into(),
+                id: e.id.clone(),
+                sha256: e.sha256.clone(),
+            })
+            .chain(inputs.environments.backgrounds().iter().map(|b| AssetInfo {
+                kind: "background".into(),
+                id: b.id.clone(),
+                sha256: b.sha256.clone(),
+            }))
+            .collect(),
+        renderer: renderer.map(FrameRenderer::adapter_json),
+        shard: (options.shard != Shard::WHOLE).then_some(ShardInfo {
+            index: options.shard.index,
+            count: options.shard.count,
+        }),
+        splits,
+    })
+}
+
+fn write_manifest(dir: &std::path::Path, manifest: &DatasetManifest) -> Result<(), GenerateError> {
+    files::write_atomic(
+        &dir.join(layout::DATASET_JSON),
+        manifest.to_json().as_bytes(),
+    )?;
+    Ok(())
+}

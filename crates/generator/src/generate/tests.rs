@@ -1,0 +1,249 @@
+//! The pipeline without a GPU: a fake renderer returns frames built from what it is given.
+
+use std::collections::VecDeque;
+use std::path::Path;
+use std::time::Duration;
+
+use pdhuman_body::{BodyModel, NUM_BODY_JOINTS};
+use pdhuman_camera::CameraSampler;
+use pdhuman_format::Split;
+use pdhuman_format::finish::read_records;
+use pdhuman_format::manifest::BodyInfo;
+use pdhuman_format::record::{CameraRecord, SampleRecord};
+use pdhuman_recipe::Recipe;
+use pdhuman_render::{EnvironmentLibrary, FrameInput, RenderError, RenderedImages};
+use rand_chacha::ChaCha8Rng;
+
+use super::{FrameRenderer, Inputs, RunOptions, Shard, generate};
+use crate::appearance::{Appearance, AppearanceSettings, draw_appearance};
+use crate::progress::ProgressMode;
+use crate::sample::tests::skeleton_model;
+use crate::sample::{Draw, DrawSettings, DrawnPose, PoseProvider, Rejection, SampleStream};
+use crate::seed::sample_seed;
+
+/// The rest pose, never self-intersecting.
+struct RestPose;
+
+impl PoseProvider for RestPose {
+    fn draw(&self, _rng: &mut ChaCha8Rng) -> DrawnPose {
+        DrawnPose {
+            global_orient: [0.0; 3],
+            body_pose: [[0.0; 3]; NUM_BODY_JOINTS - 1],
+            source: "rest".into(),
+        }
+    }
+
+    fn intersects_itself(&self, _joints: &[[f64; 3]; NUM_BODY_JOINTS], _height_m: f64) -> bool {
+        false
+    }
+}
+
+/// The first frame of every tag shows no body; later ones show one body pixel at half the
+/// pelvis depth (vertex 0 of the skeleton model is the pelvis), so their tau is 2. Two frames
+/// stay in flight, as on a GPU.
+#[derive(Default)]
+struct FakeRenderer {
+    submitted: Vec<u64>,
+    in_flight: VecDeque<(u64, RenderedImages)>,
+}
+
+impl FrameRenderer for FakeRenderer {
+    fn adapter_json(&self) -> serde_json::Value {
+        serde_json::json!({"name": "fake"})
+    }
+
+    fn submit(&mut self, frame: &FrameInput, tag: u64) -> Result<(), RenderError> {
+        let (width, height) = (128, 128);
+        let pixels = (width * height) as usize;
+        let mut depth = vec![0.0; pixels];
+        if self.submitted.contains(&tag) {
+            depth[64 * width as usize + 64] = frame.vertices_cam[0][2] / 2.0;
+        }
+        self.submitted.push(tag);
+        let images = RenderedImages {
+            width,
+            height,
+            rgb: vec![90; pixels * 3],
+            part: vec![0; pixels],
+            uv: vec![[0.0; 2]; pixels],
+            depth,
+        };
+        self.in_flight.push_back((tag, images));
+        Ok(())
+    }
+
+    fn take_finished(&mut self) -> Option<(u64, RenderedImages)> {
+        if self.in_flight.len() > 2 {
+            self.in_flight.pop_front()
+        } else {
+            None
+        }
+    }
+
+    fn collect(&mut self) -> Result<Option<(u64, RenderedImages)>, RenderError> {
+        Ok(self.in_flight.pop_front())
+    }
+}
+
+struct Fixture {
+    recipe: Recipe,
+    model: BodyModel,
+    environments: EnvironmentLibrary,
+}
+
+impl Fixture {
+    fn new(train_count: u64) -> Self {
+        let mut recipe = Recipe::from_str(
+            include_str!("../../../../manifests/ci-tiny.toml"),
+            "manifests/ci-tiny.toml",
+        )
+        .unwrap();
+        recipe.splits.train.count = train_count;
+        Fixture {
+            recipe,
+            model: skeleton_model(),
+            environments: EnvironmentLibrary::procedural(),
+        }
+    }
+
+    fn inputs(&self) -> Inputs<'_> {
+        Inputs {
+            recipe: &self.recipe,
+            model: &self.model,
+            body: BodyInfo {
+                kind: "file".into(),
+                file_name: "skeleton.npz".into(),
+                sha256: "0".repeat(64),
+            },
+            poses: &RestPose,
+            environments: &self.environments,
+        }
+    }
+
+    fn train_options(&self, out_dir: &Path) -> RunOptions {
+        RunOptions {
+            out_dir: out_dir.to_path_buf(),
+            splits: vec![Split::Train],
+            shard: Shard::WHOLE,
+            resume: false,
+            force: false,
+            progress: ProgressMode::Quiet,
+        }
+    }
+
+    /// Sample `index` of the train split drawn afresh from its stream: the draw after
+    /// `rejected` (counted against the stream first, as a failed image test does), or the first.
+    fn fresh_draw(
+        &self,
+        index: u64,
+        rejected: Option<Rejection>,
+        records_only: bool,
+    ) -> (Draw, Appearance) {
+        let recipe = &self.recipe;
+        let cameras = CameraSampler::new(&recipe.camera.ranges).unwrap();
+        let settings = DrawSettings {
+            width: 128,
+            height: 128,
+            betas_std: recipe.body.betas_std,
+            betas_clip: recipe.body.betas_clip,
+            near_m: recipe.camera.near_m,
+            min_visible_fraction: recipe.camera.min_visible_fraction,
+            tau_min: recipe.splits.train.tau_min,
+            tau_max: recipe.splits.train.tau_max,
+        };
+        let look = AppearanceSettings {
+            environment_count: self.environments.len(),
+            background_count: 0,
+            background_probability: 1.0,
+            clothing: true,
+        };
+        let seed = sample_seed(recipe.seed, Split::Train, index);
+        let mut stream = SampleStream::new(&self.model, &cameras, &RestPose, &settings, seed);
+        let mut draw = stream.next_draw(records_only).unwrap();
+        let mut appearance = draw_appearance(stream.rng(), &look);
+        if let Some(reason) = rejected {
+            stream.reject(reason);
+            draw = stream.next_draw(records_only).unwrap();
+            appearance = draw_appearance(stream.rng(), &look);
+        }
+        (draw, appearance)
+    }
+}
+
+fn journal_indices(dir: &Path) -> Vec<u64> {
+    read_records(dir, Split::Train)
+        .unwrap()
+        .iter()
+        .map(|r| r.index)
+        .collect()
+}
+
+#[test]
+fn a_frame_that_shows_no_body_is_redrawn_from_the_samples_own_stream() {
+    let fixture = Fixture::new(3);
+    let dir = tempfile::tempdir().unwrap();
+    let mut renderer = FakeRenderer::default();
+    generate(
+        &fixture.inputs(),
+        &fixture.train_options(dir.path()),
+        Some(&mut renderer),
+    )
+    .unwrap();
+
+    // Every sample went to the renderer twice: once drawn, once redrawn.
+    let mut submitted = renderer.submitted.clone();
+    submitted.sort();
+    assert_eq!(submitted, [0, 0, 1, 1, 2, 2]);
+    let records = read_records(dir.path(), Split::Train).unwrap();
+    assert_eq!(journal_indices(dir.path()), [0, 1, 2]);
+    for record in &records {
+        let (first, _) = fixture.fresh_draw(record.index, None, false);
+        let (redrawn, look) = fixture.fresh_draw(record.index, Some(Rejection::EmptyImage), false);
+        assert_eq!(record.camera, CameraRecord::from(&redrawn.camera));
+        assert_ne!(record.camera, CameraRecord::from(&first.camera));
+        assert_eq!(record.body.betas, redrawn.betas);
+        assert_eq!(record.appearance.exposure, look.exposure);
+        assert_eq!(record.appearance.clothing, look.outfit);
+        assert_eq!(record.rejections.get("empty_image"), Some(&1));
+        let tau = record.tau.unwrap();
+        assert!((tau - 2.0).abs() < 1e-5, "{tau}");
+        assert_eq!(record.bbox_xywh, [64.0, 64.0, 1.0, 1.0]);
+        let files = record.files.as_ref().unwrap();
+        assert!(
+            files
+                .all()
+                .iter()
+                .all(|f| dir.path().join(&f.path).is_file())
+        );
+    }
+}
+
+#[test]
+fn a_records_only_run_commits_every_sample_in_index_order() {
+    // More than one batch, so the drawing, writing and committing threads all take turns.
+    let count = super::BATCH_SIZE as u64 + 8;
+    let fixture = Fixture::new(count);
+    let dir = tempfile::tempdir().unwrap();
+    let summary = generate(&fixture.inputs(), &fixture.train_options(dir.path()), None).unwrap();
+
+    assert_eq!(journal_indices(dir.path()), (0..count).collect::<Vec<_>>());
+    let records: Vec<SampleRecord> = read_records(dir.path(), Split::Train).unwrap();
+    for record in &records {
+        assert_eq!(record.split, Split::Train);
+        assert_eq!(record.seed, sample_seed(0, Split::Train, record.index));
+        assert!(record.files.is_none() && record.tau.is_none());
+    }
+    for index in [0, count - 1] {
+        let (draw, _) = fixture.fresh_draw(index, None, true);
+        assert_eq!(
+            records[index as usize].camera,
+            CameraRecord::from(&draw.camera)
+        );
+    }
+    let train = &summary.manifest.splits[&Split::Train];
+    assert_eq!((train.done, train.range), (count, [0, count]));
+    assert!(summary.manifest.complete);
+    // Timings are this run's: drawing took time, nothing was rendered.
+    assert!(summary.stage_times.draw > Duration::ZERO);
+    assert_eq!(summary.stage_times.render, Duration::ZERO);
+}

@@ -1,0 +1,13 @@
+//! The pdhuman generator: everything between a recipe and a finished dataset directory, written
+//! in the format of `pdhuman-format`.
+//!
+//! Sample `i` of a split is a pure function of `(master seed, split, i)` and the inputs named in
+//! `dataset.json`; see [`seed::sample_seed`].
+
+pub mod appearance;
+pub mod generate;
+pub mod labels;
+pub mod progress;
+pub mod sample;
+pub mod scene;
+pub mod seed;
