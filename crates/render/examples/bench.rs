@@ -14,11 +14,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|a| a.parse())
         .transpose()?
         .unwrap_or(100);
-    let antialiasing = match std::env::args().nth(2).as_deref() {
-        None | Some("msaa4") => Antialiasing::Msaa4,
-        Some("none") => Antialiasing::None,
-        Some(other) => return Err(format!("antialiasing {other:?}: expected msaa4 or none").into()),
-    };
+    let antialiasing: Antialiasing = std::env::args()
+        .nth(2)
+        .map(|a| a.parse())
+        .transpose()?
+        .unwrap_or_default();
     let scene = scene::body_sized_scene();
     let library = EnvironmentLibrary::procedural();
     let started = Instant::now();

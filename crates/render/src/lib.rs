@@ -41,36 +41,19 @@
 //! submission. Two staging sets let a caller keep two frames in flight: [`Renderer::submit`]
 //! queues a frame, [`Renderer::collect`] returns finished frames in submission order.
 
+mod antialiasing;
 pub mod background;
 pub mod clothing;
 mod device;
 pub mod environment;
 mod renderer;
 
+pub use antialiasing::{Antialiasing, ParseAntialiasingError};
 pub use background::{Background, BackgroundError, BackgroundLibrary, Backplate, BackplateView};
 pub use clothing::{Bottom, Clothing, Fabric, GarmentCorner, Hair, Pattern, Shoes, Top};
 pub use device::AdapterSummary;
 pub use environment::{Environment, EnvironmentError, EnvironmentLibrary, EnvironmentMap};
 pub use renderer::{FRAMES_IN_FLIGHT, NEAR_PLANE_M, Renderer};
-
-/// How the RGB image is antialiased; label images never are.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Antialiasing {
-    /// 4x MSAA resolved: smooth silhouettes, about twice the render time on lavapipe.
-    #[default]
-    Msaa4,
-    /// One sample per pixel, at the pixel centre, like the labels.
-    None,
-}
-
-impl Antialiasing {
-    pub(crate) fn samples(self) -> u32 {
-        match self {
-            Antialiasing::Msaa4 => 4,
-            Antialiasing::None => 1,
-        }
-    }
-}
 
 /// The body's static mesh: what stays fixed while poses change.
 #[derive(Clone, Debug, PartialEq)]
