@@ -1,6 +1,7 @@
 //! Vulkan-only device set-up and the plumbing that turns wgpu errors into [`RenderError`]s.
 
 use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 use crate::{RenderError, Result};
 
@@ -14,6 +15,9 @@ pub struct AdapterSummary {
     pub backend: String,
     pub device_type: String,
 }
+
+/// Generous: lavapipe renders a frame in tens of milliseconds; a hung driver should not hang us.
+const POLL_TIMEOUT: Duration = Duration::from_secs(120);
 
 /// A device plus the errors its uncaptured-error and device-lost callbacks reported.
 pub(crate) struct Gpu {
@@ -98,6 +102,25 @@ impl Gpu {
         }
         self.check_uncaptured(stage)?;
         result
+    }
+
+    /// Waits until `submission` has finished on the GPU, at most [`POLL_TIMEOUT`].
+    pub fn wait(&self, submission: wgpu::SubmissionIndex, stage: &'static str) -> Result<()> {
+        let poll = self.device.poll(wgpu::PollType::Wait {
+            submission_index: Some(submission),
+            timeout: Some(POLL_TIMEOUT),
+        });
+        match poll {
+            Ok(_) => self.check_uncaptured(stage),
+            Err(wgpu::PollError::Timeout) => Err(RenderError::Timeout {
+                stage,
+                seconds: POLL_TIMEOUT.as_secs(),
+            }),
+            Err(e) => Err(RenderError::Gpu {
+                stage,
+                message: e.to_string(),
+            }),
+        }
     }
 
     pub fn check_uncaptured(&self, stage: &'static str) -> Result<()> {

@@ -1,6 +1,6 @@
 //! Resident memory stays flat over many frames of every kind (environment background, backplate,
 //! dressed body). Guards against shaders that lavapipe recompiles, and never frees, on every draw:
-//! a branch on uniforms alone (see the note in shaders/render.wgsl) cost about 1 MiB per frame.
+//! a branch on uniforms alone (see the note in crates/render/shaders/render.wgsl) cost about 1 MiB per frame.
 //! Alone in its own test binary so no other test allocates while it measures.
 
 mod quad;

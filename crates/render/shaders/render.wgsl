@@ -1,9 +1,11 @@
 // PDHuman renderer: the label pass (part, U, V, camera z at pixel centres) and the RGB pass
-// (environment background + image-based-lit body). Compiled into pdhuman-render with include_str!.
+// (environment background + image-based-lit body). Compiled into pdhuman-render with include_str!
+// (src/renderer/pipelines.rs).
 //
 // Camera frame: OpenCV (x right, y down, z forward). A camera-space point (X, Y, Z) lands at pixel
 // coordinates (fx X/Z + cx, fy Y/Z + cy), pixel (i, j) centred at (i + 0.5, j + 0.5).
 
+// Mirrored by FrameUniforms in src/renderer/gpu_types.rs (size asserted there).
 struct Frame {
     intrinsics: vec4<f32>,   // fx, fy, cx, cy
     viewport: vec4<f32>,     // width, height, near plane (m), exposure
@@ -20,23 +22,27 @@ struct Frame {
     light: vec4<f32>,        // rgb: tint on the environment's light, w unused
 }
 
+// Mirrored by GarmentUniforms in gpu_types.rs.
 struct Garment {
     region: vec4<f32>,
     fabric: vec4<f32>,
 }
 
-@group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var env_maps: texture_2d_array<f32>;
-@group(0) @binding(2) var env_sampler: sampler;
-// 9 irradiance SH coefficients (rgb) per environment, see environment.rs::irradiance_sh.
-@group(0) @binding(3) var<storage, read> env_sh: array<vec4<f32>>;
-@group(0) @binding(4) var albedo_map: texture_2d<f32>;
-@group(0) @binding(5) var albedo_sampler: sampler;
+// Bindings: crates/render/src/renderer/bindings.rs declares them in one table per group (a unit
+// test there checks these lines against it). Group 0 is bound for the renderer's life, group 1
+// holds the per-frame uniforms.
+@group(0) @binding(0) var env_maps: texture_2d_array<f32>;
+@group(0) @binding(1) var env_sampler: sampler;
+// 9 irradiance SH coefficients (rgb) per environment, see environment/sh.rs::irradiance_sh.
+@group(0) @binding(2) var<storage, read> env_sh: array<vec4<f32>>;
+@group(0) @binding(3) var albedo_map: texture_2d<f32>;
+@group(0) @binding(4) var albedo_sampler: sampler;
 // One tile (one pattern period) per garment slot, sRGB, with mips.
-@group(0) @binding(6) var pattern_tiles: texture_2d_array<f32>;
-@group(0) @binding(7) var pattern_sampler: sampler;
+@group(0) @binding(5) var pattern_tiles: texture_2d_array<f32>;
+@group(0) @binding(6) var pattern_sampler: sampler;
 // The frame-sized background photograph, drawn by backplate_fs.
-@group(0) @binding(8) var backplate: texture_2d<f32>;
+@group(0) @binding(7) var backplate: texture_2d<f32>;
+@group(1) @binding(0) var<uniform> frame: Frame;
 
 const PI: f32 = 3.14159265358979;
 // Normal-incidence Fresnel reflectance of skin (refractive index about 1.4).
@@ -46,7 +52,8 @@ const CLOTH_F0: f32 = 0.04;
 const BARE_SKIN: u32 = 4u;
 
 // One triangle corner: static part and UV, then the posed vertex (camera frame) and its smooth
-// normal, expanded per corner on the CPU each frame.
+// normal, expanded per corner on the CPU each frame (vertex buffers 0 and 1: Corner and
+// PosedCorner in gpu_types.rs).
 struct Corner {
     @location(0) part: u32,
     @location(1) uv: vec2<f32>,
@@ -144,7 +151,7 @@ fn background_vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
 // branches on a uniform flag: lavapipe (Mesa 22/23) recompiles, and never frees, a shader whose
 // branch conditions depend on uniforms alone, each time its pipeline is bound (uniform inlining).
 // That cost about 0.5 MiB and a JIT compile per draw. No condition in this file may depend on
-// uniforms alone; tests/gpu.rs measures the memory of a long run to hold that.
+// uniforms alone; crates/render/tests/memory.rs measures the memory of a long run to hold that.
 
 // The photograph is already an image: shown pixel for pixel, no exposure or tone curve.
 @fragment
@@ -167,7 +174,8 @@ fn environment_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32>
 
 // ---- RGB pass: body ---------------------------------------------------------------------------
 
-// Static garment coordinates of a corner (clothing.rs, GarmentCorner).
+// Static garment coordinates of a corner (clothing.rs, GarmentCorner; vertex buffer 2:
+// GarmentCornerGpu in gpu_types.rs).
 struct GarmentAttributes {
     @location(4) pattern: vec2<f32>,
     @location(5) region: vec3<f32>,   // torso height, arm coordinate, leg coordinate

@@ -1,0 +1,251 @@
+//! Pipelined readback: every readable target is copied into padded (256-byte rows) staging
+//! buffers in the frame's own submission. [`FRAMES_IN_FLIGHT`] staging sets let a caller keep
+//! that many frames queued; they finish in submission order.
+
+use std::collections::VecDeque;
+use std::sync::mpsc;
+
+use super::FRAMES_IN_FLIGHT;
+use crate::device::Gpu;
+use crate::{RenderError, RenderedImages, Result};
+
+/// A render target that is read back, with its padded row pitch.
+pub(super) struct Readable {
+    pub texture: wgpu::Texture,
+    /// Created once: the passes attach the same views every frame.
+    pub view: wgpu::TextureView,
+    bytes_per_pixel: u32,
+    padded_bytes_per_row: u32,
+}
+
+impl Readable {
+    pub fn new(
+        device: &wgpu::Device,
+        label: &str,
+        format: wgpu::TextureFormat,
+        size: (u32, u32),
+    ) -> Self {
+        let (width, height) = size;
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let bytes_per_pixel = format.block_copy_size(None).unwrap_or(4);
+        Readable {
+            view: texture.create_view(&Default::default()),
+            texture,
+            bytes_per_pixel,
+            padded_bytes_per_row: (width * bytes_per_pixel)
+                .next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT),
+        }
+    }
+
+    /// This target's rows without their padding, from a mapped staging buffer.
+    fn unpadded(&self, mapped: &[u8]) -> Vec<u8> {
+        let size = self.texture.size();
+        let row = (size.width * self.bytes_per_pixel) as usize;
+        let mut plane = Vec::with_capacity(row * size.height as usize);
+        for y in 0..size.height as usize {
+            let start = y * self.padded_bytes_per_row as usize;
+            plane.extend_from_slice(&mapped[start..start + row]);
+        }
+        plane
+    }
+}
+
+/// The readable targets: RGB (resolved), part, UV and z, in the order of [`RenderedImages`].
+pub(super) type Readables = [Readable; 4];
+
+/// One set of staging buffers, in the order of [`Readables`].
+struct StagingSet {
+    buffers: Vec<wgpu::Buffer>,
+}
+
+struct InFlight {
+    slot: usize,
+    /// `None` for the frame of a one-off [`super::Renderer::render`].
+    tag: Option<u64>,
+    submission: wgpu::SubmissionIndex,
+    mapped: mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+}
+
+/// The staging sets, the frames in flight, and the finished frames not yet collected.
+pub(super) struct Readback {
+    staging: Vec<StagingSet>,
+    in_flight: VecDeque<InFlight>,
+    ready: VecDeque<(u64, RenderedImages)>,
+}
+
+impl Readback {
+    pub fn new(device: &wgpu::Device, readables: &Readables) -> Self {
+        let staging = (0..FRAMES_IN_FLIGHT)
+            .map(|_| StagingSet {
+                buffers: readables
+                    .iter()
+                    .map(|r| {
+                        device.create_buffer(&wgpu::BufferDescriptor {
+                            label: Some("staging"),
+                            size: (r.padded_bytes_per_row * r.texture.height()) as u64,
+                            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                            mapped_at_creation: false,
+                        })
+                    })
+                    .collect(),
+            })
+            .collect();
+        Readback {
+            staging,
+            in_flight: VecDeque::new(),
+            ready: VecDeque::new(),
+        }
+    }
+
+    /// Whether all [`FRAMES_IN_FLIGHT`] staging sets are in use.
+    pub fn is_full(&self) -> bool {
+        self.in_flight.len() >= FRAMES_IN_FLIGHT
+    }
+
+    pub fn has_in_flight(&self) -> bool {
+        !self.in_flight.is_empty()
+    }
+
+    /// A staging set no frame in flight uses, `None` when [`Readback::is_full`].
+    pub fn free_slot(&self) -> Option<usize> {
+        (0..FRAMES_IN_FLIGHT).find(|s| self.in_flight.iter().all(|f| f.slot != *s))
+    }
+
+    /// Records the copies of every readable target into staging set `slot`.
+    pub fn record_copies(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        readables: &Readables,
+        slot: usize,
+    ) {
+        for (readable, buffer) in readables.iter().zip(&self.staging[slot].buffers) {
+            encoder.copy_texture_to_buffer(
+                readable.texture.as_image_copy(),
+                wgpu::TexelCopyBufferInfo {
+                    buffer,
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(readable.padded_bytes_per_row),
+                        rows_per_image: Some(readable.texture.height()),
+                    },
+                },
+                readable.texture.size(),
+            );
+        }
+    }
+
+    /// Maps staging set `slot` once `submission` (which copied into it) is done, and queues the
+    /// frame as the newest in flight.
+    pub fn map_after(&mut self, slot: usize, tag: Option<u64>, submission: wgpu::SubmissionIndex) {
+        let (sender, mapped) = mpsc::channel();
+        for buffer in &self.staging[slot].buffers {
+            let sender = sender.clone();
+            buffer.map_async(wgpu::MapMode::Read, .., move |result| {
+                // The receiver lives until the frame is finished; a send can only fail if
+                // the renderer was dropped, when nobody needs the result.
+                let _ = sender.send(result);
+            });
+        }
+        self.in_flight.push_back(InFlight {
+            slot,
+            tag,
+            submission,
+            mapped,
+        });
+    }
+
+    /// Keeps a finished frame for [`Readback::take_ready`].
+    pub fn keep(&mut self, tag: u64, images: RenderedImages) {
+        self.ready.push_back((tag, images));
+    }
+
+    /// The oldest kept frame.
+    pub fn take_ready(&mut self) -> Option<(u64, RenderedImages)> {
+        self.ready.pop_front()
+    }
+
+    /// Waits for the oldest frame in flight and returns its tag and images.
+    pub fn finish_oldest(
+        &mut self,
+        gpu: &Gpu,
+        readables: &Readables,
+    ) -> Result<(Option<u64>, RenderedImages)> {
+        let Some(frame) = self.in_flight.pop_front() else {
+            return Err(RenderError::Gpu {
+                stage: "readback",
+                message: "no frame is in flight".into(),
+            });
+        };
+        gpu.wait(frame.submission, "readback")?;
+        let buffers = &self.staging[frame.slot].buffers;
+        for _ in buffers {
+            match frame.mapped.try_recv() {
+                Ok(Ok(())) => {}
+                Ok(Err(e)) => {
+                    return Err(RenderError::Gpu {
+                        stage: "readback",
+                        message: e.to_string(),
+                    });
+                }
+                Err(_) => {
+                    return Err(RenderError::Gpu {
+                        stage: "readback",
+                        message: "a staging buffer was not mapped after its submission finished"
+                            .into(),
+                    });
+                }
+            }
+        }
+        let mut planes = Vec::with_capacity(buffers.len());
+        for (buffer, readable) in buffers.iter().zip(readables) {
+            let mapped = buffer.get_mapped_range(..).map_err(|e| RenderError::Gpu {
+                stage: "readback",
+                message: e.to_string(),
+            })?;
+            let plane = readable.unpadded(&mapped);
+            drop(mapped);
+            buffer.unmap();
+            planes.push(plane);
+        }
+        let [rgba, part, uv, depth]: [Vec<u8>; 4] =
+            planes.try_into().expect("one plane per readable target");
+        let size = readables[0].texture.size();
+        let images = RenderedImages {
+            width: size.width,
+            height: size.height,
+            rgb: rgba
+                .chunks_exact(4)
+                .flat_map(|p| [p[0], p[1], p[2]])
+                .collect(),
+            part,
+            uv: uv
+                .chunks_exact(8)
+                .map(|c| [f32_at(c, 0), f32_at(c, 4)])
+                .collect(),
+            depth: depth.chunks_exact(4).map(|c| f32_at(c, 0)).collect(),
+        };
+        Ok((frame.tag, images))
+    }
+}
+
+fn f32_at(bytes: &[u8], offset: usize) -> f32 {
+    f32::from_le_bytes([
+        bytes[offset],
+        bytes[offset + 1],
+        bytes[offset + 2],
+        bytes[offset + 3],
+    ])
+}
