@@ -194,12 +194,13 @@ impl Renderer {
             .free_slot()
             .expect("fewer than FRAMES_IN_FLIGHT frames are in flight, so a slot is free");
         let uniforms = self.prepare_frame(frame)?;
-        let submission = self.gpu.scoped("frame submission", || {
+        let in_flight = self.gpu.scoped("frame submission", || {
             self.write_frame(&uniforms, frame);
             let encoder = self.encode(frame.backplate.is_some(), Some(slot));
-            Ok(self.gpu.queue.submit([encoder.finish()]))
+            let submission = self.gpu.queue.submit([encoder.finish()]);
+            Ok(self.readback.request_mapping(slot, tag, submission))
         })?;
-        self.readback.map_after(slot, tag, submission);
+        self.readback.track(in_flight);
         Ok(())
     }
 

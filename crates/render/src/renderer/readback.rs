@@ -71,7 +71,8 @@ struct StagingSet {
     buffers: Vec<wgpu::Buffer>,
 }
 
-struct InFlight {
+/// A submitted frame whose staging set is being mapped.
+pub(super) struct InFlight {
     slot: usize,
     /// `None` for the frame of a one-off [`super::Renderer::render`].
     tag: Option<u64>,
@@ -147,9 +148,15 @@ impl Readback {
         }
     }
 
-    /// Maps staging set `slot` once `submission` (which copied into it) is done, and queues the
-    /// frame as the newest in flight.
-    pub fn map_after(&mut self, slot: usize, tag: Option<u64>, submission: wgpu::SubmissionIndex) {
+    /// Asks for staging set `slot` to be mapped once `submission` (which copied into it) is
+    /// done; [`Readback::track`] then queues the frame. Two steps so the request can be made
+    /// inside the submission's error scope.
+    pub fn request_mapping(
+        &self,
+        slot: usize,
+        tag: Option<u64>,
+        submission: wgpu::SubmissionIndex,
+    ) -> InFlight {
         let (sender, mapped) = mpsc::channel();
         for buffer in &self.staging[slot].buffers {
             let sender = sender.clone();
@@ -159,12 +166,17 @@ impl Readback {
                 let _ = sender.send(result);
             });
         }
-        self.in_flight.push_back(InFlight {
+        InFlight {
             slot,
             tag,
             submission,
             mapped,
-        });
+        }
+    }
+
+    /// Queues `frame` as the newest in flight.
+    pub fn track(&mut self, frame: InFlight) {
+        self.in_flight.push_back(frame);
     }
 
     /// Keeps a finished frame for [`Readback::take_ready`].
