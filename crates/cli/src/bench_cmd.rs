@@ -44,7 +44,7 @@ pub struct BenchArgs {
     size: u32,
     /// Antialiasing of the RGB image, msaa4 or none (overrides the recipe's).
     #[arg(long, value_name = "MODE")]
-    antialiasing: Option<AntialiasingArg>,
+    antialiasing: Option<Antialiasing>,
     /// Frames for the isolated renderer figures.
     #[arg(long, value_name = "N", default_value_t = 60)]
     frames: u32,
@@ -56,12 +56,6 @@ pub struct BenchArgs {
     cache: CacheArgs,
 }
 
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-enum AntialiasingArg {
-    Msaa4,
-    None,
-}
-
 pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     if args.count == 0 || args.frames == 0 || args.size == 0 {
         bail!("--count, --frames and --size must be at least 1");
@@ -71,10 +65,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     recipe.image.height = args.size;
     recipe.splits.train.count = args.count;
     if let Some(mode) = args.antialiasing {
-        recipe.image.antialiasing = match mode {
-            AntialiasingArg::Msaa4 => Antialiasing::Msaa4,
-            AntialiasingArg::None => Antialiasing::None,
-        };
+        recipe.image.antialiasing = mode;
     }
     let scratch = args.scratch.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("pdhuman-bench-{}", std::process::id()))
