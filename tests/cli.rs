@@ -134,9 +134,27 @@ fn body_info_describes_the_open_body() {
 
 #[test]
 fn help_teaches_each_command() {
-    for cmd in ["generate", "merge", "stats", "check", "dollyzoom", "body"] {
-        let out = run_ok(&[cmd, "--help"]);
-        assert!(!out.stdout.is_empty(), "{cmd} --help prints help");
+    for cmd in [
+        &["generate"][..],
+        &["bench"],
+        &["merge"],
+        &["stats"],
+        &["check"],
+        &["dollyzoom"],
+        &["body", "build-open"],
+        &["body", "info"],
+        &["preview"],
+        &["export", "webdataset"],
+        &["export", "coco"],
+        &["export", "gltf"],
+    ] {
+        let args: Vec<&str> = cmd.iter().copied().chain(["--help"]).collect();
+        let help = String::from_utf8(run_ok(&args).stdout).unwrap();
+        let example = format!("pdhuman {}", cmd.join(" "));
+        assert!(
+            help.contains("Example") && help.contains(&example),
+            "{args:?} shows an example that runs `{example}`:\n{help}"
+        );
     }
     let help = String::from_utf8(run_ok(&["generate", "--help"]).stdout).unwrap();
     for needle in [

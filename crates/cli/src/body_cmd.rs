@@ -12,6 +12,12 @@ use crate::CacheArgs;
 #[derive(Subcommand, Debug)]
 pub enum BodyCommand {
     /// Build the open default body (SMPL format, from the CC0 MakeHuman data in the anny wheel).
+    #[command(after_long_help = "\
+Examples:
+  pdhuman body build-open                      # into the cache, where generate and check find it
+  pdhuman body build-open --out open_body.npz  # a copy to inspect or pass as --body
+
+The build is deterministic: the same wheel gives the same file (its sha256 is in dataset.json).")]
     BuildOpen {
         /// Write the model here instead of the cache.
         #[arg(long, value_name = "FILE")]
@@ -20,6 +26,12 @@ pub enum BodyCommand {
         cache: CacheArgs,
     },
     /// Print a SMPL-format model's counts, joint names and sha256.
+    #[command(after_long_help = "\
+Examples:
+  pdhuman body info SMPL_NEUTRAL.npz
+  pdhuman body info ~/.cache/pdhuman/open_body_v1.npz
+
+A file that is not a usable SMPL-format model is refused with the key that is missing or malformed.")]
     Info {
         /// A .npz or .pkl model file.
         file: PathBuf,

@@ -15,7 +15,12 @@ use crate::CacheArgs;
 #[command(after_long_help = "\
 Every label is recomputed independently of the renderer: the forward pass from the recorded SMPL
 parameters, projection with the recorded K, a CPU ray cast of the posed mesh through pixel centres,
-and Zolly's own 56x56 crop targets. Exit code 0 only when every check passed.")]
+and Zolly's own 56x56 crop targets. Exit code 0 only when every check passed.
+
+Examples:
+  pdhuman check out/ci-tiny
+  pdhuman check /data/pdhuman --samples 500 --json > check.json
+  pdhuman check /data/pdhuman --body SMPL_NEUTRAL.npz --full")]
 pub struct CheckArgs {
     /// The dataset directory.
     pub dir: PathBuf,
@@ -36,6 +41,15 @@ pub struct CheckArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(after_long_help = "\
+Examples:
+  pdhuman dollyzoom
+  pdhuman dollyzoom --body SMPL_NEUTRAL.npz --json > dollyzoom.json
+
+The body stands with its arms lowered and is seen from the front at T_z from 0.5 m to 20 m, the
+focal length growing with T_z so the body keeps its size in a 224x224 image (a dolly zoom). Each
+row gives tau (ray cast) and the mean weak-perspective error of the 24 joints in pixels, beside
+the Zolly paper's supplementary table.")]
 pub struct DollyzoomArgs {
     /// A SMPL-format body model instead of the open body.
     #[arg(long, value_name = "FILE")]

@@ -21,6 +21,14 @@ pub struct MergeArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(after_long_help = "\
+Examples:
+  pdhuman stats out/ci-tiny
+  pdhuman stats /data/pdhuman --plots /data/pdhuman-plots
+
+Rows are the training split and the test protocols p1..p5 (tau >= 1.4 ... 3.0); each cell shows
+our mean beside the paper's. Records-only datasets (generate --records-only) work too: tau then
+comes from the vertices, which makes stats a quick check of a recipe before rendering.")]
 pub struct StatsArgs {
     /// The dataset directory.
     dir: PathBuf,

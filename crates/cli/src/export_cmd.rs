@@ -22,6 +22,13 @@ pub enum ExportCommand {
 }
 
 #[derive(Args, Debug)]
+#[command(after_long_help = "\
+Examples:
+  pdhuman export webdataset out/ci-tiny --out shards
+  pdhuman export webdataset /data/pdhuman --out /data/pdhuman-wds --split train --shard-size 2000
+
+Read the shards with pdhuman_reader's decoders (python/), which keep the 16-bit IUV exact;
+webdataset's default PNG decoding truncates it to 8 bits (docs/EXPORTS.md).")]
 pub struct WebdatasetArgs {
     /// The dataset directory.
     dir: PathBuf,
@@ -37,6 +44,12 @@ pub struct WebdatasetArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(after_long_help = "\
+Examples:
+  pdhuman export coco out/ci-tiny --out ci-tiny-coco.json
+  pdhuman export coco /data/pdhuman --split test --out pdhuman-test-coco.json
+
+Image paths in the file are relative to the dataset directory; pycocotools loads it directly.")]
 pub struct CocoArgs {
     /// The dataset directory.
     dir: PathBuf,
