@@ -57,9 +57,9 @@ pub struct GenerateArgs {
     /// Write into a non-empty directory even if it is not this dataset.
     #[arg(long)]
     force: bool,
-    /// No progress output.
+    /// No progress output, and no log messages even with RUST_LOG set.
     #[arg(long, short)]
-    quiet: bool,
+    pub quiet: bool,
     #[command(flatten)]
     cache: CacheArgs,
 }

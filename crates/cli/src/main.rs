@@ -22,6 +22,9 @@ use clap::{Args, Parser, Subcommand};
 /// tau-split protocols and HumanData annotations that Zolly's loader reads.
 ///
 /// Start with:  pdhuman generate --recipe manifests/ci-tiny.toml --out out/ci-tiny
+///
+/// Logs: RUST_LOG=warn (or e.g. wgpu_hal=info,naga=warn) prints wgpu's and naga's messages on
+/// stderr; add WGPU_DEBUG=1 for the Vulkan driver's own.
 #[derive(Parser, Debug)]
 #[command(name = "pdhuman", version, about, long_about)]
 struct Cli {
@@ -71,6 +74,7 @@ fn main() -> ExitCode {
     ignore_file_size_signal();
     keep_freed_memory_for_reuse();
     let cli = Cli::parse();
+    install_logger(matches!(&cli.command, Command::Generate(args) if args.quiet));
     let result = match cli.command {
         Command::Generate(args) => generate_cmd::run(&args),
         Command::Bench(args) => bench_cmd::run(&args),
@@ -91,6 +95,16 @@ fn main() -> ExitCode {
             }
             ExitCode::from(2)
         }
+    }
+}
+
+/// wgpu, naga and the Vulkan driver report through the `log` crate, which drops every message
+/// until a logger is installed. `RUST_LOG` (e.g. `warn`, `wgpu_hal=info,naga=warn`) chooses what
+/// reaches stderr; unset, nothing is logged, and `generate --quiet` stays silent either way.
+/// The Vulkan driver's own messages need wgpu's debug messenger too: `WGPU_DEBUG=1`.
+fn install_logger(quiet: bool) {
+    if !quiet {
+        env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("off")).init();
     }
 }
 
