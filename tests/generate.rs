@@ -443,3 +443,87 @@ fn a_corrupt_environment_map_fails_before_any_sample_is_written() {
     );
     assert!(!out.join("samples").exists(), "no sample was written");
 }
+
+#[test]
+fn splits_built_one_after_another_equal_one_run_of_both() {
+    let whole = temp_dir();
+    generate_tiny(whole.path(), &[]);
+    let stepwise = temp_dir();
+    generate_tiny(stepwise.path(), &["--split", "test"]);
+    // The second split is new work: no --resume needed.
+    generate_tiny(stepwise.path(), &["--split", "train"]);
+    assert_same_tree(stepwise.path(), whole.path());
+
+    // A split the directory already holds is only continued with --resume ...
+    let before = tree_hashes(stepwise.path());
+    let recipe = recipe("ci-tiny.toml");
+    let dir = path_str(stepwise.path());
+    let again = run(&[
+        "generate", "--recipe", &recipe, "--out", &dir, "--split", "test", "--quiet",
+    ]);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(
+        stderr(&again).contains("the test split") && stderr(&again).contains("--resume"),
+        "{}",
+        stderr(&again)
+    );
+    assert_eq!(tree_hashes(stepwise.path()), before);
+    // ... and a real mismatch (another seed) is still refused.
+    let other = run(&[
+        "generate", "--recipe", &recipe, "--out", &dir, "--split", "train", "--seed", "5",
+        "--resume", "--quiet",
+    ]);
+    assert_eq!(other.status.code(), Some(2));
+    assert!(
+        stderr(&other).contains("made with a different"),
+        "{}",
+        stderr(&other)
+    );
+    assert_eq!(tree_hashes(stepwise.path()), before);
+}
+
+#[test]
+fn rust_log_shows_wgpu_and_naga_messages_and_quiet_stays_quiet() {
+    let recipe = recipe("ci-tiny.toml");
+    let logged = temp_dir();
+    let out = pdhuman()
+        .env("RUST_LOG", "debug")
+        .args([
+            "generate",
+            "--recipe",
+            &recipe,
+            "--out",
+            &path_str(logged.path()),
+        ])
+        .args(["--split", "train", "--count", "1"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let log = stderr(&out);
+    assert!(
+        log.contains("[DEBUG naga"),
+        "naga's shader compiler logs:\n{}",
+        &log[..log.len().min(2000)]
+    );
+    assert!(
+        log.contains("[DEBUG wgpu"),
+        "wgpu logs:\n{}",
+        &log[..log.len().min(2000)]
+    );
+
+    let quiet = temp_dir();
+    let out = pdhuman()
+        .env("RUST_LOG", "debug")
+        .args([
+            "generate",
+            "--recipe",
+            &recipe,
+            "--out",
+            &path_str(quiet.path()),
+        ])
+        .args(["--split", "train", "--count", "1", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(stderr(&out), "", "--quiet prints nothing, logs included");
+}

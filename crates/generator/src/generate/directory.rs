@@ -9,21 +9,27 @@ use pdhuman_format::manifest::DatasetManifest;
 
 use super::{GenerateError, RunOptions};
 
-/// Refuses to write over something that is not this dataset, unless forced.
+/// Refuses to write over something that is not this dataset, unless forced. Returns the
+/// dataset already there, if any, whose splits this run keeps.
+///
+/// Splits may be built one after another (`--split test`, then `--split train`): a split the
+/// directory does not hold yet is new work, while one it holds is only continued with
+/// `--resume`, so a finished split is never redone by accident.
 pub(super) fn prepare_directory(
     dir: &Path,
     manifest: &DatasetManifest,
     options: &RunOptions,
-) -> Result<(), GenerateError> {
+) -> Result<Option<DatasetManifest>, GenerateError> {
     let io = |source| GenerateError::Io {
         path: dir.to_path_buf(),
         source,
     };
     if !dir.exists() {
-        return fs::create_dir_all(dir).map_err(io);
+        fs::create_dir_all(dir).map_err(io)?;
+        return Ok(None);
     }
     if options.force {
-        return Ok(());
+        return Ok(None);
     }
     // A lock file and half-written temporary files are what a run killed before its first
     // rename leaves behind: such a directory still counts as empty.
@@ -31,7 +37,7 @@ pub(super) fn prepare_directory(
         e.is_ok_and(|e| e.file_name() == layout::LOCK_FILE || files::is_temp_file(&e.path()))
     });
     if empty {
-        return Ok(());
+        return Ok(None);
     }
     let Some(existing) = DatasetManifest::read(dir)? else {
         return Err(GenerateError::NotEmpty {
@@ -44,24 +50,31 @@ pub(super) fn prepare_directory(
             field: mismatch.field,
         });
     }
-    if existing.shard != manifest.shard || existing.splits.keys().ne(manifest.splits.keys()) {
+    if existing.shard != manifest.shard {
         return Err(GenerateError::DifferentDataset {
             dir: dir.to_path_buf(),
-            field: "shard or split selection",
+            field: "shard",
         });
     }
-    if !options.resume {
-        let state = if existing.complete {
+    let repeated = manifest
+        .splits
+        .keys()
+        .find_map(|split| existing.splits.get_key_value(split));
+    if let Some((&split, held)) = repeated
+        && !options.resume
+    {
+        let state = if held.done == held.range[1] - held.range[0] {
             "complete"
         } else {
             "interrupted"
         };
         return Err(GenerateError::Exists {
             dir: dir.to_path_buf(),
+            split,
             state,
         });
     }
-    Ok(())
+    Ok(Some(existing))
 }
 
 /// Holds an exclusive lock on `DIR/.pdhuman.lock` for the whole run, so a second `generate` on

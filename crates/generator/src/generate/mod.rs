@@ -108,9 +108,13 @@ pub enum GenerateError {
     )]
     DifferentDataset { dir: PathBuf, field: &'static str },
     #[error(
-        "{dir} already holds this dataset ({state}); pass --resume to continue or verify it, or --force to regenerate it"
+        "{dir} already holds the {split} split of this dataset ({state}); pass --resume to continue or verify it, or --force to regenerate it"
     )]
-    Exists { dir: PathBuf, state: &'static str },
+    Exists {
+        dir: PathBuf,
+        split: Split,
+        state: &'static str,
+    },
     #[error(
         "another pdhuman generate is writing into {dir}; wait for it to finish (or stop it) first"
     )]
@@ -178,7 +182,12 @@ pub fn generate(
 ) -> Result<Summary, GenerateError> {
     let dir = options.out_dir.as_path();
     let mut manifest = initial_manifest(inputs, options, renderer.as_deref())?;
-    prepare_directory(dir, &manifest, options)?;
+    if let Some(existing) = prepare_directory(dir, &manifest, options)? {
+        // The splits an earlier run built and this one does not touch stay in the dataset.
+        for (split, summary) in existing.splits {
+            manifest.splits.entry(split).or_insert(summary);
+        }
+    }
     let lock = lock_directory(dir)?;
     // Whatever an interrupted run left half-written is never part of a dataset.
     journal::remove_temp_files(dir)?;
