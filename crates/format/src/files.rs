@@ -191,7 +191,8 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 /// Writes `bytes` to `path` through a temporary sibling and a rename, after an fsync, so `path`
 /// either holds the complete new content or is untouched. Creates missing parent directories.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
-    stage(path, bytes)?.commit()
+    stage(path, bytes)?.commit()?;
+    sync_parent(path)
 }
 
 /// [`write_atomic`] for content produced piece by piece: `write` fills the temporary file,
@@ -200,7 +201,26 @@ pub fn write_atomic_with(
     path: &Path,
     write: impl FnOnce(&mut fs::File) -> std::io::Result<()>,
 ) -> Result<(), FileError> {
-    stage_with(path, write)?.commit()
+    stage_with(path, write)?.commit()?;
+    sync_parent(path)
+}
+
+/// fsyncs a directory. A rename is durable only once the directory entry it changed is on disk,
+/// so whoever records a renamed file as done syncs its directory first.
+pub fn sync_directory(dir: &Path) -> Result<(), FileError> {
+    fs::File::open(dir)
+        .and_then(|d| d.sync_all())
+        .map_err(|source| FileError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })
+}
+
+fn sync_parent(path: &Path) -> Result<(), FileError> {
+    match path.parent() {
+        Some(parent) if !parent.as_os_str().is_empty() => sync_directory(parent),
+        _ => sync_directory(Path::new(".")),
+    }
 }
 
 /// The first half of [`write_atomic`]: `bytes` written under the temporary name, not yet
@@ -246,6 +266,11 @@ pub struct StagedFile {
 }
 
 impl StagedFile {
+    /// The final path the file is renamed to on commit.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
     /// fsync, then rename over the final path: afterwards the final path holds the complete
     /// content, even across a crash.
     pub fn commit(mut self) -> Result<(), FileError> {
@@ -394,6 +419,15 @@ mod tests {
         drop(dropped);
         assert_eq!(names(), ["kept.bin"]);
         assert_eq!(fs::read(&kept).unwrap(), b"kept");
+    }
+
+    #[test]
+    fn a_directory_syncs_and_a_missing_one_is_an_error_naming_it() {
+        let dir = tempfile::tempdir().unwrap();
+        sync_directory(dir.path()).unwrap();
+        let missing = dir.path().join("gone");
+        let err = sync_directory(&missing).unwrap_err().to_string();
+        assert!(err.contains(&missing.display().to_string()), "{err}");
     }
 
     #[test]

@@ -1,6 +1,9 @@
 //! The writing stage: labels, encoded images and the record of each accepted sample, staged
-//! under temporary names on the rayon workers and then committed (fsync and rename).
+//! under temporary names on the rayon workers, then committed (fsync and rename) and their
+//! directories synced before the journal records them.
 
+use std::collections::BTreeSet;
+use std::path::Path;
 use std::time::Instant;
 
 use pdhuman_camera::{CropBox, WeakPerspective};
@@ -32,11 +35,17 @@ pub(super) fn write_batch(
         .collect::<Result<_, _>>()?;
     let committing = Instant::now();
     let mut records = Vec::with_capacity(finished.len());
+    let mut directories = BTreeSet::new();
     for (record, staged) in finished {
         for file in staged {
+            directories.extend(file.path().parent().map(Path::to_path_buf));
             file.commit()?;
         }
         records.push(record);
+    }
+    // The caller journals these records as done: their renames must be durable first.
+    for dir in &directories {
+        files::sync_directory(dir)?;
     }
     run.clock.add(Stage::Commit, committing);
     Ok(records)
