@@ -139,6 +139,13 @@ pub enum BodyError {
         found: usize,
     },
 
+    #[error(
+        "{file}: missing; the SMPL body {model} needs it beside the model for the smpl_54 and h36m \
+         keypoints. Copy J_regressor_extra.npy and J_regressor_h36m.npy (from SPIN's or Zolly's \
+         body_models/smpl/ folder) next to the model file"
+    )]
+    MissingRegressor { file: PathBuf, model: PathBuf },
+
     #[error("SMPL parameter `{field}` value {index} is {found}, expected a finite number")]
     NonFiniteParameter {
         field: &'static str,

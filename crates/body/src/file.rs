@@ -435,7 +435,7 @@ fn first_dim(array: &NpyArray) -> usize {
 }
 
 /// `expected` gives each dimension, `None` where any size is allowed; `description` is the message.
-fn check_shape(
+pub(crate) fn check_shape(
     file: &str,
     key: &str,
     array: &NpyArray,
@@ -478,7 +478,7 @@ fn conversion_error(file: &str, key: &str) -> impl Fn(pdhuman_pyio::PyIoError) -
 }
 
 /// Numbers as f64; booleans and strings are not model data.
-fn floats(file: &str, key: &str, array: &NpyArray) -> Result<Vec<f64>, BodyError> {
+pub(crate) fn floats(file: &str, key: &str, array: &NpyArray) -> Result<Vec<f64>, BodyError> {
     match array.dtype() {
         DType::Bool | DType::Unicode(_) => Err(dtype_error(
             file,
@@ -491,7 +491,7 @@ fn floats(file: &str, key: &str, array: &NpyArray) -> Result<Vec<f64>, BodyError
 }
 
 /// Integers (floats holding whole numbers are accepted, as some converted models store `f` so).
-fn integers(file: &str, key: &str, array: &NpyArray) -> Result<Vec<i64>, BodyError> {
+pub(crate) fn integers(file: &str, key: &str, array: &NpyArray) -> Result<Vec<i64>, BodyError> {
     match array.dtype() {
         DType::Bool | DType::Unicode(_) => Err(dtype_error(file, key, "an integer array", array)),
         _ => array.to_i64().map_err(conversion_error(file, key)),

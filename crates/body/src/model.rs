@@ -131,7 +131,13 @@ impl BodyModel {
             None => None,
         };
 
-        let j_regressor = sparse_regressor(file, parts.j_regressor, vertex_count)?;
+        let j_regressor = sparse_rows(
+            file,
+            "J_regressor",
+            parts.j_regressor,
+            NUM_BODY_JOINTS,
+            vertex_count,
+        )?;
 
         if parts.weights.len() != vertex_count {
             return Err(BodyError::Shape {
@@ -363,31 +369,34 @@ fn check_tree(file: &str, parents: &[Option<usize>; NUM_BODY_JOINTS]) -> Result<
     Ok(())
 }
 
-/// Sorts each row by vertex and drops zeros, so equal regressors compare equal however they were given.
-fn sparse_regressor(
+/// Sorts each row of the regressor `key` by vertex and drops zeros, so equal regressors compare
+/// equal however they were given; `expected_rows` joints, indices below `vertex_count`.
+pub(crate) fn sparse_rows(
     file: &str,
+    key: &str,
     rows: Vec<Vec<(u32, f64)>>,
+    expected_rows: usize,
     vertex_count: usize,
 ) -> Result<Vec<Vec<(u32, f64)>>, BodyError> {
-    if rows.len() != NUM_BODY_JOINTS {
+    if rows.len() != expected_rows {
         return Err(BodyError::Shape {
             file: file.to_owned(),
-            key: "J_regressor".to_owned(),
-            expected: format!("(24, V) = (24, {vertex_count})"),
+            key: key.to_owned(),
+            expected: format!("({expected_rows}, V) = ({expected_rows}, {vertex_count})"),
             found: vec![rows.len(), vertex_count],
         });
     }
     rows.into_iter()
         .enumerate()
         .map(|(joint, mut row)| {
-            check_finite(file, "J_regressor", row.iter().map(|(_, weight)| weight))?;
+            check_finite(file, key, row.iter().map(|(_, weight)| weight))?;
             row.retain(|&(_, weight)| weight != 0.0);
             row.sort_by_key(|&(vertex, _)| vertex);
             for pair in row.windows(2) {
                 if pair[0].0 == pair[1].0 {
                     return Err(invalid(
                         file,
-                        "J_regressor",
+                        key,
                         "at most one entry per (joint, vertex)",
                         format!("two entries for joint {joint}, vertex {}", pair[0].0),
                     ));
@@ -399,7 +408,7 @@ fn sparse_regressor(
             {
                 return Err(BodyError::IndexOutOfRange {
                     file: file.to_owned(),
-                    key: "J_regressor".to_owned(),
+                    key: key.to_owned(),
                     row: joint,
                     found: i64::from(vertex),
                     count: vertex_count,

@@ -147,3 +147,28 @@ fn run_writer(dir: &Path, name: &str, parts: &BodyModelParts, tail: &str) -> Pat
     );
     path
 }
+
+/// Writes a `(J, V)` regressor as `dir/name` with numpy's `np.save` (float32, as SPIN's files).
+pub fn write_regressor_npy(
+    dir: &Path,
+    name: &str,
+    rows: &[Vec<(u32, f64)>],
+    vertex_count: usize,
+) -> PathBuf {
+    let path = dir.join(name);
+    let entries: Vec<(usize, u32, f64)> = rows
+        .iter()
+        .enumerate()
+        .flat_map(|(j, row)| row.iter().map(move |&(v, w)| (j, v, w)))
+        .collect();
+    let json = serde_json::json!({"shape": [rows.len(), vertex_count], "entries": entries});
+    python(
+        "import json, sys, numpy as np\n\
+         d = json.loads(sys.argv[1])\n\
+         a = np.zeros(d['shape'], np.float32)\n\
+         for j, v, w in d['entries']:\n    a[j, v] = w\n\
+         np.save(sys.argv[2], a)\n",
+        &[OsStr::new(&json.to_string()), path.as_os_str()],
+    );
+    path
+}
