@@ -9,7 +9,7 @@ use crate::wheel::{WHEEL_FILE_NAME, Wheel};
 
 /// The cached model's file name. The version changes whenever the build's output changes, so a cache
 /// written by an older build is never mistaken for the current one.
-pub const OPEN_BODY_FILE: &str = "open_body_v1.npz";
+pub const OPEN_BODY_FILE: &str = "open_body_v2.npz";
 
 /// `PDHUMAN_CACHE_DIR`, else `$XDG_CACHE_HOME/pdhuman`, else `~/.cache/pdhuman`.
 pub fn default_cache_dir() -> PathBuf {

@@ -5,7 +5,7 @@ use std::io::Cursor;
 use std::path::Path;
 
 use nalgebra::Matrix4;
-use pdhuman_body::{BodyModel, BodyModelParts, Gender, SMPL_PARENTS, Uvs};
+use pdhuman_body::{BodyKeypoints, BodyModel, BodyModelParts, Gender, SMPL_PARENTS, Uvs};
 use pdhuman_pyio::{Compression, NpyArray, NpzReader, NpzWriter, Origin};
 use rand::SeedableRng;
 use rayon::prelude::*;
@@ -16,6 +16,7 @@ use crate::convert::{
     bone_segments, joint_bone_indices, merge_weights, smpl_joints, to_smpl, tpose_deltas,
 };
 use crate::error::OpenBodyError;
+use crate::landmarks::{TemplateAnatomy, open_body_keypoints};
 use crate::pca::principal_components;
 use crate::phenotype::Phenotype;
 use crate::regressor::{Sample, max_error, solve, supports};
@@ -41,6 +42,8 @@ pub struct OpenBody {
     /// The `local-ref` deltas (Anny's frame) that pose the template into the T-pose, one per bone.
     pub tpose_deltas: Vec<Matrix4<f64>>,
     pub bone_labels: Vec<String>,
+    /// The landmark vertices and the extra and H36M regressors (`crate::landmarks`).
+    pub keypoints: BodyKeypoints,
     pub report: BuildReport,
 }
 
@@ -168,6 +171,16 @@ pub fn build_open_body(
         100.0 * space.explained.iter().sum::<f64>()
     ));
 
+    let keypoints = open_body_keypoints(&TemplateAnatomy {
+        vertices: &template,
+        skin: &model.topology.skin,
+        weights: &weights,
+        model: &model,
+        joints: &template_joints,
+        j_regressor: &j_regressor,
+    })?;
+    progress("keypoints: 21 landmark vertices, 9 extra and 17 H36M joint regressors");
+
     let extras = load_textures(&wheel)?.into_iter().collect();
     let parts = BodyModelParts {
         v_template: template,
@@ -196,6 +209,7 @@ pub fn build_open_body(
         phenotype,
         tpose_deltas: tpose,
         bone_labels: model.rig.labels.clone(),
+        keypoints,
         report,
     })
 }
@@ -221,7 +235,7 @@ impl OpenBody {
 
     /// Writes the model as the body crate writes SMPL-format `.npz` files, plus `anny_phenotype` (6,),
     /// `anny_tpose_deltas` (bones, 4, 4) and `anny_bone_labels` (bones,) so that external checks can
-    /// reproduce the template. Written to `<path>.tmp` and renamed; identical builds give identical bytes.
+    /// reproduce the template, and the keypoint arrays ([`BodyKeypoints::arrays`]). Written to `<path>.tmp` and renamed; identical builds give identical bytes.
     pub fn save_npz(&self, path: &Path) -> Result<(), OpenBodyError> {
         let write_error = |source| OpenBodyError::Write {
             path: path.to_path_buf(),
@@ -263,6 +277,13 @@ impl OpenBody {
             writer
                 .add(name, &array.map_err(write_error)?)
                 .map_err(write_error)?;
+        }
+        let keypoints = self
+            .keypoints
+            .arrays(self.parts.v_template.len())
+            .map_err(write_error)?;
+        for (name, array) in keypoints {
+            writer.add(name, &array).map_err(write_error)?;
         }
         let bytes = writer.finish().map_err(write_error)?.into_inner();
         let io_error = |action, source| OpenBodyError::Io {

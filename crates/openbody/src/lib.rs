@@ -12,6 +12,7 @@ mod build;
 mod calibration;
 mod convert;
 mod error;
+mod landmarks;
 mod obj;
 mod pca;
 mod phenotype;

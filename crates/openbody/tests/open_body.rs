@@ -286,3 +286,143 @@ fn wrong_and_truncated_wheels_are_named_in_the_error() {
         "{error}"
     );
 }
+
+/// The landmarks and regressed joints of the template and of a shaped body, where anatomy puts them
+/// (SMPL's frame: +Y up, +Z forward, +X the body's left), and equal to the SMPL joints that both
+/// conventions share.
+#[test]
+fn keypoints_sit_where_their_names_say_on_every_shape() {
+    let fixture = fixture();
+    let keypoints = &fixture.body.keypoints;
+    for betas in [
+        vec![0.0; 10],
+        vec![2.0, -1.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    ] {
+        let posed = fixture
+            .model
+            .forward(&pdhuman_body::SmplParams {
+                betas: betas.clone(),
+                ..Default::default()
+            })
+            .unwrap();
+        let j = &posed.joints;
+        let k: Vec<[f64; 3]> = keypoints
+            .smpl_54(&posed.vertices, j)
+            .into_iter()
+            .map(Option::unwrap)
+            .collect();
+        let h36m = keypoints.h36m(&posed.vertices).unwrap();
+        let [x, y, z] = [0, 1, 2];
+        let at = |name: &str| {
+            let names = pdhuman_body::LANDMARK_NAMES
+                .iter()
+                .chain(&pdhuman_body::EXTRA_JOINT_NAMES);
+            k[24 + names.clone().position(|n| *n == name).unwrap()]
+        };
+        let context = format!("betas {betas:?}");
+        let (head, neck) = (j[15], j[12]);
+        let nose = at("nose");
+        assert!(
+            nose[z] > head[z] + 0.05 && nose[x].abs() < 0.01,
+            "{context}: nose {nose:?}"
+        );
+        for (eye, ear, sign) in [
+            ("left_eye", "left_ear", 1.0),
+            ("right_eye", "right_ear", -1.0),
+        ] {
+            let (eye, ear) = (at(eye), at(ear));
+            assert!(
+                sign * eye[x] > 0.01 && eye[y] > nose[y],
+                "{context}: eye {eye:?}"
+            );
+            assert!(
+                sign * ear[x] > sign * eye[x] + 0.03 && ear[z] < eye[z],
+                "{context}: ear {ear:?}"
+            );
+        }
+        for (side, sign, ankle, hand) in [("left", 1.0, j[7], j[22]), ("right", -1.0, j[8], j[23])]
+        {
+            let (big, small, heel) = (
+                at(&format!("{side}_bigtoe")),
+                at(&format!("{side}_smalltoe")),
+                at(&format!("{side}_heel")),
+            );
+            assert!(
+                big[z] > ankle[z] + 0.1 && small[z] > ankle[z] + 0.05,
+                "{context}: toes {big:?} {small:?}"
+            );
+            assert!(
+                sign * big[x] < sign * small[x],
+                "{context}: big toe lateral of the small toe"
+            );
+            assert!(
+                heel[z] < ankle[z] && heel[y] < ankle[y],
+                "{context}: heel {heel:?}"
+            );
+            for finger in ["index", "middle", "ring", "pinky"] {
+                let tip = at(&format!("{side}_{finger}"));
+                assert!(
+                    sign * tip[x] > sign * hand[x] + 0.03,
+                    "{context}: {side} {finger} tip {tip:?}"
+                );
+            }
+            let thumb = at(&format!("{side}_thumb"));
+            assert!(
+                sign * thumb[x] > sign * j[if sign > 0.0 { 20 } else { 21 }][x]
+                    && thumb[z] > hand[z],
+                "{context}: thumb {thumb:?}"
+            );
+        }
+        let headtop = at("headtop");
+        assert!(
+            headtop[y] > head[y] + 0.08,
+            "{context}: headtop {headtop:?}"
+        );
+        let jaw = at("jaw_extra");
+        assert!(
+            jaw[y] < nose[y] && jaw[y] > neck[y] - 0.03 && jaw[z] > neck[z] + 0.05,
+            "{context}: jaw {jaw:?} nose {nose:?} neck {neck:?}"
+        );
+        let pelvis = at("pelvis_extra");
+        assert!(
+            distance(pelvis, j[0]) < 0.03,
+            "{context}: pelvis_extra {pelvis:?} vs pelvis {:?}",
+            j[0]
+        );
+        let thorax = at("thorax_extra");
+        assert!(
+            thorax[y] > j[9][y] - 0.05 && thorax[y] < neck[y] + 0.05,
+            "{context}: thorax {thorax:?}"
+        );
+        // The joints both conventions share are the SMPL joints themselves.
+        for (name, joint) in [("right_hip_extra", 2), ("left_hip_extra", 1)] {
+            assert!(distance(at(name), j[joint]) < 1e-9, "{context}: {name}");
+        }
+        for (h, joint) in [
+            (1, 1),
+            (2, 4),
+            (3, 7),
+            (4, 2),
+            (5, 5),
+            (6, 8),
+            (11, 16),
+            (12, 18),
+            (13, 20),
+            (14, 17),
+            (15, 19),
+            (16, 21),
+        ] {
+            assert!(distance(h36m[h], j[joint]) < 1e-9, "{context}: h36m {h}");
+        }
+        assert!(distance(h36m[0], pelvis) < 1e-9 && distance(h36m[10], headtop) < 1e-9);
+    }
+    // The cached file carries them, and the body crate reads them back.
+    let cached = BodyModel::load(&fixture.cached_file).unwrap();
+    let loaded = pdhuman_body::BodyKeypoints::load(&fixture.cached_file, &cached).unwrap();
+    assert_eq!(loaded.landmarks, keypoints.landmarks);
+    assert!(loaded.extra.is_some() && loaded.h36m.is_some());
+}
+
+fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
+}

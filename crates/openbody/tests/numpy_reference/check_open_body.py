@@ -1,7 +1,7 @@
 """Cross-checks the Rust open body against the numpy spec of Anny (anny_numpy_ref.py).
 
     python3 check_open_body.py --wheel anny-0.6.2-py3-none-any.whl --cases cases.json --out ref.npz \
-        [--model open_body_v1.npz --report report.json]
+        [--model open_body_v2.npz --report report.json]
 
 cases.json: {"cases": [{"name": str, "phenotype": {label: value}, "pose": null | (104, 4, 4) nested list}]}
 ref.npz gets the reference mesh (faces, face_uv, uv, template) and per case `<name>_rest`,
