@@ -21,6 +21,8 @@ pub struct BodyInfo {
     pub kind: String,
     pub file_name: String,
     pub sha256: String,
+    /// The mesh's vertex count.
+    pub vertices: u64,
 }
 
 /// One split as `dataset.json` and its recipe describe it.
@@ -117,6 +119,7 @@ impl Manifest {
                 kind: body.get("kind").str()?.to_string(),
                 file_name: body.get("file_name").str()?.to_string(),
                 sha256: body.get("sha256").str()?.to_string(),
+                vertices: body.get("vertices").u64()?,
             },
             image_size: [
                 image.get("width").u64()? as u32,
@@ -175,6 +178,64 @@ pub struct WeakRecord {
     pub f_crop: f64,
 }
 
+/// A recorded keypoint: camera-frame point and pixel projection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Keypoint {
+    pub cam: [f64; 3],
+    pub image: [f64; 2],
+}
+
+/// The record's `keypoints` block: `smpl_54` (54 entries, `None` for a joint not provided) and the
+/// H36M regressor's 17 joints when the body has one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeypointsRecord {
+    pub smpl_54: Vec<Option<Keypoint>>,
+    pub h36m: Option<Vec<Keypoint>>,
+}
+
+/// Joints of `smpl_54` and of the H36M regressor.
+pub const SMPL_54: usize = 54;
+pub const H36M: usize = 17;
+
+fn keypoint(field: &Field) -> Result<Option<Keypoint>, SchemaError> {
+    if field.is_null() {
+        return Ok(None);
+    }
+    Ok(Some(Keypoint {
+        cam: field.get("cam").array()?,
+        image: field.get("image").array()?,
+    }))
+}
+
+fn keypoints_record(field: &Field) -> Result<Option<KeypointsRecord>, SchemaError> {
+    // Records written before the block existed have no `keypoints` key.
+    if field.is_null() || field.value().is_err() {
+        return Ok(None);
+    }
+    let smpl_54 = field
+        .get("smpl_54")
+        .items_exact(SMPL_54)?
+        .iter()
+        .map(keypoint)
+        .collect::<Result<Vec<_>, _>>()?;
+    let h36m_field = field.get("h36m");
+    let h36m = if h36m_field.is_null() {
+        None
+    } else {
+        let joints = h36m_field.items_exact(H36M)?;
+        let mut out = Vec::with_capacity(H36M);
+        for joint in &joints {
+            out.push(keypoint(joint)?.ok_or_else(|| SchemaError {
+                path: joint.path().into(),
+                expected: "a keypoint {cam, image}".into(),
+                found: "null".into(),
+            })?);
+        }
+        Some(out)
+    };
+    Ok(Some(KeypointsRecord { smpl_54, h36m }))
+}
+
 /// One line of `samples/{split}.jsonl`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
@@ -192,6 +253,8 @@ pub struct Record {
     pub joints3d_cam: [[f64; 3]; JOINTS],
     pub joints2d: [[f64; 2]; JOINTS],
     pub joints_visible: [bool; JOINTS],
+    /// `None` for a record without the block (written before it existed).
+    pub keypoints: Option<KeypointsRecord>,
     pub bbox_xywh: [f64; 4],
     pub weak: WeakRecord,
     pub tau: Option<f64>,
@@ -273,6 +336,7 @@ impl Record {
             joints3d_cam: fixed(root.get("joints3d_cam").rows::<3>(JOINTS)?),
             joints2d: fixed(root.get("joints2d").rows::<2>(JOINTS)?),
             joints_visible: fixed(visible),
+            keypoints: keypoints_record(&root.get("keypoints"))?,
             bbox_xywh: root.get("bbox_xywh").array()?,
             weak: WeakRecord {
                 crop: weak.get("crop").array()?,

@@ -18,7 +18,7 @@ pub mod json;
 pub mod raycast;
 pub mod report;
 
-pub use checks::{CheckOptions, check_dataset, human_data_index};
+pub use checks::{CheckOptions, H36M_HUMAN_DATA, SMPL_54_HUMAN_DATA, check_dataset};
 pub use dataset::{BodyInfo, Dataset, Manifest, Record};
 pub use error::CheckError;
 pub use report::{CheckResult, Finding, Report};

@@ -123,6 +123,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     let inputs = Inputs {
         recipe: &recipe,
         model: &body.model,
+        keypoints: &body.keypoints,
         body: body.info.clone(),
         poses: &poses,
         environments: &environments,

@@ -10,6 +10,7 @@ use pdhuman_check::dollyzoom::{dolly_zoom_table, to_text};
 use pdhuman_check::{CheckOptions, Dataset, check_dataset};
 
 use crate::CacheArgs;
+use crate::inputs::non_smpl_body_warning;
 
 #[derive(Args, Debug)]
 #[command(after_long_help = "\
@@ -68,6 +69,10 @@ pub fn run_check(args: &CheckArgs) -> Result<ExitCode> {
         full: args.full,
         samples: args.samples,
     };
+    let body = &dataset.manifest.body;
+    if let Some(warning) = non_smpl_body_warning(&body.file_name, body.vertices as usize) {
+        eprintln!("{warning}");
+    }
     let report = check_dataset(&dataset, &body_path, options)?;
     if args.json {
         println!("{}", report.to_json());

@@ -12,7 +12,7 @@ use pdhuman_generator::scene;
 use pdhuman_recipe::Recipe;
 
 use crate::CacheArgs;
-use crate::inputs::load_body;
+use crate::inputs::{load_body, non_smpl_body_warning};
 
 #[derive(Args, Debug)]
 #[command(after_long_help = "\
@@ -94,6 +94,9 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
     }
     let shard = parse_shard(args.shard.as_deref())?;
     let body = load_body(&recipe, args.body.as_deref(), &args.cache)?;
+    if let Some(warning) = non_smpl_body_warning(&body.info.file_name, body.info.vertices) {
+        eprintln!("{warning}");
+    }
     let environments =
         scene::environments(&recipe).context("loading the recipe's environment maps")?;
     let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
@@ -106,6 +109,7 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
     let inputs = Inputs {
         recipe: &recipe,
         model: &body.model,
+        keypoints: &body.keypoints,
         body: body.info,
         poses: &poses,
         environments: &environments,

@@ -3,16 +3,32 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use pdhuman_body::BodyModel;
+use pdhuman_body::{BodyKeypoints, BodyModel, SMPL_VERTEX_COUNT};
 use pdhuman_format::manifest::BodyInfo;
 use pdhuman_recipe::{BodySource, Recipe};
 
 use crate::CacheArgs;
 
-/// A loaded body model and how `dataset.json` names it.
+/// A loaded body model, its keypoints beyond the 24 joints and how `dataset.json` names it.
 pub struct LoadedBody {
     pub model: BodyModel,
+    pub keypoints: BodyKeypoints,
     pub info: BodyInfo,
+}
+
+/// The warning for a body whose meshes Zolly's SMPL cannot rebuild from the recorded parameters, or
+/// `None` for SMPL's topology.
+pub fn non_smpl_body_warning(file_name: &str, vertices: usize) -> Option<String> {
+    (vertices != SMPL_VERTEX_COUNT).then(|| {
+        format!(
+            "warning: the body model {} has {} vertices, not SMPL's {SMPL_VERTEX_COUNT}: its `smpl` \
+             parameters are not SMPL parameters, and Zolly's SMPL_NEUTRAL will not reproduce these \
+             meshes (every online IUV and distortion target would be misaligned). To train Zolly, \
+             regenerate with your SMPL model: `pdhuman generate --body DIR/SMPL_NEUTRAL.npz ...` \
+             with J_regressor_extra.npy and J_regressor_h36m.npy in DIR.",
+            file_name, vertices
+        )
+    })
 }
 
 /// The open body's file in the cache, built from the anny wheel on first use (a few seconds;
@@ -47,6 +63,8 @@ pub fn load_body(
     };
     let model = BodyModel::load(&path)
         .with_context(|| format!("loading the body model {}", path.display()))?;
+    let keypoints = BodyKeypoints::load(&path, &model)
+        .with_context(|| format!("loading the keypoints of the body model {}", path.display()))?;
     let info = BodyInfo {
         kind: kind.to_string(),
         file_name: path
@@ -54,6 +72,14 @@ pub fn load_body(
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default(),
         sha256: model.sha256().unwrap_or_default().to_string(),
+        vertices: model.num_vertices(),
+        landmarks: keypoints.landmarks.is_some(),
+        extra_joints: keypoints.extra.is_some(),
+        h36m_joints: keypoints.h36m.is_some(),
     };
-    Ok(LoadedBody { model, info })
+    Ok(LoadedBody {
+        model,
+        keypoints,
+        info,
+    })
 }

@@ -11,7 +11,7 @@ use serde::Serialize;
 use crate::files::{self, FileError};
 use crate::humandata::{HumanDataRow, encode_humandata, record_tau};
 use crate::layout;
-use crate::manifest::DatasetManifest;
+use crate::manifest::{BodyInfo, DatasetManifest};
 use crate::protocols::{Protocol, ProtocolEntry, build_protocols, member_list};
 use crate::record::SampleRecord;
 use crate::split::Split;
@@ -108,6 +108,7 @@ pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(),
         write_humandata(
             &layout::humandata_path(root, split, None),
             &rows.iter().collect::<Vec<_>>(),
+            &manifest.body,
         )?;
         let by_id: BTreeMap<&str, &HumanDataRow> = entries
             .iter()
@@ -123,6 +124,7 @@ pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(),
             write_humandata(
                 &layout::humandata_path(root, split, Some(protocol.k)),
                 &members,
+                &manifest.body,
             )?;
         }
         all.insert(
@@ -160,8 +162,12 @@ fn protocol_thresholds(manifest: &DatasetManifest, split: Split) -> Vec<f64> {
         .unwrap_or_default()
 }
 
-fn write_humandata(path: &Path, rows: &[&HumanDataRow]) -> Result<(), FinishError> {
-    let bytes = encode_humandata(rows).map_err(|source| FinishError::HumanData {
+fn write_humandata(
+    path: &Path,
+    rows: &[&HumanDataRow],
+    body: &BodyInfo,
+) -> Result<(), FinishError> {
+    let bytes = encode_humandata(rows, body).map_err(|source| FinishError::HumanData {
         path: path.to_path_buf(),
         source,
     })?;

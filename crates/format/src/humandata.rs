@@ -3,23 +3,53 @@
 //!
 //! `smpl` and `meta` are dicts stored the way numpy stores a dict in an npz (a pickled 0-d object
 //! array of ndarrays); everything else is a plain array. Keypoints use MMHuman3D's 190-joint
-//! `human_data` convention: the 24 SMPL joints are filled, every other joint has confidence 0 and
-//! mask 0.
+//! `human_data` convention: the record's `smpl_54` keypoints are filled (which covers every joint of
+//! `h36m` too), every other joint has confidence 0 and mask 0. `misc` names the body model.
 
 use std::io::Cursor;
 
+use pdhuman_body::NUM_SMPL_54;
 use pdhuman_pyio::{Compression, NpyArray, NpzWriter, Origin, PyIoError};
 
-use crate::record::SampleRecord;
+use crate::manifest::BodyInfo;
+use crate::record::{Keypoint, SampleRecord};
 
 /// Joints in MMHuman3D's `human_data` convention.
 pub const HUMAN_DATA_JOINTS: usize = 190;
 
-/// Where each SMPL joint goes in `human_data`: the first 22 names coincide (pelvis ... right_wrist),
-/// and `left_hand`/`right_hand` are entries 188 and 189.
-pub const SMPL_TO_HUMAN_DATA: [usize; 24] = [
-    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 188, 189,
+/// Where each `smpl_54` joint goes in `human_data` (MMHuman3D v0.9.0's name tables): the first 22
+/// SMPL joints coincide, the hands are 188 and 189, the 21 landmarks 55..=75 and SPIN's 9 extra
+/// joints 144..=152.
+pub const SMPL_54_TO_HUMAN_DATA: [usize; NUM_SMPL_54] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 188, 189, 55, 56,
+    57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 144, 145, 146, 147,
+    148, 149, 150, 151, 152,
 ];
+
+/// MMHuman3D's converters store the tight box scaled by this about its centre.
+pub const BBOX_SCALE: f64 = 1.2;
+
+/// The tight box `[x, y, w, h]` scaled by [`BBOX_SCALE`] about its centre.
+pub fn scaled_bbox([x, y, w, h]: [f64; 4]) -> [f64; 4] {
+    let (cx, cy) = (x + w / 2.0, y + h / 2.0);
+    let (sw, sh) = (w * BBOX_SCALE, h * BBOX_SCALE);
+    [cx - sw / 2.0, cy - sh / 2.0, sw, sh]
+}
+
+/// The record's `smpl_54` keypoints; records without the block give the 24 joints only.
+pub fn record_smpl_54(record: &SampleRecord) -> Vec<Option<Keypoint>> {
+    match &record.keypoints {
+        Some(k) => k.smpl_54.clone(),
+        None => (0..NUM_SMPL_54)
+            .map(|j| {
+                (j < record.joints3d_cam.len()).then(|| Keypoint {
+                    cam: record.joints3d_cam[j],
+                    image: record.joints2d[j],
+                })
+            })
+            .collect(),
+    }
+}
 
 /// The gender letters MMHuman3D's `meta['gender']` uses.
 fn gender_letter(gender: &str) -> &'static str {
@@ -44,9 +74,11 @@ pub struct HumanDataRow {
     bbox_xywh: [f32; 4],
     k: [f32; 9],
     tau: f32,
-    /// Per SMPL joint: u, v and 1 when the joint is inside the image.
-    joints2d: [[f32; 3]; 24],
-    joints3d_cam: [[f32; 3]; 24],
+    /// Per `smpl_54` joint: u, v and 1 when the joint is inside the image; zeros where the body
+    /// does not provide it.
+    keypoints2d: [[f32; 3]; NUM_SMPL_54],
+    /// Per `smpl_54` joint: x, y, z and 1 where the body provides it.
+    keypoints3d: [[f32; 4]; NUM_SMPL_54],
     global_orient: [f32; 3],
     body_pose: Vec<[f32; 3]>,
     betas: Vec<f32>,
@@ -58,18 +90,24 @@ impl From<&SampleRecord> for HumanDataRow {
     fn from(r: &SampleRecord) -> Self {
         let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
         let [w, h] = r.image_size.map(f64::from);
+        let keypoints = record_smpl_54(r);
         Self {
             image_path: rgb_path(r),
             image_size: r.image_size.map(|s| s as i32),
-            bbox_xywh: r.bbox_xywh.map(|v| v as f32),
+            bbox_xywh: scaled_bbox(r.bbox_xywh).map(|v| v as f32),
             k: std::array::from_fn(|i| r.camera.k[i / 3][i % 3] as f32),
             tau: record_tau(r) as f32,
-            joints2d: std::array::from_fn(|j| {
-                let [u, v] = r.joints2d[j];
-                let in_frame = (0.0..w).contains(&u) && (0.0..h).contains(&v);
-                [u as f32, v as f32, f32::from(u8::from(in_frame))]
+            keypoints2d: std::array::from_fn(|j| match keypoints[j] {
+                Some(Keypoint { image: [u, v], .. }) => {
+                    let in_frame = (0.0..w).contains(&u) && (0.0..h).contains(&v);
+                    [u as f32, v as f32, f32::from(u8::from(in_frame))]
+                }
+                None => [0.0; 3],
             }),
-            joints3d_cam: std::array::from_fn(|j| r.joints3d_cam[j].map(|v| v as f32)),
+            keypoints3d: std::array::from_fn(|j| match keypoints[j] {
+                Some(Keypoint { cam: [x, y, z], .. }) => [x as f32, y as f32, z as f32, 1.0],
+                None => [0.0; 4],
+            }),
             global_orient: r.body.global_orient.map(|v| v as f32),
             body_pose: r
                 .body
@@ -84,8 +122,8 @@ impl From<&SampleRecord> for HumanDataRow {
     }
 }
 
-/// Encodes the HumanData npz of `rows` (in the order given) in memory.
-pub fn encode_humandata(rows: &[&HumanDataRow]) -> Result<Vec<u8>, PyIoError> {
+/// Encodes the HumanData npz of `rows` (in the order given), posed with `body`, in memory.
+pub fn encode_humandata(rows: &[&HumanDataRow], body: &BodyInfo) -> Result<Vec<u8>, PyIoError> {
     let n = rows.len();
     let per = |f: &dyn Fn(&HumanDataRow) -> &[f32]| -> Vec<f32> {
         rows.iter().flat_map(|r| f(r)).copied().collect()
@@ -109,18 +147,17 @@ pub fn encode_humandata(rows: &[&HumanDataRow]) -> Result<Vec<u8>, PyIoError> {
 
     let mut kp2d = vec![0f32; n * HUMAN_DATA_JOINTS * 3];
     let mut kp3d = vec![0f32; n * HUMAN_DATA_JOINTS * 4];
-    for (i, r) in rows.iter().enumerate() {
-        for (j, &target) in SMPL_TO_HUMAN_DATA.iter().enumerate() {
-            let at2 = (i * HUMAN_DATA_JOINTS + target) * 3;
-            kp2d[at2..at2 + 3].copy_from_slice(&r.joints2d[j]);
-            let [x, y, z] = r.joints3d_cam[j];
-            let at3 = (i * HUMAN_DATA_JOINTS + target) * 4;
-            kp3d[at3..at3 + 4].copy_from_slice(&[x, y, z, 1.0]);
-        }
-    }
     let mut mask = vec![0u8; HUMAN_DATA_JOINTS];
-    for &target in &SMPL_TO_HUMAN_DATA {
-        mask[target] = 1;
+    for (&target, provided) in SMPL_54_TO_HUMAN_DATA.iter().zip(body.provides_smpl_54()) {
+        mask[target] = u8::from(provided);
+    }
+    for (i, r) in rows.iter().enumerate() {
+        for (j, &target) in SMPL_54_TO_HUMAN_DATA.iter().enumerate() {
+            let at2 = (i * HUMAN_DATA_JOINTS + target) * 3;
+            kp2d[at2..at2 + 3].copy_from_slice(&r.keypoints2d[j]);
+            let at3 = (i * HUMAN_DATA_JOINTS + target) * 4;
+            kp3d[at3..at3 + 4].copy_from_slice(&r.keypoints3d[j]);
+        }
     }
     let kp2d = NpyArray::from_f32(&[n, HUMAN_DATA_JOINTS, 3], kp2d)?;
     let kp3d = NpyArray::from_f32(&[n, HUMAN_DATA_JOINTS, 4], kp3d)?;
@@ -159,6 +196,19 @@ pub fn encode_humandata(rows: &[&HumanDataRow]) -> Result<Vec<u8>, PyIoError> {
     npz.add("keypoints3d_mask", &mask)?;
     npz.add_pickled_dict("meta", &[("gender", &gender)])?;
     npz.add("config", &NpyArray::scalar_str("pdhuman"))?;
+    // `misc` is a key HumanData supports, so MMHuman3D's loader keeps it without a warning.
+    npz.add_pickled_dict(
+        "misc",
+        &[
+            ("body_model", &NpyArray::scalar_str(&body.file_name)),
+            ("body_model_kind", &NpyArray::scalar_str(&body.kind)),
+            (
+                "body_model_vertices",
+                &NpyArray::scalar_i64(body.vertices as i64),
+            ),
+            ("body_model_sha256", &NpyArray::scalar_str(&body.sha256)),
+        ],
+    )?;
     npz.add("__key_strict__", &NpyArray::scalar_bool(false))?;
     npz.add("__data_len__", &NpyArray::scalar_i64(n as i64))?;
     npz.add("__keypoints_compressed__", &NpyArray::scalar_bool(false))?;

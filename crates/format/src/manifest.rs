@@ -35,6 +35,25 @@ pub struct BodyInfo {
     pub kind: String,
     pub file_name: String,
     pub sha256: String,
+    /// The mesh's vertex count: SMPL's 6,890, or another topology that Zolly's SMPL cannot rebuild.
+    pub vertices: usize,
+    /// Whether the body provides SMPL's 21 vertex landmarks, SPIN's 9 extra joints and the 17 H36M
+    /// joints (records and HumanData carry exactly these).
+    pub landmarks: bool,
+    pub extra_joints: bool,
+    pub h36m_joints: bool,
+}
+
+impl BodyInfo {
+    /// Per `smpl_54` joint, whether the body provides it: the 24 joints always.
+    pub fn provides_smpl_54(&self) -> [bool; pdhuman_body::NUM_SMPL_54] {
+        let landmarks_end = pdhuman_body::NUM_BODY_JOINTS + pdhuman_body::NUM_LANDMARKS;
+        std::array::from_fn(|j| {
+            j < pdhuman_body::NUM_BODY_JOINTS
+                || (j < landmarks_end && self.landmarks)
+                || (j >= landmarks_end && self.extra_joints)
+        })
+    }
 }
 
 /// An input file or generated asset that the images depend on.

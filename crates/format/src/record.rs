@@ -198,6 +198,22 @@ pub struct BackgroundRecord {
     pub mirrored: bool,
 }
 
+/// One keypoint: the camera-frame point (metres) and its projection (pixels, contract section 2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Keypoint {
+    pub cam: [f64; 3],
+    pub image: [f64; 2],
+}
+
+/// The keypoints in MMHuman3D's `smpl_54` order (the 24 joints, the 21 vertex landmarks, SPIN's 9
+/// extra joints) and the 17 joints of the body's H36M regressor; `null` where the body does not
+/// provide a joint (or has no H36M regressor).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct KeypointsRecord {
+    pub smpl_54: Vec<Option<Keypoint>>,
+    pub h36m: Option<Vec<Keypoint>>,
+}
+
 /// One sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampleRecord {
@@ -210,13 +226,19 @@ pub struct SampleRecord {
     pub image_size: [u32; 2],
     pub camera: CameraRecord,
     pub body: BodyRecord,
+    /// The pelvis joint in the camera frame; its z is the pelvis depth.
     pub pelvis_cam: [f64; 3],
+    /// Zolly's T_z: the z of SMPL's `transl` in the camera frame (the distortion image's numerator).
     #[serde(rename = "T_z")]
     pub t_z: f64,
     pub transl_z: f64,
     pub joints3d_cam: Vec<[f64; 3]>,
     pub joints2d: Vec<[f64; 2]>,
     pub joints_visible: Vec<bool>,
+    /// `None` in records written before the block existed.
+    #[serde(default)]
+    pub keypoints: Option<KeypointsRecord>,
+    /// The tight box of the body's pixels (HumanData stores it scaled by 1.2).
     pub bbox_xywh: [f64; 4],
     pub weak_perspective: WeakPerspectiveRecord,
     /// The distortion image's maximum; `None` in records-only mode (no image).

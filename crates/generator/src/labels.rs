@@ -4,7 +4,9 @@
 //! All of this is computed from the label targets (never from RGB), so it describes exactly the
 //! surface seen through each pixel centre.
 
+use pdhuman_body::{BodyKeypoints, NUM_BODY_JOINTS};
 use pdhuman_camera::Intrinsics;
+use pdhuman_format::record::{Keypoint, KeypointsRecord};
 
 /// A joint hidden behind the body surface by more than this (metres) counts as occluded.
 ///
@@ -86,6 +88,27 @@ pub fn joints_visible(
             })
         })
         .collect()
+}
+
+/// The `smpl_54` and H36M keypoints of the posed body in the camera frame, with their projections.
+/// Drawing keeps every vertex in front of the near plane, so every keypoint projects.
+pub fn keypoints(
+    body: &BodyKeypoints,
+    vertices_cam: &[[f64; 3]],
+    joints_cam: &[[f64; 3]; NUM_BODY_JOINTS],
+    intrinsics: &Intrinsics,
+) -> KeypointsRecord {
+    let keypoint = |cam: [f64; 3]| intrinsics.project(cam).map(|image| Keypoint { cam, image });
+    KeypointsRecord {
+        smpl_54: body
+            .smpl_54(vertices_cam, joints_cam)
+            .into_iter()
+            .map(|p| p.and_then(keypoint))
+            .collect(),
+        h36m: body
+            .h36m(vertices_cam)
+            .and_then(|joints| joints.into_iter().map(keypoint).collect()),
+    }
 }
 
 /// Figures computed from the posed vertices alone.

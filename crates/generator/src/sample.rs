@@ -123,9 +123,10 @@ pub struct Draw {
 }
 
 impl Draw {
-    /// The pelvis depth T_z (the paper's definition).
+    /// Zolly's T_z: the z of SMPL's `transl` in the camera frame (its online distortion target is
+    /// `transl_z / depth`). The pelvis depth is `joints_cam[0][2]`, `J0_z(betas)` more.
     pub fn t_z(&self) -> f64 {
-        self.joints_cam[0][2]
+        self.params_cam.transl[2]
     }
 }
 
@@ -262,7 +263,8 @@ impl<'a> SampleStream<'a> {
         let to_cam = |p: [f64; 3]| camera.world_to_camera(p);
         let vertices_cam: Vec<[f64; 3]> = world.vertices.iter().map(|&p| to_cam(p)).collect();
         let joints_cam = world.joints.map(to_cam);
-        let t_z = joints_cam[0][2];
+        let params_cam = camera_frame_params(&camera, &betas, &pose, transl_world, j0);
+        let t_z = params_cam.transl[2];
         let figures = vertex_figures(&vertices_cam, &camera.intrinsics, t_z, s.near_m);
         if figures.min_depth_m < s.near_m || joints_cam.iter().any(|j| j[2] < s.near_m) {
             return Ok(Err(Rejection::NearPlane));
@@ -278,7 +280,6 @@ impl<'a> SampleStream<'a> {
         if tau_rejected {
             return Ok(Err(Rejection::Tau));
         }
-        let params_cam = camera_frame_params(&camera, &betas, &pose, transl_world, j0);
         Ok(Ok(Draw {
             betas,
             pose,

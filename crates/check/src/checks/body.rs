@@ -1,5 +1,5 @@
 //! Check 3, body: the forward pass from the recorded camera-frame parameters reproduces the
-//! recorded joints, pelvis and T_z; `joints2d` is their projection; the world-frame parameters
+//! recorded joints and pelvis; T_z is SMPL's transl z; `joints2d` is their projection; the world-frame parameters
 //! seen through the camera give the same body; the vertex figures agree.
 
 use crate::dataset::{JOINTS, Manifest, Record};
@@ -39,10 +39,10 @@ pub fn check_body(
         );
     }
     p.equal(
-        "T_z vs pelvis_cam[2]",
+        "T_z vs body.transl[2] (Zolly's T_z: SMPL transl z in the camera frame)",
         None,
         record.t_z,
-        record.pelvis_cam[2],
+        record.body.transl[2],
     );
     p.equal(
         "transl_z vs body.transl[2]",

@@ -8,23 +8,42 @@ use std::path::Path;
 use pdhuman_pyio::{NpyArray, NpzReader, PyValue};
 
 use super::protocols::protocol_members;
-use crate::dataset::{JOINTS, Record, SplitRecords};
-use crate::report::{CheckResult, Probe};
+use crate::dataset::{BodyInfo, H36M, JOINTS, Keypoint, Record, SMPL_54, SplitRecords};
+use crate::report::{CheckResult, Probe, Stat};
 
 /// Joints in MMHuman3D's `human_data` convention.
 pub const HUMAN_DATA_JOINTS: usize = 190;
 
-/// The `human_data` index of each SMPL joint: the first 22 names coincide, and the hands are 188
-/// (left_hand) and 189 (right_hand).
-pub fn human_data_index(smpl_joint: usize) -> usize {
-    match smpl_joint {
-        22 => 188,
-        23 => 189,
-        j => j,
-    }
+/// The `human_data` index of each `smpl_54` joint, by name in MMHuman3D v0.9.0's tables
+/// (`keypoints_mapping/{human_data,smpl}.py`): pelvis..right_wrist 0..=21, the hands 188 and 189,
+/// nose..right_pinky 55..=75, right_hip_extra..head_extra 144..=152.
+pub const SMPL_54_HUMAN_DATA: [usize; SMPL_54] = [
+    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 188, 189, 55, 56,
+    57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 144, 145, 146, 147,
+    148, 149, 150, 151, 152,
+];
+
+/// The `human_data` index of each joint of MMHuman3D's `h36m` convention (`h36m.py`).
+pub const H36M_HUMAN_DATA: [usize; H36M] = [
+    148, 145, 4, 7, 144, 5, 8, 150, 146, 152, 147, 16, 18, 20, 17, 19, 21,
+];
+
+/// MMHuman3D's converters store the tight box scaled by this about its centre.
+pub const BBOX_SCALE: f64 = 1.2;
+
+/// What the HumanData check needs beyond the records: which `smpl_54` joints the body provides and
+/// how the dataset names the body.
+pub struct HumanDataExpectations<'a> {
+    pub provided: [bool; SMPL_54],
+    pub body: &'a BodyInfo,
 }
 
-pub fn check_humandata(result: &mut CheckResult, root: &Path, splits: &[SplitRecords]) {
+pub fn check_humandata(
+    result: &mut CheckResult,
+    root: &Path,
+    splits: &[SplitRecords],
+    expect: &HumanDataExpectations,
+) {
     for split in splits {
         let name = &split.info.name;
         let all: Vec<&Record> = split.records.iter().collect();
@@ -37,7 +56,17 @@ pub fn check_humandata(result: &mut CheckResult, root: &Path, splits: &[SplitRec
         }
         for (file, rows) in files {
             let mut p = Probe::new(file.clone());
-            check_file(&mut p, &root.join(&file), &file, name, &rows);
+            let counts = check_file(&mut p, &root.join(&file), &file, name, &rows, expect);
+            if let Some([smpl_54, h36m]) = counts {
+                result.stats.push(Stat {
+                    name: format!("{file} smpl_54 joints of {SMPL_54}"),
+                    value: smpl_54 as f64,
+                });
+                result.stats.push(Stat {
+                    name: format!("{file} h36m joints of {H36M}"),
+                    value: h36m as f64,
+                });
+            }
             result.add(p);
         }
     }
@@ -99,13 +128,37 @@ fn f32s(values: impl IntoIterator<Item = f64>) -> Vec<f32> {
     values.into_iter().map(|v| v as f32).collect()
 }
 
-fn check_file(p: &mut Probe, path: &Path, file: &str, split: &str, rows: &[&Record]) {
+/// The record's `smpl_54` keypoints (the 24 joints alone for a record without the block).
+fn smpl_54(r: &Record) -> Vec<Option<Keypoint>> {
+    match &r.keypoints {
+        Some(k) => k.smpl_54.clone(),
+        None => (0..SMPL_54)
+            .map(|j| {
+                (j < JOINTS).then(|| Keypoint {
+                    cam: r.joints3d_cam[j],
+                    image: r.joints2d[j],
+                })
+            })
+            .collect(),
+    }
+}
+
+/// Checks one file; returns how many `smpl_54` and `h36m` joints its masks provide.
+fn check_file(
+    p: &mut Probe,
+    path: &Path,
+    file: &str,
+    split: &str,
+    rows: &[&Record],
+    expect: &HumanDataExpectations,
+) -> Option<[usize; 2]> {
     let mut npz = match NpzReader::open(path) {
         Ok(npz) => npz,
         Err(e) => {
-            return p.require("HumanData file", None, false, || {
+            p.require("HumanData file", None, false, || {
                 (format!("unreadable: {e}"), "a readable npz".into())
             });
+            return None;
         }
     };
     let mut get = |key: &str, p: &mut Probe| match npz.get(key) {
@@ -177,7 +230,9 @@ fn check_file(p: &mut Probe, path: &Path, file: &str, split: &str, rows: &[&Reco
     }
     if let Some(a) = get("bbox_xywh", p) {
         compare_rows(p, file, split, "bbox_xywh", &a, &[5], rows, |r| {
-            f32s(r.bbox_xywh.into_iter().chain([1.0]))
+            let [x, y, w, h] = r.bbox_xywh;
+            let (sw, sh) = (w * BBOX_SCALE, h * BBOX_SCALE);
+            f32s([x + w / 2.0 - sw / 2.0, y + h / 2.0 - sh / 2.0, sw, sh, 1.0])
         });
     }
     if let Some(a) = get("K", p) {
@@ -207,15 +262,16 @@ fn check_file(p: &mut Probe, path: &Path, file: &str, split: &str, rows: &[&Reco
             |r| {
                 let mut out = vec![0f32; HUMAN_DATA_JOINTS * 3];
                 let [w, h] = r.image_size.map(f64::from);
-                for j in 0..JOINTS {
-                    let [u, v] = r.joints2d[j];
-                    let conf = if (0.0..w).contains(&u) && (0.0..h).contains(&v) {
-                        1.0
-                    } else {
-                        0.0
-                    };
-                    let at = human_data_index(j) * 3;
-                    out[at..at + 3].copy_from_slice(&[u as f32, v as f32, conf]);
+                for (j, k) in smpl_54(r).into_iter().enumerate() {
+                    if let Some(Keypoint { image: [u, v], .. }) = k {
+                        let conf = if (0.0..w).contains(&u) && (0.0..h).contains(&v) {
+                            1.0
+                        } else {
+                            0.0
+                        };
+                        let at = SMPL_54_HUMAN_DATA[j] * 3;
+                        out[at..at + 3].copy_from_slice(&[u as f32, v as f32, conf]);
+                    }
                 }
                 out
             },
@@ -232,29 +288,40 @@ fn check_file(p: &mut Probe, path: &Path, file: &str, split: &str, rows: &[&Reco
             rows,
             |r| {
                 let mut out = vec![0f32; HUMAN_DATA_JOINTS * 4];
-                for j in 0..JOINTS {
-                    let [x, y, z] = r.joints3d_cam[j];
-                    let at = human_data_index(j) * 4;
-                    out[at..at + 4].copy_from_slice(&[x as f32, y as f32, z as f32, 1.0]);
+                for (j, k) in smpl_54(r).into_iter().enumerate() {
+                    if let Some(Keypoint { cam: [x, y, z], .. }) = k {
+                        let at = SMPL_54_HUMAN_DATA[j] * 4;
+                        out[at..at + 4].copy_from_slice(&[x as f32, y as f32, z as f32, 1.0]);
+                    }
                 }
                 out
             },
         );
     }
+    // The mask holds every joint the body provides (a file that lacks one fails here).
     let mut mask = vec![0i64; HUMAN_DATA_JOINTS];
-    for j in 0..JOINTS {
-        mask[human_data_index(j)] = 1;
+    for (j, &provided) in expect.provided.iter().enumerate() {
+        if provided {
+            mask[SMPL_54_HUMAN_DATA[j]] = 1;
+        }
     }
+    let mut counts = None;
     for key in ["keypoints2d_mask", "keypoints3d_mask"] {
         if let Some(a) = get(key, p) {
+            let have = a.to_i64().ok();
+            if let Some(have) = have.as_ref().filter(|h| h.len() == HUMAN_DATA_JOINTS) {
+                let present = |indices: &[usize]| indices.iter().filter(|&&i| have[i] == 1).count();
+                counts = Some([present(&SMPL_54_HUMAN_DATA), present(&H36M_HUMAN_DATA)]);
+            }
             p.equal(
-                &format!("{file} {key}"),
+                &format!("{file} {key} (1 for every joint the body provides)"),
                 None,
-                (a.shape().to_vec(), a.to_i64().ok()),
+                (a.shape().to_vec(), have),
                 (vec![HUMAN_DATA_JOINTS], Some(mask.clone())),
             );
         }
     }
+    check_misc(p, &mut npz, file, expect.body);
     match npz.get_pickled("smpl") {
         Err(e) => p.require(&format!("{file} smpl"), None, false, || {
             (e.to_string(), "a pickled dict".into())
@@ -304,6 +371,46 @@ fn check_file(p: &mut Probe, path: &Path, file: &str, split: &str, rows: &[&Reco
             p.equal(&format!("{file} meta.gender"), None, genders, Some(want));
         }
     }
+    counts
+}
+
+/// `misc` names the body the `smpl` parameters belong to, as `dataset.json` does.
+fn check_misc(p: &mut Probe, npz: &mut NpzReader<std::fs::File>, file: &str, body: &BodyInfo) {
+    let misc = match npz.get_pickled("misc") {
+        Ok(misc) => misc,
+        Err(e) => {
+            return p.require(&format!("{file} misc"), None, false, || {
+                (e.to_string(), "a pickled dict naming the body model".into())
+            });
+        }
+    };
+    let text = |key: &str| {
+        misc.get(key)
+            .and_then(|v| v.to_array().ok())
+            .and_then(|a| a.to_strings().ok())
+    };
+    for (key, want) in [
+        ("body_model", &body.file_name),
+        ("body_model_kind", &body.kind),
+        ("body_model_sha256", &body.sha256),
+    ] {
+        p.equal(
+            &format!("{file} misc.{key} vs dataset.json"),
+            None,
+            text(key),
+            Some(vec![want.clone()]),
+        );
+    }
+    let vertices = misc
+        .get("body_model_vertices")
+        .and_then(|v| v.to_array().ok())
+        .and_then(|a| a.to_i64().ok());
+    p.equal(
+        &format!("{file} misc.body_model_vertices vs dataset.json"),
+        None,
+        vertices,
+        Some(vec![body.vertices as i64]),
+    );
 }
 
 #[cfg(test)]
@@ -311,11 +418,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn smpl_joints_map_to_the_human_data_names() {
-        // Appendix A of the research notes: 21 right_wrist, 188 left_hand, 189 right_hand.
-        assert_eq!(human_data_index(0), 0);
-        assert_eq!(human_data_index(21), 21);
-        assert_eq!(human_data_index(22), 188);
-        assert_eq!(human_data_index(23), 189);
+    fn h36m_joints_are_smpl_54_joints_in_human_data() {
+        // MMHuman3D's h36m names are all smpl_54 names, so filling smpl_54 fills h36m.
+        for index in H36M_HUMAN_DATA {
+            assert!(SMPL_54_HUMAN_DATA.contains(&index), "{index}");
+        }
+        // Appendix A of the research notes: 21 right_wrist, 188 left_hand, 55 nose, 147 headtop.
+        assert_eq!(SMPL_54_HUMAN_DATA[21], 21);
+        assert_eq!(SMPL_54_HUMAN_DATA[22], 188);
+        assert_eq!(SMPL_54_HUMAN_DATA[24], 55);
+        assert_eq!(SMPL_54_HUMAN_DATA[48], 147);
     }
 }

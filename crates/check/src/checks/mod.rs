@@ -5,6 +5,7 @@
 mod body;
 mod camera;
 mod humandata;
+mod keypoints;
 pub mod pixels;
 mod protocols;
 pub mod zolly;
@@ -13,10 +14,10 @@ mod weak;
 
 use std::path::Path;
 
-use pdhuman_body::{BodyModel, SmplParams};
+use pdhuman_body::{BodyKeypoints, BodyModel, SmplParams};
 use rayon::prelude::*;
 
-pub use humandata::human_data_index;
+pub use humandata::{H36M_HUMAN_DATA, SMPL_54_HUMAN_DATA};
 pub use pixels::Labels;
 pub use zolly::ZollyStats;
 
@@ -40,6 +41,7 @@ pub struct CheckOptions {
 struct Context<'a> {
     dataset: &'a Dataset,
     model: &'a BodyModel,
+    keypoints: &'a BodyKeypoints,
     parts: Vec<u8>,
     vertex_triangles: Vec<Vec<u32>>,
     options: CheckOptions,
@@ -71,6 +73,10 @@ pub fn check_dataset(
         path: body_path.to_path_buf(),
         source,
     })?;
+    let keypoints = BodyKeypoints::load(body_path, &model).map_err(|source| CheckError::Body {
+        path: body_path.to_path_buf(),
+        source,
+    })?;
     let manifest = &dataset.manifest;
 
     let mut schema = CheckResult::new("schema", "items");
@@ -89,6 +95,7 @@ pub fn check_dataset(
     let ctx = Context {
         dataset,
         model: &model,
+        keypoints: &keypoints,
         parts: model.triangle_parts(),
         vertex_triangles: pixels::vertex_triangles(model.faces(), model.num_vertices()),
         options,
@@ -161,7 +168,16 @@ pub fn check_dataset(
     let mut protocol_check = CheckResult::new("protocols", "files");
     protocols::check_protocols(&mut protocol_check, &dataset.root, &dataset.splits);
     let mut humandata_check = CheckResult::new("humandata", "files");
-    humandata::check_humandata(&mut humandata_check, &dataset.root, &dataset.splits);
+    let provided = keypoints::provided(&keypoints);
+    humandata::check_humandata(
+        &mut humandata_check,
+        &dataset.root,
+        &dataset.splits,
+        &humandata::HumanDataExpectations {
+            provided,
+            body: &manifest.body,
+        },
+    );
 
     let checks = vec![
         schema,
@@ -316,6 +332,11 @@ fn check_sample(ctx: &Context, split: &str, record: &Record) -> SampleOutcome {
         &cam.vertices,
         &cam.joints,
         &world.vertices,
+    );
+    keypoints::check_keypoints(
+        &mut o.body,
+        record,
+        &keypoints::expected_keypoints(ctx.keypoints, &cam.vertices, &cam.joints),
     );
     check_tau(
         &mut o.tau,

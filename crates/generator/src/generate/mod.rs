@@ -32,7 +32,7 @@ mod tests;
 
 use std::path::PathBuf;
 
-use pdhuman_body::BodyModel;
+use pdhuman_body::{BodyKeypoints, BodyModel};
 use pdhuman_camera::CameraSampler;
 use pdhuman_format::files::{self, FileError};
 use pdhuman_format::journal::{self, JournalError};
@@ -62,6 +62,8 @@ pub struct Inputs<'a> {
     /// The resolved recipe, with command-line overrides (seed, counts) already applied.
     pub recipe: &'a Recipe,
     pub model: &'a BodyModel,
+    /// The keypoints beyond the 24 joints that the body provides.
+    pub keypoints: &'a BodyKeypoints,
     pub body: BodyInfo,
     pub poses: &'a dyn PoseProvider,
     pub environments: &'a EnvironmentLibrary,

@@ -8,6 +8,7 @@ use pdhuman_format::record::{
 };
 
 use crate::appearance::light_tint;
+use crate::labels::keypoints;
 
 use super::Inputs;
 use super::draw::Pending;
@@ -50,6 +51,12 @@ pub(super) fn sample_record(
         joints3d_cam: draw.joints_cam.to_vec(),
         joints2d: labels.joints2d,
         joints_visible: labels.joints_visible,
+        keypoints: Some(keypoints(
+            run.inputs.keypoints,
+            &draw.vertices_cam,
+            &draw.joints_cam,
+            &draw.camera.intrinsics,
+        )),
         bbox_xywh: labels.bbox,
         weak_perspective: WeakPerspectiveRecord::from(&labels.weak),
         tau: labels.tau,

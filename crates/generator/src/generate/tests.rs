@@ -4,7 +4,7 @@ use std::collections::VecDeque;
 use std::path::Path;
 use std::time::Duration;
 
-use pdhuman_body::{BodyModel, NUM_BODY_JOINTS};
+use pdhuman_body::{BodyKeypoints, BodyModel, NUM_BODY_JOINTS};
 use pdhuman_camera::CameraSampler;
 use pdhuman_format::Split;
 use pdhuman_format::finish::read_records;
@@ -88,6 +88,7 @@ impl FrameRenderer for FakeRenderer {
 struct Fixture {
     recipe: Recipe,
     model: BodyModel,
+    keypoints: BodyKeypoints,
     environments: EnvironmentLibrary,
 }
 
@@ -102,6 +103,7 @@ impl Fixture {
         Fixture {
             recipe,
             model: skeleton_model(),
+            keypoints: BodyKeypoints::default(),
             environments: EnvironmentLibrary::procedural(),
         }
     }
@@ -110,10 +112,15 @@ impl Fixture {
         Inputs {
             recipe: &self.recipe,
             model: &self.model,
+            keypoints: &self.keypoints,
             body: BodyInfo {
                 kind: "file".into(),
                 file_name: "skeleton.npz".into(),
                 sha256: "0".repeat(64),
+                vertices: self.model.num_vertices(),
+                landmarks: false,
+                extra_joints: false,
+                h36m_joints: false,
             },
             poses: &RestPose,
             environments: &self.environments,
