@@ -281,7 +281,7 @@ fn a_changed_smpl_parameter_in_humandata_fails_the_humandata_check() {
     let out_path = path.with_extension("new.npz");
     let mut writer = NpzWriter::create(&out_path, Compression::Deflated).unwrap();
     for name in names {
-        if name == "smpl" || name == "meta" {
+        if ["smpl", "meta", "misc"].contains(&name.as_str()) {
             let dict = reader.get_pickled(&name).unwrap();
             let mut entries: Vec<(String, NpyArray)> = dict
                 .as_dict()
@@ -309,4 +309,32 @@ fn a_changed_smpl_parameter_in_humandata_fails_the_humandata_check() {
     let (code, report) = check(tmp.path(), &[]);
     assert_eq!(code, 1);
     assert_caught(&report, "humandata", "train/00000001");
+}
+
+#[test]
+fn a_pelvis_depth_recorded_as_t_z_fails_the_body_check() {
+    let tmp = copy();
+    // The pelvis depth, not SMPL's transl z: on SMPL about 3 cm more.
+    edit_record(tmp.path(), "train", 1, |r| {
+        let t_z = r["T_z"].as_f64().unwrap();
+        r["T_z"] = Value::from(t_z + 0.03);
+    });
+    let (code, report) = check(tmp.path(), &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "body", "train/00000001");
+}
+
+#[test]
+fn a_moved_landmark_and_a_dropped_extra_joint_fail_the_body_check() {
+    let tmp = copy();
+    edit_record(tmp.path(), "train", 1, |r| {
+        let x = r["keypoints"]["smpl_54"][24]["cam"][0].as_f64().unwrap();
+        r["keypoints"]["smpl_54"][24]["cam"][0] = Value::from(x + 0.01); // the nose, 1 cm aside
+    });
+    edit_record(tmp.path(), "test", 2, |r| {
+        r["keypoints"]["smpl_54"][48] = Value::Null; // headtop
+    });
+    let (code, report) = check(tmp.path(), &[]);
+    assert_eq!(code, 1);
+    assert_eq!(result(&report, "body")["failed"], 2, "{report:#}");
 }

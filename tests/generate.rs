@@ -167,7 +167,7 @@ for name in ["pdhuman_train.npz", "pdhuman_test.npz", "pdhuman_test_p1.npz"]:
         assert d[key].dtype == np.float32, (key, d[key].dtype)
         assert d[key].shape == shape, (key, d[key].shape)
     for key in ["keypoints2d_mask", "keypoints3d_mask"]:
-        assert d[key].dtype == np.uint8 and d[key].shape == (190,) and d[key].sum() == 24
+        assert d[key].dtype == np.uint8 and d[key].shape == (190,) and d[key].sum() == 54
     smpl = d["smpl"].item()
     assert isinstance(smpl, dict)
     for key, shape in [("global_orient", (n, 3)), ("body_pose", (n, 23, 3)), ("betas", (n, 10)), ("transl", (n, 3))]:

@@ -6,5 +6,6 @@ mod check;
 mod cli;
 mod export;
 mod generate;
+mod humandata;
 mod robustness;
 mod util;
