@@ -8,7 +8,7 @@
 //! prints one row; with no arguments it prints a grid of fill ranges.
 
 use glam::DVec3;
-use pdhuman_camera::{BodyExtent, CameraRanges, CameraSampler};
+use pdhuman_camera::{BodyExtent, CameraRanges, CameraSampler, Density};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -128,7 +128,7 @@ fn simulate(fill: [f64; 2], samples: usize) -> Result<String, pdhuman_camera::Ca
     let body = stand_in_body(&mut rng);
     let extent = bounding_sphere(&body);
     let ranges = CameraRanges {
-        fill,
+        fill: Density::Uniform(fill),
         ..CameraRanges::default()
     };
     let sampler = CameraSampler::new(&ranges)?;

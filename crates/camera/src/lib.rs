@@ -8,12 +8,14 @@
 //! inside functions. Everything is `f64`.
 
 mod camera;
+mod density;
 mod error;
 mod intrinsics;
 mod sampler;
 mod weak;
 
 pub use camera::{Camera, Orbit};
+pub use density::{Density, Shape};
 pub use error::{CameraError, RangeError};
 pub use intrinsics::Intrinsics;
 pub use sampler::{BodyExtent, CameraRanges, CameraSampler, MAX_DRAWS, SampledCamera};

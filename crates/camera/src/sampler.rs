@@ -1,6 +1,7 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::density::Density;
 use crate::{Camera, CameraError, Intrinsics, Orbit, RangeError};
 
 /// How many (FoV, fill) draws one sample may use before the sampler gives up. At the PDHuman
@@ -9,20 +10,21 @@ use crate::{Camera, CameraError, Intrinsics, Orbit, RangeError};
 pub const MAX_DRAWS: u32 = 10_000;
 
 /// The recipe's `[camera]` sampling ranges (the recipe crate embeds this struct; the keys are the
-/// recipe keys). Two-element arrays are closed intervals `[min, max]`, sampled uniformly.
+/// recipe keys). Two-element arrays are closed intervals `[min, max]`, sampled uniformly; the
+/// sampled keys may instead name a [`Density`] over their interval.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CameraRanges {
     /// Horizontal field of view, degrees, inside (0, 180).
-    pub fov_deg: [f64; 2],
+    pub fov_deg: Density,
     /// Accepted camera-to-body-centre radius, metres. Draws outside are rejected, never clamped.
     pub distance_m: [f64; 2],
     /// Image fill phi: the body's bounding radius over the frame's half-width at the body's
     /// distance (see [`CameraSampler::sample`]).
-    pub fill: [f64; 2],
+    pub fill: Density,
     /// Azimuth, degrees: 0 = in front of the body (+Z), positive toward +X.
-    pub azimuth_deg: [f64; 2],
+    pub azimuth_deg: Density,
     /// Elevation, degrees, inside (-90, 90): positive = camera above the body centre.
-    pub elevation_deg: [f64; 2],
+    pub elevation_deg: Density,
     /// Roll about the optical axis is uniform in `[-roll_deg, roll_deg]`.
     pub roll_deg: f64,
     /// Half-size of the look-at offset cube, in metres for a body whose bounding sphere exactly
@@ -36,11 +38,11 @@ impl Default for CameraRanges {
     /// `manifests/pdhuman.toml` (the simulation behind it is recorded there).
     fn default() -> Self {
         Self {
-            fov_deg: [10.0, 140.0],
+            fov_deg: Density::Uniform([10.0, 140.0]),
             distance_m: [0.5, 10.0],
-            fill: [0.3, 1.2],
-            azimuth_deg: [-180.0, 180.0],
-            elevation_deg: [-20.0, 40.0],
+            fill: Density::Uniform([0.3, 1.2]),
+            azimuth_deg: Density::Uniform([-180.0, 180.0]),
+            elevation_deg: Density::Uniform([-20.0, 40.0]),
             roll_deg: 10.0,
             look_at_offset_m: 0.1,
         }
@@ -50,9 +52,9 @@ impl Default for CameraRanges {
 impl CameraRanges {
     /// Checks every range; the error names the recipe key.
     pub fn validate(&self) -> Result<(), RangeError> {
-        check_interval(
+        check_density(
             "fov_deg",
-            self.fov_deg,
+            &self.fov_deg,
             "[min, max] degrees with 0 < min <= max < 180",
             |lo, hi| lo > 0.0 && hi < 180.0,
         )?;
@@ -62,21 +64,21 @@ impl CameraRanges {
             "[min, max] metres with 0 < min <= max",
             |lo, _| lo > 0.0,
         )?;
-        check_interval(
+        check_density(
             "fill",
-            self.fill,
+            &self.fill,
             "[min, max] with 0 < min <= max",
             |lo, _| lo > 0.0,
         )?;
-        check_interval(
+        check_density(
             "azimuth_deg",
-            self.azimuth_deg,
+            &self.azimuth_deg,
             "[min, max] degrees with min <= max and max - min <= 360",
             |lo, hi| hi - lo <= 360.0,
         )?;
-        check_interval(
+        check_density(
             "elevation_deg",
-            self.elevation_deg,
+            &self.elevation_deg,
             "[min, max] degrees with -90 < min <= max < 90 (the look-at needs a horizon)",
             |lo, hi| lo > -90.0 && hi < 90.0,
         )?;
@@ -97,9 +99,11 @@ impl CameraRanges {
     /// The smallest and largest radius the FoV and fill ranges can produce for a body of
     /// bounding radius `radius_m`, before the `distance_m` filter.
     pub fn reachable_radii_m(&self, radius_m: f64) -> [f64; 2] {
+        let ([fill_min, fill_max], [fov_min, fov_max]) =
+            (self.fill.support(), self.fov_deg.support());
         [
-            radius_for(radius_m, self.fill[1], self.fov_deg[1]),
-            radius_for(radius_m, self.fill[0], self.fov_deg[0]),
+            radius_for(radius_m, fill_max, fov_max),
+            radius_for(radius_m, fill_min, fov_min),
         ]
     }
 }
@@ -132,6 +136,21 @@ fn check_interval(
             found: format!("[{lo}, {hi}]"),
         })
     }
+}
+
+fn check_density(
+    field: &'static str,
+    density: &Density,
+    expected: &'static str,
+    support_ok: impl Fn(f64, f64) -> bool,
+) -> Result<(), RangeError> {
+    density
+        .check(expected, support_ok)
+        .map_err(|fault| RangeError {
+            field,
+            expected: fault.expected,
+            found: fault.found,
+        })
 }
 
 fn check_scalar(
@@ -188,11 +207,11 @@ impl CameraSampler {
 
     /// Draws one camera for `body` on a `width` x `height` image.
     ///
-    /// FoV and fill are uniform in their ranges; the radius follows from them
+    /// FoV and fill follow their densities; the radius follows from them
     /// (`r = R / (phi tan(fov/2))`). A radius outside `distance_m` rejects the whole (FoV, fill)
-    /// pair, which is drawn again, so the accepted FoV and radius distributions are the uniform
-    /// ones conditioned on the radius filter, with nothing piled up at the bounds. Then azimuth,
-    /// elevation and roll are uniform, and the look-at offset is uniform in a cube of half-size
+    /// pair, which is drawn again, so the accepted FoV and radius distributions are the drawn
+    /// ones conditioned on the radius filter, with nothing piled up at the bounds. Then azimuth
+    /// and elevation follow their densities, roll is uniform, and the look-at offset is uniform in a cube of half-size
     /// `look_at_offset_m / phi`: a lateral offset o shifts the body by `o phi / R` of the frame's
     /// half-width, so this scaling makes the shift the same fraction of the frame
     /// (`look_at_offset_m / R` at most per axis) whatever the dolly-zoom setting.
@@ -212,8 +231,8 @@ impl CameraSampler {
         let incompatible = |draws| CameraError::IncompatibleRanges {
             draws,
             radius_m: body.radius_m,
-            fov_deg: ranges.fov_deg,
-            fill: ranges.fill,
+            fov_deg: ranges.fov_deg.support(),
+            fill: ranges.fill.support(),
             distance_m: ranges.distance_m,
             reachable_min_m,
             reachable_max_m,
@@ -228,8 +247,8 @@ impl CameraSampler {
             if radius_rejections == MAX_DRAWS {
                 return Err(incompatible(MAX_DRAWS));
             }
-            let fov_deg = rng.random_range(ranges.fov_deg[0]..=ranges.fov_deg[1]);
-            let fill = rng.random_range(ranges.fill[0]..=ranges.fill[1]);
+            let fov_deg = ranges.fov_deg.sample(rng);
+            let fill = ranges.fill.sample(rng);
             let radius = radius_for(body.radius_m, fill, fov_deg);
             if (distance_min..=distance_max).contains(&radius) {
                 break (fov_deg, fill, radius);
@@ -237,8 +256,8 @@ impl CameraSampler {
             radius_rejections += 1;
         };
 
-        let azimuth_deg = rng.random_range(ranges.azimuth_deg[0]..=ranges.azimuth_deg[1]);
-        let elevation_deg = rng.random_range(ranges.elevation_deg[0]..=ranges.elevation_deg[1]);
+        let azimuth_deg = ranges.azimuth_deg.sample(rng);
+        let elevation_deg = ranges.elevation_deg.sample(rng);
         let roll_deg = rng.random_range(-ranges.roll_deg..=ranges.roll_deg);
         let half_size = ranges.look_at_offset_m / fill;
         let mut offset_axis = || rng.random_range(-half_size..=half_size);
@@ -308,14 +327,15 @@ mod tests {
     /// The measure of fill values phi in the fill range whose radius at `fov_deg` lies in
     /// [r_lo, r_hi]: r in [r_lo, r_hi] <=> phi in [R / (r_hi t), R / (r_lo t)], t = tan(fov/2).
     fn accepted_fill_measure(ranges: &CameraRanges, tan_half: f64, r_lo: f64, r_hi: f64) -> f64 {
-        let lo = ranges.fill[0].max(BODY.radius_m / (r_hi * tan_half));
-        let hi = ranges.fill[1].min(BODY.radius_m / (r_lo * tan_half));
+        let [fill_min, fill_max] = ranges.fill.support();
+        let lo = fill_min.max(BODY.radius_m / (r_hi * tan_half));
+        let hi = fill_max.min(BODY.radius_m / (r_lo * tan_half));
         (hi - lo).max(0.0)
     }
 
     /// FoV grid for integrating over the (uniform) FoV density.
     fn fov_grid(ranges: &CameraRanges, points: usize) -> Vec<(f64, f64)> {
-        let [lo, hi] = ranges.fov_deg;
+        let [lo, hi] = ranges.fov_deg.support();
         (0..points)
             .map(|i| {
                 let fov = lo + (hi - lo) * i as f64 / (points - 1) as f64;
@@ -447,8 +467,8 @@ mod tests {
     #[test]
     fn disjoint_ranges_fail_at_once_with_the_ranges_named() {
         let ranges = CameraRanges {
-            fov_deg: [10.0, 20.0],
-            fill: [0.5, 0.6],
+            fov_deg: Density::Uniform([10.0, 20.0]),
+            fill: Density::Uniform([0.5, 0.6]),
             distance_m: [0.5, 0.6],
             ..CameraRanges::default()
         };
@@ -500,7 +520,7 @@ mod tests {
         let cases = [
             (
                 CameraRanges {
-                    fov_deg: [10.0, 180.0],
+                    fov_deg: Density::Uniform([10.0, 180.0]),
                     ..CameraRanges::default()
                 },
                 "`fov_deg`",
@@ -514,14 +534,14 @@ mod tests {
             ),
             (
                 CameraRanges {
-                    fill: [f64::NAN, 1.0],
+                    fill: Density::Uniform([f64::NAN, 1.0]),
                     ..CameraRanges::default()
                 },
                 "`fill`",
             ),
             (
                 CameraRanges {
-                    elevation_deg: [-90.0, 0.0],
+                    elevation_deg: Density::Uniform([-90.0, 0.0]),
                     ..CameraRanges::default()
                 },
                 "`elevation_deg`",

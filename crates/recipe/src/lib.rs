@@ -10,9 +10,11 @@
 //!
 //! Modules: `file` is the file as written (the serde schema), `validate` turns it into a
 //! [`Recipe`] (`spec`) using `written`'s typed reads, `assets` checks the keys that name files,
-//! `defaults` holds every default, `suggest` the did-you-mean and `error` the errors.
+//! `defaults` holds every default, `canonical` writes the canonical TOML's densities inline,
+//! `suggest` the did-you-mean and `error` the errors.
 
 mod assets;
+mod canonical;
 mod defaults;
 mod error;
 mod file;
@@ -56,10 +58,12 @@ impl Recipe {
     /// The canonical TOML form: fixed key order, every default written out. Parsing it gives the
     /// same recipe back, and serialising that gives the same text.
     pub fn to_canonical_toml(&self) -> Result<String, RecipeError> {
-        toml::to_string(self).map_err(|e| RecipeError::Serialise {
+        let serialise_error = |message: String| RecipeError::Serialise {
             name: self.name.clone(),
-            message: e.to_string(),
-        })
+            message,
+        };
+        let text = toml::to_string(self).map_err(|e| serialise_error(e.to_string()))?;
+        canonical::inline_camera_densities(&text).map_err(|e| serialise_error(e.to_string()))
     }
 }
 
@@ -67,7 +71,7 @@ impl Recipe {
 mod tests {
     use std::path::PathBuf;
 
-    use pdhuman_camera::CameraRanges;
+    use pdhuman_camera::{CameraRanges, Density, Shape};
     use pdhuman_render::Antialiasing;
 
     use super::*;
@@ -101,7 +105,7 @@ mod tests {
         assert_eq!(recipe.splits.train.count, 126_198);
         assert_eq!(recipe.splits.test.count, 27_448);
         assert_eq!((recipe.image.width, recipe.image.height), (512, 512));
-        assert_eq!(recipe.camera.ranges.fov_deg, [10.0, 140.0]);
+        assert_eq!(recipe.camera.ranges.fov_deg.support(), [10.0, 140.0]);
         assert_eq!(recipe.camera.ranges.distance_m, [0.5, 10.0]);
         assert_eq!(recipe.splits.test.protocols, [1.4, 1.8, 2.2, 2.6, 3.0]);
         assert_eq!(
@@ -132,7 +136,10 @@ mod tests {
     fn absent_keys_take_their_defaults_per_table_and_per_split() {
         let text = "name = \"partial\"\n[camera]\nfov_deg = [20, 100]\n[splits.test]\ncount = 10\n";
         let recipe = Recipe::from_str(text, "partial.toml").unwrap();
-        assert_eq!(recipe.camera.ranges.fov_deg, [20.0, 100.0]);
+        assert_eq!(
+            recipe.camera.ranges.fov_deg,
+            Density::Uniform([20.0, 100.0])
+        );
         assert_eq!(recipe.camera.ranges.fill, CameraRanges::default().fill);
         assert_eq!(recipe.camera.near_m, 0.01);
         assert_eq!(recipe.splits.test.count, 10);
@@ -219,6 +226,50 @@ mod tests {
                     "`camera.near_m`",
                     "below distance_m's minimum 0.5",
                     "found 0.6",
+                ],
+            ),
+            (
+                "[camera]\nfov_deg = { density = \"beta\", range = [10, 140] }",
+                &[
+                    "`camera.fov_deg`",
+                    "density table",
+                    "unknown variant `beta`",
+                ],
+            ),
+            (
+                "[camera]\nfov_deg = { density = \"power\", range = [10, 140], exponnt = 2 }",
+                &["`camera.fov_deg`", "unknown field `exponnt`"],
+            ),
+            (
+                "[camera]\nfov_deg = { density = \"power\", range = [10, 190], exponent = 2 }",
+                &[
+                    "`camera.fov_deg`",
+                    "0 < min <= max < 180",
+                    "found a density over [10, 190]",
+                ],
+            ),
+            (
+                "[camera]\nfill = { density = \"power\", range = [0.3, 1.2], exponent = -2 }",
+                &[
+                    "`camera.fill`",
+                    "exponent: a finite number > -1",
+                    "found -2",
+                ],
+            ),
+            (
+                "[camera]\nelevation_deg = { density = \"piecewise_linear\", points = [[0, 1], [0, 2]] }",
+                &[
+                    "`camera.elevation_deg`",
+                    "x strictly increasing",
+                    "x = 0 followed by x = 0",
+                ],
+            ),
+            (
+                "[camera]\nazimuth_deg = \"all\"",
+                &[
+                    "`camera.azimuth_deg`",
+                    "[min, max] pair (uniform) or a density table",
+                    "found the string \"all\"",
                 ],
             ),
             (
@@ -528,6 +579,31 @@ mod tests {
             &message,
             &["cannot read recipe", &missing.display().to_string()],
         );
+    }
+
+    #[test]
+    fn shaped_densities_are_read_and_written_back() {
+        let text = "name = \"shaped\"\n[camera]\n\
+            fov_deg = { density = \"power\", range = [10, 140], exponent = 2 }\n\
+            elevation_deg = { density = \"piecewise_linear\", points = [[-20, 1], [40, 0]] }\n";
+        let recipe = Recipe::from_str(text, "shaped.toml").unwrap();
+        let power = Shape::Power {
+            range: [10.0, 140.0],
+            exponent: 2.0,
+        };
+        assert_eq!(recipe.camera.ranges.fov_deg, Density::Shaped(power));
+        let linear = Shape::PiecewiseLinear {
+            points: vec![[-20.0, 1.0], [40.0, 0.0]],
+        };
+        assert_eq!(recipe.camera.ranges.elevation_deg, Density::Shaped(linear));
+        let canonical = recipe.to_canonical_toml().unwrap();
+        assert!(
+            canonical.contains(
+                "\nfov_deg = { density = \"power\", range = [10.0, 140.0], exponent = 2.0 }\n"
+            ),
+            "{canonical}"
+        );
+        assert_eq!(Recipe::from_str(&canonical, "shaped.toml").unwrap(), recipe);
     }
 
     #[test]

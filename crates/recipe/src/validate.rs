@@ -114,14 +114,14 @@ fn camera(table: &Table, written: &CameraTable) -> Result<CameraSpec, RecipeErro
     let default = CameraSpec::default();
     let d = &default.ranges;
     let ranges = CameraRanges {
-        fov_deg: table.pair("fov_deg", written.fov_deg.as_ref(), d.fov_deg)?,
+        fov_deg: table.density("fov_deg", written.fov_deg.as_ref(), &d.fov_deg)?,
         distance_m: table.pair("distance_m", written.distance_m.as_ref(), d.distance_m)?,
-        fill: table.pair("fill", written.fill.as_ref(), d.fill)?,
-        azimuth_deg: table.pair("azimuth_deg", written.azimuth_deg.as_ref(), d.azimuth_deg)?,
-        elevation_deg: table.pair(
+        fill: table.density("fill", written.fill.as_ref(), &d.fill)?,
+        azimuth_deg: table.density("azimuth_deg", written.azimuth_deg.as_ref(), &d.azimuth_deg)?,
+        elevation_deg: table.density(
             "elevation_deg",
             written.elevation_deg.as_ref(),
-            d.elevation_deg,
+            &d.elevation_deg,
         )?,
         roll_deg: table.number("roll_deg", written.roll_deg.as_ref(), d.roll_deg)?,
         look_at_offset_m: table.number(

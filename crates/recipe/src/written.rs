@@ -1,6 +1,8 @@
 //! Typed reads of written values: a key's value or its default, with errors that name the file,
 //! the line and column, the dotted key, what was expected and what was found.
 
+use pdhuman_camera::{Density, Shape};
+use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use toml::Value;
 
@@ -176,6 +178,28 @@ impl<'a> Table<'a> {
                 format!("an array of {} numbers", values.len()),
             )
         })
+    }
+
+    /// A sampling density: a `[min, max]` pair (uniform) or a table naming a shape (the camera
+    /// crate's [`Shape`]; whether its support fits the key is checked by whoever knows the
+    /// bounds).
+    pub(crate) fn density(
+        &self,
+        key: &str,
+        value: Option<&Written>,
+        default: &Density,
+    ) -> Result<Density, RecipeError> {
+        const EXPECTED: &str = "a [min, max] pair (uniform) or a density table such as \
+            { density = \"power\", range = [min, max], exponent = 2 } or \
+            { density = \"piecewise_linear\", points = [[x, weight], ...] }";
+        match value.map(|v| (v, v.get_ref())) {
+            None => Ok(default.clone()),
+            Some((v, Value::Array(_))) => self.pair(key, Some(v), [0.0; 2]).map(Density::Uniform),
+            Some((v, table @ Value::Table(_))) => Shape::deserialize(table.clone())
+                .map(Density::Shaped)
+                .map_err(|e| self.invalid(key, Some(v), EXPECTED, e.to_string())),
+            Some((v, other)) => Err(self.invalid(key, Some(v), EXPECTED, describe(other))),
+        }
     }
 
     /// One of the words a serde enum is spelt with in files (`"msaa4"`); `expected` lists them.
