@@ -12,9 +12,10 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use pdhuman_body::{BodyModel, SmplParams};
-use pdhuman_dataset::generate::{Inputs, RunOptions, STAGE_TIMES, Shard, generate};
-use pdhuman_dataset::progress::ProgressMode;
-use pdhuman_dataset::scene;
+use pdhuman_format::Split;
+use pdhuman_generator::generate::{Inputs, RunOptions, Shard, generate};
+use pdhuman_generator::progress::ProgressMode;
+use pdhuman_generator::scene;
 use pdhuman_recipe::Recipe;
 use pdhuman_render::{Antialiasing, FrameInput};
 
@@ -43,7 +44,7 @@ pub struct BenchArgs {
     size: u32,
     /// Antialiasing of the RGB image, msaa4 or none (overrides the recipe's).
     #[arg(long, value_name = "MODE")]
-    antialiasing: Option<AntialiasingArg>,
+    antialiasing: Option<Antialiasing>,
     /// Frames for the isolated renderer figures.
     #[arg(long, value_name = "N", default_value_t = 60)]
     frames: u32,
@@ -55,12 +56,6 @@ pub struct BenchArgs {
     cache: CacheArgs,
 }
 
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-enum AntialiasingArg {
-    Msaa4,
-    None,
-}
-
 pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     if args.count == 0 || args.frames == 0 || args.size == 0 {
         bail!("--count, --frames and --size must be at least 1");
@@ -70,10 +65,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     recipe.image.height = args.size;
     recipe.splits.train.count = args.count;
     if let Some(mode) = args.antialiasing {
-        recipe.image.antialiasing = match mode {
-            AntialiasingArg::Msaa4 => Antialiasing::Msaa4,
-            AntialiasingArg::None => Antialiasing::None,
-        };
+        recipe.image.antialiasing = mode;
     }
     let scratch = args.scratch.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("pdhuman-bench-{}", std::process::id()))
@@ -113,7 +105,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
 
     let options = RunOptions {
         out_dir: scratch.clone(),
-        splits: vec!["train"],
+        splits: vec![Split::Train],
         shard: Shard::WHOLE,
         resume: false,
         force: false,
@@ -126,13 +118,11 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         poses: &poses,
         environments: &environments,
     };
-    let before = STAGE_TIMES.read();
     let started = Instant::now();
     let generated = generate(&inputs, &options, Some(&mut renderer));
     let wall = started.elapsed();
-    let stages = STAGE_TIMES.read() - before;
     let removed = std::fs::remove_dir_all(&scratch);
-    generated?;
+    let stages = generated?.stage_times;
     removed.with_context(|| format!("removing the scratch dataset {}", scratch.display()))?;
 
     let per_sample = |d: Duration| format!("{:8.2} ms", d.as_secs_f64() * 1e3 / args.count as f64);

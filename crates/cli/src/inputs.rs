@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use pdhuman_body::BodyModel;
-use pdhuman_dataset::manifest::BodyInfo;
+use pdhuman_format::manifest::BodyInfo;
 use pdhuman_recipe::{BodySource, Recipe};
 
 use crate::CacheArgs;

@@ -347,52 +347,27 @@ pub fn bounding_sphere(vertices: &[[f64; 3]]) -> BodyExtent {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-    use pdhuman_body::{BodyModelParts, Gender, SMPL_PARENTS};
     use pdhuman_camera::{Intrinsics, Orbit};
 
-    /// A skeleton-only model: vertex j sits at joint j, is skinned only to it and regresses it.
-    fn skeleton_model() -> BodyModel {
-        let v_template: Vec<[f64; 3]> = (0..NUM_BODY_JOINTS)
-            .map(|j| {
-                [
-                    0.05 * j as f64,
-                    0.9 - 0.04 * j as f64,
-                    0.01 * (j % 3) as f64,
-                ]
-            })
-            .collect();
-        let weights = (0..NUM_BODY_JOINTS)
-            .map(|j| {
-                let mut w = [0.0; NUM_BODY_JOINTS];
-                w[j] = 1.0;
-                w
-            })
-            .collect();
-        let num_betas = 2;
-        let shapedirs = (0..NUM_BODY_JOINTS * 3 * num_betas)
+    /// A skeleton-only model (the test kit's marker body: vertex j sits at joint j, is skinned
+    /// only to it and regresses it) on a slanted line of joints, with two small shape components
+    /// so betas move the joints.
+    pub(crate) fn skeleton_model() -> BodyModel {
+        let joints: [[f64; 3]; NUM_BODY_JOINTS] = std::array::from_fn(|j| {
+            [
+                0.05 * j as f64,
+                0.9 - 0.04 * j as f64,
+                0.01 * (j % 3) as f64,
+            ]
+        });
+        let mut parts = pdhuman_testkit::marker_parts(&joints, 2, false);
+        parts.shapedirs = (0..parts.shapedirs.len())
             .map(|i| 0.001 * (i % 7) as f64)
             .collect();
-        BodyModel::from_parts(
-            "test skeleton",
-            BodyModelParts {
-                v_template,
-                faces: vec![[0, 1, 2]],
-                uvs: None,
-                parents: SMPL_PARENTS,
-                shapedirs,
-                num_betas,
-                posedirs: None,
-                j_regressor: (0..NUM_BODY_JOINTS)
-                    .map(|j| vec![(j as u32, 1.0)])
-                    .collect(),
-                weights,
-                gender: Gender::Neutral,
-                extras: Default::default(),
-            },
-        )
-        .unwrap()
+        parts.faces = vec![[0, 1, 2]];
+        BodyModel::from_parts("test skeleton", parts).unwrap()
     }
 
     #[test]

@@ -310,7 +310,6 @@ pub fn environments(recipe: &Recipe) -> Result<EnvironmentLibrary, SceneError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pdhuman_body::{BodyModelParts, Gender, SMPL_PARENTS};
 
     /// Rest joints of the open body (metres, rounded): pelvis at the origin, T-pose.
     const JOINTS: [[f64; 3]; NUM_BODY_JOINTS] = [
@@ -344,42 +343,17 @@ mod tests {
     /// A model whose first 24 vertices sit on the joints (and regress them), followed by one
     /// triangle per probe, each skinned wholly to the probe's joint so its part is that joint.
     fn probe_model(probes: &[(usize, [[f64; 3]; 3])]) -> BodyModel {
-        let mut v_template: Vec<[f64; 3]> = JOINTS.to_vec();
-        let mut weights: Vec<[f64; NUM_BODY_JOINTS]> = (0..NUM_BODY_JOINTS)
-            .map(|j| std::array::from_fn(|k| if k == j { 1.0 } else { 0.0 }))
-            .collect();
+        let mut parts = pdhuman_testkit::marker_parts(&JOINTS, 1, false);
         // A sole vertex, so the lowest template point is at SOLE_Y.
-        v_template.push([0.19, SOLE_Y, 0.05]);
-        weights.push(std::array::from_fn(|k| if k == 7 { 1.0 } else { 0.0 }));
-        let mut faces = Vec::new();
-        for (joint, corners) in probes {
-            let first = v_template.len() as u32;
-            for &c in corners {
-                v_template.push(c);
-                weights.push(std::array::from_fn(|k| if k == *joint { 1.0 } else { 0.0 }));
+        pdhuman_testkit::add_vertex(&mut parts, [0.19, SOLE_Y, 0.05], &[(7, 1.0)]);
+        for &(joint, corners) in probes {
+            let first = parts.v_template.len() as u32;
+            for c in corners {
+                pdhuman_testkit::add_vertex(&mut parts, c, &[(joint, 1.0)]);
             }
-            faces.push([first, first + 1, first + 2]);
+            parts.faces.push([first, first + 1, first + 2]);
         }
-        let vertices = v_template.len();
-        BodyModel::from_parts(
-            "probe body",
-            BodyModelParts {
-                v_template,
-                faces,
-                uvs: None,
-                parents: SMPL_PARENTS,
-                shapedirs: vec![0.0; vertices * 3],
-                num_betas: 1,
-                posedirs: None,
-                j_regressor: (0..NUM_BODY_JOINTS)
-                    .map(|j| vec![(j as u32, 1.0)])
-                    .collect(),
-                weights,
-                gender: Gender::Neutral,
-                extras: Default::default(),
-            },
-        )
-        .unwrap()
+        BodyModel::from_parts("probe body", parts).unwrap()
     }
 
     /// A small triangle around `p` (1 mm), so all three corners measure about the same.
