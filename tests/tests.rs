@@ -7,4 +7,5 @@ mod cli;
 mod export;
 mod generate;
 mod robustness;
+mod stats;
 mod util;

@@ -20,22 +20,25 @@ pub enum CameraError {
         found: String,
     },
 
-    /// The ranges cannot produce a radius inside `distance_m` for this body, or do so so rarely
-    /// that `draws` attempts all failed.
+    /// The drawn ranges cannot produce a value inside the filter (`distance_m` when the fill is
+    /// drawn, `fill` when the distance is) for this body, or do so so rarely that `draws`
+    /// attempts all failed.
     #[error(
-        "no camera radius inside distance_m [{}, {}] m after {draws} draws: a body of bounding \
-         radius {radius_m} m at fill [{}, {}] and fov_deg [{}, {}] needs radii in \
-         [{reachable_min_m:.4}, {reachable_max_m:.4}] m; widen `distance_m`, `fill` or `fov_deg`",
+        "no camera inside distance_m [{}, {}] m and fill [{}, {}] after {draws} draws \
+         (framing {framing:?}): a body of bounding radius {radius_m} m at fov_deg [{}, {}] \
+         reaches only [{reachable_min:.4}, {reachable_max:.4}] of the filtered one; widen \
+         `distance_m`, `fill` or `fov_deg`",
         distance_m[0], distance_m[1], fill[0], fill[1], fov_deg[0], fov_deg[1]
     )]
     IncompatibleRanges {
         draws: u32,
         radius_m: f64,
+        framing: crate::Framing,
         fov_deg: [f64; 2],
         fill: [f64; 2],
         distance_m: [f64; 2],
-        reachable_min_m: f64,
-        reachable_max_m: f64,
+        reachable_min: f64,
+        reachable_max: f64,
     },
 
     /// The optical axis is parallel to the world's up axis, so "up" cannot fix the roll.

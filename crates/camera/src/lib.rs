@@ -18,5 +18,5 @@ pub use camera::{Camera, Orbit};
 pub use density::{Density, Shape};
 pub use error::{CameraError, RangeError};
 pub use intrinsics::Intrinsics;
-pub use sampler::{BodyExtent, CameraRanges, CameraSampler, MAX_DRAWS, SampledCamera};
+pub use sampler::{BodyExtent, CameraRanges, CameraSampler, Framing, MAX_DRAWS, SampledCamera};
 pub use weak::{CROP_SIZE_PX, CropBox, DEFAULT_CROP_SCALE, WeakPerspective};

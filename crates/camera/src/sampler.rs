@@ -1,13 +1,34 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::density::Density;
+use crate::density::{Density, Shape};
 use crate::{Camera, CameraError, Intrinsics, Orbit, RangeError};
 
 /// How many (FoV, fill) draws one sample may use before the sampler gives up. At the PDHuman
 /// ranges about a quarter of the draws are rejected, so this bound is only reached by range sets
 /// that (almost) cannot produce a radius inside `distance_m`.
 pub const MAX_DRAWS: u32 = 10_000;
+
+/// Which of fill and distance the sampler draws (beside the FoV); the other follows from the
+/// dolly-zoom relation `r = R / (phi tan(fov/2))` and must lie inside its key's `[min, max]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Framing {
+    /// Draw the fill: the body keeps its size in the frame whatever the FoV (a dolly zoom), so a
+    /// wide lens always means a close camera.
+    Fill,
+    /// Draw the distance: FoV and distance are independent, and only the fill filter (and the
+    /// visibility filter after it) couples them.
+    Distance,
+}
+
+impl Framing {
+    /// Recipes written before `framing` existed drew the fill; their serialised form (and so
+    /// their dataset identity) leaves the key out.
+    fn is_fill(&self) -> bool {
+        *self == Framing::Fill
+    }
+}
 
 /// The recipe's `[camera]` sampling ranges (the recipe crate embeds this struct; the keys are the
 /// recipe keys). Two-element arrays are closed intervals `[min, max]`, sampled uniformly; the
@@ -16,11 +37,16 @@ pub const MAX_DRAWS: u32 = 10_000;
 pub struct CameraRanges {
     /// Horizontal field of view, degrees, inside (0, 180).
     pub fov_deg: Density,
-    /// Accepted camera-to-body-centre radius, metres. Draws outside are rejected, never clamped.
-    pub distance_m: [f64; 2],
+    /// Camera-to-body-centre radius, metres: drawn with `framing = "distance"`, otherwise a
+    /// `[min, max]` filter. Draws outside the filter are rejected, never clamped.
+    pub distance_m: Density,
     /// Image fill phi: the body's bounding radius over the frame's half-width at the body's
-    /// distance (see [`CameraSampler::sample`]).
+    /// distance (see [`CameraSampler::sample`]): drawn with `framing = "fill"`, otherwise a
+    /// `[min, max]` filter.
     pub fill: Density,
+    /// Which of `fill` and `distance_m` is drawn.
+    #[serde(default = "fill_framing", skip_serializing_if = "Framing::is_fill")]
+    pub framing: Framing,
     /// Azimuth, degrees: 0 = in front of the body (+Z), positive toward +X.
     pub azimuth_deg: Density,
     /// Elevation, degrees, inside (-90, 90): positive = camera above the body centre.
@@ -32,15 +58,54 @@ pub struct CameraRanges {
     pub look_at_offset_m: f64,
 }
 
+/// The FoV density fitted to the paper's statistics table (docs/CAMERA_DISTRIBUTION.md), as
+/// `[degrees, weight]` points over the paper's [10, 140].
+const FITTED_FOV_DEG: [[f64; 2]; 14] = [
+    [10.0, 0.168],
+    [20.0, 0.239],
+    [30.0, 0.192],
+    [40.0, 0.149],
+    [50.0, 0.163],
+    [60.0, 0.213],
+    [70.0, 0.257],
+    [80.0, 0.393],
+    [90.0, 0.843],
+    [100.0, 0.904],
+    [110.0, 1.0],
+    [120.0, 0.724],
+    [130.0, 0.653],
+    [140.0, 0.343],
+];
+
+/// The camera-distance density of the same fit, `[metres, weight]` points.
+const FITTED_DISTANCE_M: [[f64; 2]; 10] = [
+    [0.5, 1.0],
+    [0.75, 0.569],
+    [1.0, 0.113],
+    [1.25, 0.093],
+    [1.5, 0.461],
+    [1.75, 0.538],
+    [2.0, 0.138],
+    [2.5, 0.047],
+    [3.0, 0.033],
+    [4.0, 0.05],
+];
+
 impl Default for CameraRanges {
-    /// PDHuman's ranges: the paper's FoV [10, 140] degrees and radius [0.5, 10] m, the Zolly
-    /// prototype's elevation [-20, 40], all azimuths, and the fill range chosen in
-    /// `manifests/pdhuman.toml` (the simulation behind it is recorded there).
+    /// PDHuman's camera: FoV and distance drawn independently from the densities fitted to the
+    /// paper's statistics table (`scripts/fit_camera_distribution.py`), the FoV over the paper's
+    /// [10, 140] degrees and the distance inside its [0.5, 10] m radius, the fill filtered to
+    /// [0.35, 1.5], the Zolly prototype's elevation [-20, 40] and all azimuths.
     fn default() -> Self {
         Self {
-            fov_deg: Density::Uniform([10.0, 140.0]),
-            distance_m: [0.5, 10.0],
-            fill: Density::Uniform([0.3, 1.2]),
+            fov_deg: Density::Shaped(Shape::PiecewiseLinear {
+                points: FITTED_FOV_DEG.to_vec(),
+            }),
+            distance_m: Density::Shaped(Shape::PiecewiseLinear {
+                points: FITTED_DISTANCE_M.to_vec(),
+            }),
+            fill: Density::Uniform([0.35, 1.5]),
+            framing: Framing::Distance,
             azimuth_deg: Density::Uniform([-180.0, 180.0]),
             elevation_deg: Density::Uniform([-20.0, 40.0]),
             roll_deg: 10.0,
@@ -58,9 +123,9 @@ impl CameraRanges {
             "[min, max] degrees with 0 < min <= max < 180",
             |lo, hi| lo > 0.0 && hi < 180.0,
         )?;
-        check_interval(
+        check_density(
             "distance_m",
-            self.distance_m,
+            &self.distance_m,
             "[min, max] metres with 0 < min <= max",
             |lo, _| lo > 0.0,
         )?;
@@ -82,6 +147,18 @@ impl CameraRanges {
             "[min, max] degrees with -90 < min <= max < 90 (the look-at needs a horizon)",
             |lo, hi| lo > -90.0 && hi < 90.0,
         )?;
+        let (filter_key, filter) = match self.framing {
+            Framing::Fill => ("distance_m", &self.distance_m),
+            Framing::Distance => ("fill", &self.fill),
+        };
+        if let Density::Shaped(_) = filter {
+            return Err(RangeError {
+                field: filter_key,
+                expected: "a [min, max] range: this key filters, the other of fill and \
+                    distance_m is drawn (see `framing`)",
+                found: "a density table".to_owned(),
+            });
+        }
         check_scalar(
             "roll_deg",
             self.roll_deg,
@@ -96,15 +173,25 @@ impl CameraRanges {
         )
     }
 
-    /// The smallest and largest radius the FoV and fill ranges can produce for a body of
-    /// bounding radius `radius_m`, before the `distance_m` filter.
-    pub fn reachable_radii_m(&self, radius_m: f64) -> [f64; 2] {
-        let ([fill_min, fill_max], [fov_min, fov_max]) =
-            (self.fill.support(), self.fov_deg.support());
+    /// The smallest and largest value of the filtered quantity (the radius when the fill is
+    /// drawn, the fill when the distance is) that the drawn ranges can produce for a body of
+    /// bounding radius `radius_m`, before the filter.
+    pub fn reachable_filtered(&self, radius_m: f64) -> [f64; 2] {
+        let [fov_min, fov_max] = self.fov_deg.support();
+        let [drawn_min, drawn_max] = self.drawn_and_filtered().0.support();
+        // The relation falls as the drawn value and the FoV grow.
         [
-            radius_for(radius_m, fill_max, fov_max),
-            radius_for(radius_m, fill_min, fov_min),
+            radius_for(radius_m, drawn_max, fov_max),
+            radius_for(radius_m, drawn_min, fov_min),
         ]
+    }
+
+    /// The drawn density and the filter's `[min, max]`.
+    fn drawn_and_filtered(&self) -> (&Density, [f64; 2]) {
+        match self.framing {
+            Framing::Fill => (&self.fill, self.distance_m.support()),
+            Framing::Distance => (&self.distance_m, self.fill.support()),
+        }
     }
 }
 
@@ -117,25 +204,15 @@ impl CameraRanges {
 /// brings the camera closer and the perspective distortion grows. (This measures the extent at
 /// the centre's depth and ignores that a near sphere looks slightly larger, exactly as the dolly
 /// zoom's own definition does.)
+///
+/// The same relation solved for the fill at a given distance has the same form, `phi = R / (r
+/// tan(fov/2))`, so this one function maps either drawn value to the other.
 fn radius_for(radius_m: f64, fill: f64, fov_deg: f64) -> f64 {
     radius_m / (fill * (fov_deg.to_radians() / 2.0).tan())
 }
 
-fn check_interval(
-    field: &'static str,
-    [lo, hi]: [f64; 2],
-    expected: &'static str,
-    bounds_ok: impl Fn(f64, f64) -> bool,
-) -> Result<(), RangeError> {
-    if lo.is_finite() && hi.is_finite() && lo <= hi && bounds_ok(lo, hi) {
-        Ok(())
-    } else {
-        Err(RangeError {
-            field,
-            expected,
-            found: format!("[{lo}, {hi}]"),
-        })
-    }
+fn fill_framing() -> Framing {
+    Framing::Fill
 }
 
 fn check_density(
@@ -178,8 +255,8 @@ pub struct BodyExtent {
     pub radius_m: f64,
 }
 
-/// One accepted camera, the fill phi it was drawn with and how many (FoV, fill) draws were
-/// rejected before it because their radius fell outside `distance_m`.
+/// One accepted camera, its fill phi and how many (FoV, fill or distance) draws were rejected
+/// before it because the value that follows fell outside its filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampledCamera {
     pub camera: Camera,
@@ -207,11 +284,11 @@ impl CameraSampler {
 
     /// Draws one camera for `body` on a `width` x `height` image.
     ///
-    /// FoV and fill follow their densities; the radius follows from them
-    /// (`r = R / (phi tan(fov/2))`). A radius outside `distance_m` rejects the whole (FoV, fill)
-    /// pair, which is drawn again, so the accepted FoV and radius distributions are the drawn
-    /// ones conditioned on the radius filter, with nothing piled up at the bounds. Then azimuth
-    /// and elevation follow their densities, roll is uniform, and the look-at offset is uniform in a cube of half-size
+    /// The FoV and (per `framing`) the fill or the distance follow their densities; the other
+    /// follows from `r = R / (phi tan(fov/2))`. A value outside its filter rejects the whole
+    /// pair, which is drawn again, so the accepted distributions are the drawn ones conditioned
+    /// on the filter, with nothing piled up at the bounds. Then azimuth and elevation follow
+    /// their densities, roll is uniform, and the look-at offset is uniform in a cube of half-size
     /// `look_at_offset_m / phi`: a lateral offset o shifts the body by `o phi / R` of the frame's
     /// half-width, so this scaling makes the shift the same fraction of the frame
     /// (`look_at_offset_m / R` at most per axis) whatever the dolly-zoom setting.
@@ -227,18 +304,19 @@ impl CameraSampler {
     ) -> Result<SampledCamera, CameraError> {
         check_body(body)?;
         let ranges = &self.ranges;
-        let [reachable_min_m, reachable_max_m] = ranges.reachable_radii_m(body.radius_m);
+        let [reachable_min, reachable_max] = ranges.reachable_filtered(body.radius_m);
+        let (drawn, [filter_min, filter_max]) = ranges.drawn_and_filtered();
         let incompatible = |draws| CameraError::IncompatibleRanges {
             draws,
             radius_m: body.radius_m,
+            framing: ranges.framing,
             fov_deg: ranges.fov_deg.support(),
             fill: ranges.fill.support(),
-            distance_m: ranges.distance_m,
-            reachable_min_m,
-            reachable_max_m,
+            distance_m: ranges.distance_m.support(),
+            reachable_min,
+            reachable_max,
         };
-        let [distance_min, distance_max] = ranges.distance_m;
-        if reachable_max_m < distance_min || reachable_min_m > distance_max {
+        if reachable_max < filter_min || reachable_min > filter_max {
             return Err(incompatible(0));
         }
 
@@ -248,10 +326,13 @@ impl CameraSampler {
                 return Err(incompatible(MAX_DRAWS));
             }
             let fov_deg = ranges.fov_deg.sample(rng);
-            let fill = ranges.fill.sample(rng);
-            let radius = radius_for(body.radius_m, fill, fov_deg);
-            if (distance_min..=distance_max).contains(&radius) {
-                break (fov_deg, fill, radius);
+            let value = drawn.sample(rng);
+            let follows = radius_for(body.radius_m, value, fov_deg);
+            if (filter_min..=filter_max).contains(&follows) {
+                break match ranges.framing {
+                    Framing::Fill => (fov_deg, value, follows),
+                    Framing::Distance => (fov_deg, follows, value),
+                };
             }
             radius_rejections += 1;
         };
@@ -308,6 +389,18 @@ mod tests {
         radius_m: 0.9,
     };
     const SAMPLES: usize = 10_000;
+
+    /// Uniform FoV and fill with the radius filtered: the dolly-zoom sampler whose accepted law
+    /// the tests below derive in closed form.
+    fn uniform_dolly_zoom() -> CameraRanges {
+        CameraRanges {
+            fov_deg: Density::Uniform([10.0, 140.0]),
+            distance_m: Density::Uniform([0.5, 10.0]),
+            fill: Density::Uniform([0.3, 1.2]),
+            framing: Framing::Fill,
+            ..CameraRanges::default()
+        }
+    }
 
     /// Kolmogorov's asymptotic critical value at alpha = 0.001 is 1.949 / sqrt(n). With n =
     /// 10,000 that is 0.0195, while the trapezoid integration below is accurate to ~1e-5, so a
@@ -366,9 +459,9 @@ mod tests {
 
     #[test]
     fn fov_and_radius_follow_the_conditioned_uniform_law() {
-        let ranges = CameraRanges::default();
+        let ranges = uniform_dolly_zoom();
         let samples = draw(&ranges, 2023, SAMPLES);
-        let [d_lo, d_hi] = ranges.distance_m;
+        let [d_lo, d_hi] = ranges.distance_m.support();
         let grid = fov_grid(&ranges, 4001);
         let total = trapezoid(&grid, |t| accepted_fill_measure(&ranges, t, d_lo, d_hi));
 
@@ -419,9 +512,128 @@ mod tests {
         );
     }
 
+    /// Mean, variance and fourth central moment of `density`, by Simpson's rule.
+    fn moments(density: &Density) -> (f64, f64, f64) {
+        let [lo, hi] = density.support();
+        let n = 20_000;
+        let h = (hi - lo) / n as f64;
+        let integral = |f: &dyn Fn(f64) -> f64| {
+            (0..=n)
+                .map(|i| {
+                    let x = lo + i as f64 * h;
+                    let w = if i == 0 || i == n {
+                        1.0
+                    } else if i % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    };
+                    w * f(x) * density.pdf(x)
+                })
+                .sum::<f64>()
+                * h
+                / 3.0
+        };
+        let mean = integral(&|x| x);
+        (
+            mean,
+            integral(&|x| (x - mean).powi(2)),
+            integral(&|x| (x - mean).powi(4)),
+        )
+    }
+
+    /// The sample mean and variance of `values` against the density's: each within 4.5 standard
+    /// errors of the estimate at this sample size (a false alarm about once in 150,000 runs).
+    fn assert_moments(values: &[f64], density: &Density, what: &str) {
+        let n = values.len() as f64;
+        let (mean, variance, fourth) = moments(density);
+        let sample_mean = values.iter().sum::<f64>() / n;
+        let sample_variance = values
+            .iter()
+            .map(|v| (v - sample_mean).powi(2))
+            .sum::<f64>()
+            / (n - 1.0);
+        let mean_error = 4.5 * (variance / n).sqrt();
+        let variance_error = 4.5 * ((fourth - variance * variance) / n).sqrt();
+        assert!(
+            (sample_mean - mean).abs() < mean_error,
+            "{what}: mean {sample_mean} against {mean} +- {mean_error}"
+        );
+        assert!(
+            (sample_variance - variance).abs() < variance_error,
+            "{what}: variance {sample_variance} against {variance} +- {variance_error}"
+        );
+    }
+
+    #[test]
+    fn the_default_densities_are_what_the_draws_follow() {
+        // The filter opened so that nothing is rejected: the draws are the densities' own.
+        let ranges = CameraRanges {
+            fill: Density::Uniform([1e-3, 1e3]),
+            ..CameraRanges::default()
+        };
+        let samples = draw(&ranges, 11, SAMPLES);
+        assert!(samples.iter().all(|s| s.radius_rejections == 0));
+        let fovs: Vec<f64> = samples
+            .iter()
+            .map(|s| s.camera.intrinsics.fov_deg())
+            .collect();
+        assert_moments(&fovs, &ranges.fov_deg, "fov_deg");
+        let distances: Vec<f64> = samples.iter().map(|s| s.camera.distance_m).collect();
+        assert_moments(&distances, &ranges.distance_m, "distance_m");
+        let elevations: Vec<f64> = samples.iter().map(|s| s.camera.elevation_deg).collect();
+        assert_moments(&elevations, &ranges.elevation_deg, "elevation_deg");
+        // The test has power: the uniform FoV over the same support is rejected.
+        let uniform = Density::Uniform(ranges.fov_deg.support());
+        let (uniform_mean, _, _) = moments(&uniform);
+        let mean = fovs.iter().sum::<f64>() / fovs.len() as f64;
+        assert!(
+            (mean - uniform_mean).abs() > 5.0,
+            "{mean} vs {uniform_mean}"
+        );
+    }
+
+    #[test]
+    fn distance_framing_draws_the_distance_and_derives_the_fill() {
+        let ranges = CameraRanges {
+            framing: Framing::Distance,
+            distance_m: Density::Shaped(Shape::Power {
+                range: [0.5, 4.0],
+                exponent: 1.5,
+            }),
+            fill: Density::Uniform([0.2, 1.5]),
+            ..CameraRanges::default()
+        };
+        let samples = draw(&ranges, 3, 4000);
+        for s in &samples {
+            let half_tan = (s.camera.intrinsics.fov_deg().to_radians() / 2.0).tan();
+            let fill = BODY.radius_m / (s.camera.distance_m * half_tan);
+            assert!((s.fill - fill).abs() < 1e-12 * fill);
+            assert!((0.2..=1.5).contains(&s.fill), "{}", s.fill);
+        }
+        assert!(samples.iter().any(|s| s.radius_rejections > 0));
+    }
+
+    #[test]
+    fn a_filter_key_must_be_a_plain_range() {
+        let ranges = CameraRanges {
+            framing: Framing::Fill,
+            distance_m: Density::Shaped(Shape::Power {
+                range: [0.5, 4.0],
+                exponent: 1.0,
+            }),
+            ..CameraRanges::default()
+        };
+        let err = CameraSampler::new(&ranges).unwrap_err().to_string();
+        assert!(
+            err.contains("`distance_m`") && err.contains("this key filters"),
+            "{err}"
+        );
+    }
+
     #[test]
     fn radius_is_the_dolly_zoom_distance_and_angles_stay_in_range() {
-        let ranges = CameraRanges::default();
+        let ranges = uniform_dolly_zoom();
         for s in draw(&ranges, 5, 2000) {
             let cam = &s.camera;
             let half_tan = (cam.intrinsics.fov_deg().to_radians() / 2.0).tan();
@@ -440,22 +652,22 @@ mod tests {
 
     #[test]
     fn seeded_sampling_is_deterministic() {
-        let ranges = CameraRanges::default();
+        let ranges = uniform_dolly_zoom();
         assert_eq!(draw(&ranges, 99, 50), draw(&ranges, 99, 50));
         assert_ne!(draw(&ranges, 99, 50), draw(&ranges, 100, 50));
     }
 
     #[test]
     fn rejections_are_counted_only_when_the_ranges_force_them() {
-        let ranges = CameraRanges::default();
+        let ranges = uniform_dolly_zoom();
         let forced: u32 = draw(&ranges, 1, 500)
             .iter()
             .map(|s| s.radius_rejections)
             .sum();
         assert!(forced > 0);
         let wide = CameraRanges {
-            distance_m: [0.01, 1000.0],
-            ..CameraRanges::default()
+            distance_m: Density::Uniform([0.01, 1000.0]),
+            ..uniform_dolly_zoom()
         };
         let none: u32 = draw(&wide, 1, 500)
             .iter()
@@ -469,8 +681,8 @@ mod tests {
         let ranges = CameraRanges {
             fov_deg: Density::Uniform([10.0, 20.0]),
             fill: Density::Uniform([0.5, 0.6]),
-            distance_m: [0.5, 0.6],
-            ..CameraRanges::default()
+            distance_m: Density::Uniform([0.5, 0.6]),
+            ..uniform_dolly_zoom()
         };
         let sampler = CameraSampler::new(&ranges).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
@@ -494,10 +706,10 @@ mod tests {
         // Every reachable radius is >= `touch`, and only fill = max with FoV = max (both drawn
         // exactly, probability ~2^-104) gives `touch` itself, so every draw is rejected and the
         // sampler must stop rather than loop forever.
-        let base = CameraRanges::default();
-        let [touch, _] = base.reachable_radii_m(BODY.radius_m);
+        let base = uniform_dolly_zoom();
+        let [touch, _] = base.reachable_filtered(BODY.radius_m);
         let ranges = CameraRanges {
-            distance_m: [touch * 0.999_999_999, touch],
+            distance_m: Density::Uniform([touch * 0.999_999_999, touch]),
             ..base
         };
         let sampler = CameraSampler::new(&ranges).unwrap();
@@ -527,7 +739,7 @@ mod tests {
             ),
             (
                 CameraRanges {
-                    distance_m: [2.0, 1.0],
+                    distance_m: Density::Uniform([2.0, 1.0]),
                     ..CameraRanges::default()
                 },
                 "`distance_m`",

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::Args;
+use pdhuman_format::against_paper::{self, Tolerance};
 
 #[derive(Args, Debug)]
 #[command(after_long_help = "\
@@ -21,13 +22,41 @@ pub struct MergeArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(after_long_help = "\
+Examples:
+  pdhuman stats pdhuman
+  pdhuman stats pdhuman --plots pdhuman/plots
+  # Gate a regeneration on the paper's table (exit code 1 when a cell is outside):
+  pdhuman stats pdhuman --against paper --tolerance 5 --share-tolerance 2
+  pdhuman stats pdhuman --against paper --json > stats.json")]
 pub struct StatsArgs {
     /// The dataset directory.
     dir: PathBuf,
     /// Also write PNG plots into DIR: tau with the protocol thresholds, FoV against T_z, and the
-    /// f, FoV, T_z, azimuth and elevation distributions beside the paper's means.
+    /// f, FoV, T_z, distance, azimuth and elevation distributions beside the paper's means (and
+    /// the recipe's density where the key is drawn from one).
     #[arg(long, value_name = "DIR")]
     plots: Option<PathBuf>,
+    /// Compare every cell of the statistics table (train and p1..p5 means, the test shares of
+    /// p2..p5) with the paper's, print each deviation, and exit with 1 when one is outside.
+    #[arg(long, value_enum, value_name = "REFERENCE")]
+    against: Option<Reference>,
+    /// With --against: the largest relative deviation of a mean, percent.
+    #[arg(long, value_name = "PCT", default_value_t = Tolerance::default().mean_pct, requires = "against")]
+    tolerance: f64,
+    /// With --against: the largest deviation of a test share, percentage points.
+    #[arg(long, value_name = "POINTS", default_value_t = Tolerance::default().share_points, requires = "against")]
+    share_tolerance: f64,
+    /// With --against: print the comparison as JSON instead of text.
+    #[arg(long, requires = "against")]
+    json: bool,
+}
+
+/// What `stats --against` compares with.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum Reference {
+    /// The Zolly paper's PDHuman statistics table.
+    Paper,
 }
 
 pub fn run_merge(args: &MergeArgs) -> Result<ExitCode> {
@@ -48,11 +77,28 @@ pub fn run_stats(args: &StatsArgs) -> Result<ExitCode> {
     let width = manifest
         .and_then(|m| m.recipe["image"]["width"].as_u64())
         .unwrap_or(512) as u32;
-    print!("{}", pdhuman_format::stats::render_table(&columns, width));
+    let comparison = args.against.map(|Reference::Paper| {
+        let tolerance = Tolerance {
+            mean_pct: args.tolerance,
+            share_points: args.share_tolerance,
+        };
+        against_paper::compare(&columns, width, tolerance)
+    });
+    match &comparison {
+        Some(comparison) if args.json => println!("{}", serde_json::to_string_pretty(comparison)?),
+        Some(comparison) => {
+            print!("{}", pdhuman_format::stats::render_table(&columns, width));
+            print!("{}", comparison.to_text());
+        }
+        None => print!("{}", pdhuman_format::stats::render_table(&columns, width)),
+    }
     if let Some(dir) = &args.plots {
         let dataset = pdhuman_export::source::Dataset::open(&args.dir)?;
         let written = pdhuman_export::plots::write_plots(&dataset, dir)?;
         eprintln!("{} plots in {}", written.len(), dir.display());
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(match comparison {
+        Some(comparison) if !comparison.within() => ExitCode::from(1),
+        _ => ExitCode::SUCCESS,
+    })
 }

@@ -1,12 +1,16 @@
 //! `pdhuman stats --plots DIR`: the dataset's distributions as PNG plots, beside the paper's means
 //! (contract section 5): tau with the protocol thresholds, FoV against T_z, and the focal
-//! length, FoV, T_z, azimuth and elevation histograms.
+//! length, FoV, T_z, camera distance, azimuth and elevation histograms. Where the recipe draws a
+//! camera key from a density, its plot shows that density (scaled to the largest split) over the
+//! histogram: the gap between the two is what the filters (radius or fill, visibility, tau) did.
 //!
 //! Plots are drawn with `plotters` into memory and encoded here; its text uses the same embedded
 //! font as the contact sheet, so no system font is needed.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use pdhuman_camera::Density;
 use pdhuman_format::humandata::record_tau;
 use pdhuman_format::record::SampleRecord;
 use pdhuman_format::stats::PAPER_TABLE;
@@ -26,6 +30,9 @@ const FONT: &str = "sans-serif";
 const SPLIT_COLOURS: [RGBColor; 2] = [RGBColor(31, 119, 180), RGBColor(255, 127, 14)];
 const OURS: RGBColor = RGBColor(20, 20, 20);
 const PAPER: RGBColor = RGBColor(214, 39, 40);
+const DENSITY: RGBColor = RGBColor(44, 160, 44);
+/// Points on the drawn density's curve.
+const DENSITY_POINTS: usize = 240;
 
 /// One split's values, the plots' input.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,6 +43,8 @@ pub struct SplitSeries {
     pub focal_512: Vec<f64>,
     pub fov_deg: Vec<f64>,
     pub t_z: Vec<f64>,
+    /// Camera to body-centre distance, metres.
+    pub distance_m: Vec<f64>,
     pub azimuth_deg: Vec<f64>,
     pub elevation_deg: Vec<f64>,
     /// The split's protocol thresholds from the recipe (empty for none).
@@ -51,6 +60,7 @@ impl SplitSeries {
             focal_512: values(|r| r.camera.focal_px * 512.0 / f64::from(r.image_size[0].max(1))),
             fov_deg: values(|r| r.camera.fov_deg),
             t_z: values(|r| r.t_z),
+            distance_m: values(|r| r.camera.distance_m),
             azimuth_deg: values(|r| r.camera.azimuth_deg),
             elevation_deg: values(|r| r.camera.elevation_deg),
             protocols,
@@ -99,7 +109,8 @@ pub fn write_plots(dataset: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>, Ex
         series.push(SplitSeries::from_records(&split, &records, protocols));
     }
     let mut written = Vec::new();
-    for (name, png) in render_plots(&series)? {
+    let densities = drawn_densities(&dataset.manifest.recipe["camera"]);
+    for (name, png) in render_plots(&series, &densities)? {
         let path = out_dir.join(name);
         pdhuman_format::files::write_atomic(&path, &png)?;
         written.push(path);
@@ -107,15 +118,34 @@ pub fn write_plots(dataset: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>, Ex
     Ok(written)
 }
 
-/// The plots as (file name, PNG bytes).
-pub fn render_plots(series: &[SplitSeries]) -> Result<Vec<(&'static str, Vec<u8>)>, ExportError> {
+/// The recipe's densities for the camera keys it draws, by key: the FoV, azimuth and elevation
+/// always, `distance_m` when `framing = "distance"` (otherwise it is a filter). A key that does
+/// not read as a density (a recipe from before densities existed reads fine) is left out.
+pub fn drawn_densities(camera: &serde_json::Value) -> BTreeMap<&'static str, Density> {
+    let distance_drawn = camera["framing"].as_str() == Some("distance");
+    ["fov_deg", "azimuth_deg", "elevation_deg", "distance_m"]
+        .into_iter()
+        .filter(|&key| key != "distance_m" || distance_drawn)
+        .filter_map(|key| {
+            let density = serde_json::from_value(camera[key].clone()).ok()?;
+            Some((key, density))
+        })
+        .collect()
+}
+
+/// The plots as (file name, PNG bytes); `densities` (by recipe key, see [`drawn_densities`])
+/// are drawn over their histograms.
+pub fn render_plots(
+    series: &[SplitSeries],
+    densities: &BTreeMap<&'static str, Density>,
+) -> Result<Vec<(&'static str, Vec<u8>)>, ExportError> {
     plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES)
         .map_err(|_| ExportError::Font { name: FONT_NAME })?;
     let paper = PAPER_TABLE.iter().find(|row| row.0 == "train");
     let (paper_f, paper_fov, paper_t_z) =
         (paper.map(|p| p.3), paper.map(|p| p.4), paper.map(|p| p.5));
     type Pick = fn(&SplitSeries) -> &Vec<f64>;
-    let histograms: [(&'static str, &str, &str, Pick, Option<f64>); 6] = [
+    let histograms: [(&'static str, &str, &str, Pick, Option<f64>); 7] = [
         (
             "tau.png",
             "tau (max distortion T_z / z) with the protocol thresholds",
@@ -145,6 +175,13 @@ pub fn render_plots(series: &[SplitSeries]) -> Result<Vec<(&'static str, Vec<u8>
             paper_t_z,
         ),
         (
+            "distance.png",
+            "camera distance to the body centre",
+            "distance (m)",
+            |s| &s.distance_m,
+            None,
+        ),
+        (
             "azimuth.png",
             "camera azimuth",
             "azimuth (deg)",
@@ -169,8 +206,20 @@ pub fn render_plots(series: &[SplitSeries]) -> Result<Vec<(&'static str, Vec<u8>
         } else {
             Vec::new()
         };
+        let density = match name {
+            "fov.png" => densities.get("fov_deg"),
+            "distance.png" => densities.get("distance_m"),
+            "azimuth.png" => densities.get("azimuth_deg"),
+            "elevation.png" => densities.get("elevation_deg"),
+            _ => None,
+        };
+        let marks = Marks {
+            paper_mean,
+            thresholds: &thresholds,
+            density,
+        };
         let png = draw_png(name, |area| {
-            histogram_plot(area, title, axis, series, pick, paper_mean, &thresholds)
+            histogram_plot(area, title, axis, series, pick, &marks)
         })?;
         out.push((name, png));
     }
@@ -211,17 +260,30 @@ fn err(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 
-/// Per split a translucent histogram, our mean (black, dashed by split colour) and the paper's
-/// train mean (red) where it has one, and vertical lines at `thresholds` (split, tau).
+/// What a histogram shows besides the splits' bars and means.
+struct Marks<'a> {
+    /// The paper's train mean (red).
+    paper_mean: Option<f64>,
+    /// Vertical lines at (split, tau).
+    thresholds: &'a [(&'a str, f64)],
+    /// The recipe's density for the plotted key (green), scaled to the largest split.
+    density: Option<&'a Density>,
+}
+
+/// Per split a translucent histogram and its mean (in the split's colour), then the `marks`.
 fn histogram_plot(
     area: &Area<'_>,
     title: &str,
     axis: &str,
     series: &[SplitSeries],
     pick: fn(&SplitSeries) -> &Vec<f64>,
-    paper_mean: Option<f64>,
-    thresholds: &[(&str, f64)],
+    marks: &Marks<'_>,
 ) -> DrawResult {
+    let Marks {
+        paper_mean,
+        thresholds,
+        density,
+    } = *marks;
     area.fill(&WHITE).map_err(err)?;
     let (mut lo, mut hi) = value_range(
         series
@@ -236,7 +298,19 @@ fn histogram_plot(
         .iter()
         .map(|s| histogram(pick(s), lo, hi, BINS))
         .collect();
-    let top = counts.iter().flatten().copied().max().unwrap_or(0).max(1) as f64 * 1.15;
+    let bin = (hi - lo) / BINS as f64;
+    // Expected samples per bin of the largest split, had it followed the density exactly.
+    let largest = series.iter().map(|s| pick(s).len()).max().unwrap_or(0) as f64;
+    let curve: Vec<(f64, f64)> = density
+        .map(|d| {
+            (0..=DENSITY_POINTS)
+                .map(|i| lo + (hi - lo) * i as f64 / DENSITY_POINTS as f64)
+                .map(|x| (x, d.pdf(x) * largest * bin))
+                .collect()
+        })
+        .unwrap_or_default();
+    let highest_count = counts.iter().flatten().copied().max().unwrap_or(0).max(1) as f64;
+    let top = curve.iter().map(|p| p.1).fold(highest_count, f64::max) * 1.15;
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 22))
         .margin(14)
@@ -252,7 +326,6 @@ fn histogram_plot(
         .axis_desc_style((FONT, 16))
         .draw()
         .map_err(err)?;
-    let bin = (hi - lo) / BINS as f64;
     for (k, (s, c)) in series.iter().zip(&counts).enumerate() {
         let colour = SPLIT_COLOURS[k % SPLIT_COLOURS.len()];
         let bars = c.iter().enumerate().map(|(i, &n)| {
@@ -283,6 +356,13 @@ fn histogram_plot(
                     PathElement::new([(x, y), (x + 14, y)], colour.stroke_width(2))
                 });
         }
+    }
+    if !curve.is_empty() {
+        chart
+            .draw_series(LineSeries::new(curve, DENSITY.stroke_width(2)))
+            .map_err(err)?
+            .label("recipe density before the filters")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 14, y)], DENSITY.stroke_width(2)));
     }
     if let Some(m) = paper_mean {
         chart
@@ -411,11 +491,23 @@ mod tests {
             focal_512: vec![200.0, 250.0, 300.0],
             fov_deg: vec![80.0, 100.0, 120.0],
             t_z: vec![0.8, 1.2, 2.0],
+            distance_m: vec![0.9, 1.3, 2.1],
             azimuth_deg: vec![-90.0, 0.0, 90.0],
             elevation_deg: vec![-10.0, 5.0, 30.0],
             protocols: vec![1.4, 1.8],
         };
-        let plots = render_plots(&[s]).unwrap();
+        let camera = serde_json::json!({
+            "fov_deg": {"density": "power", "range": [10.0, 140.0], "exponent": 2.0},
+            "distance_m": [0.5, 10.0],
+            "azimuth_deg": [-180.0, 180.0],
+        });
+        let densities = drawn_densities(&camera);
+        // distance_m filters (no framing = "distance"), so only the drawn keys have a density.
+        assert_eq!(
+            densities.keys().copied().collect::<Vec<_>>(),
+            ["azimuth_deg", "fov_deg"]
+        );
+        let plots = render_plots(&[s], &densities).unwrap();
         let names: Vec<&str> = plots.iter().map(|p| p.0).collect();
         assert_eq!(
             names,
@@ -424,6 +516,7 @@ mod tests {
                 "focal.png",
                 "fov.png",
                 "t_z.png",
+                "distance.png",
                 "azimuth.png",
                 "elevation.png",
                 "fov_tz.png"
@@ -443,6 +536,16 @@ mod tests {
             assert!(
                 blue > 0,
                 "{name}: the split's mean line or points are drawn"
+            );
+            let green = image
+                .pixels()
+                .filter(|p| p.0 == [DENSITY.0, DENSITY.1, DENSITY.2])
+                .count();
+            let has_density = ["fov.png", "azimuth.png"].contains(&name);
+            assert_eq!(
+                green > 0,
+                has_density,
+                "{name}: the recipe's density is drawn exactly where the recipe draws the key"
             );
             let has_paper = ["focal.png", "fov.png", "t_z.png", "fov_tz.png"].contains(&name);
             assert_eq!(

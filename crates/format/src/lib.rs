@@ -11,6 +11,7 @@
 //! Files are encoded in memory and written atomically ([`files::write_atomic`]), so an
 //! interrupted run never leaves a half-written file under its final name.
 
+pub mod against_paper;
 pub mod files;
 pub mod finish;
 pub mod humandata;

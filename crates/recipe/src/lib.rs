@@ -71,7 +71,7 @@ impl Recipe {
 mod tests {
     use std::path::PathBuf;
 
-    use pdhuman_camera::{CameraRanges, Density, Shape};
+    use pdhuman_camera::{CameraRanges, Density, Framing, Shape};
     use pdhuman_render::Antialiasing;
 
     use super::*;
@@ -106,7 +106,9 @@ mod tests {
         assert_eq!(recipe.splits.test.count, 27_448);
         assert_eq!((recipe.image.width, recipe.image.height), (512, 512));
         assert_eq!(recipe.camera.ranges.fov_deg.support(), [10.0, 140.0]);
-        assert_eq!(recipe.camera.ranges.distance_m, [0.5, 10.0]);
+        // The fitted distance density lies inside the paper's camera radius [0.5, 10] m.
+        assert_eq!(recipe.camera.ranges.distance_m.support(), [0.5, 4.0]);
+        assert_eq!(recipe.camera.ranges.framing, Framing::Distance);
         assert_eq!(recipe.splits.test.protocols, [1.4, 1.8, 2.2, 2.6, 3.0]);
         assert_eq!(
             (recipe.splits.test.tau_min, recipe.splits.test.tau_max),
@@ -270,6 +272,22 @@ mod tests {
                     "`camera.azimuth_deg`",
                     "[min, max] pair (uniform) or a density table",
                     "found the string \"all\"",
+                ],
+            ),
+            (
+                "[camera]\nframing = \"dolly\"",
+                &[
+                    "`camera.framing`",
+                    "\"fill\" or \"distance\"",
+                    "found the string \"dolly\"",
+                ],
+            ),
+            (
+                "[camera]\nframing = \"fill\"",
+                &[
+                    "`camera.distance_m`",
+                    "this key filters",
+                    "found a density table",
                 ],
             ),
             (
@@ -582,6 +600,20 @@ mod tests {
     }
 
     #[test]
+    fn a_recipe_that_writes_the_fill_but_no_framing_draws_the_fill() {
+        let text = "name = \"old\"\n[camera]\nfov_deg = [10, 140]\ndistance_m = [0.5, 10]\nfill = [0.3, 1.2]\n";
+        let recipe = Recipe::from_str(text, "old.toml").unwrap();
+        assert_eq!(recipe.camera.ranges.framing, Framing::Fill);
+        // ... and serialises without the key, as before `framing` existed.
+        let json = serde_json::to_string(&recipe.camera).unwrap();
+        assert!(!json.contains("framing"), "{json}");
+        let canonical = recipe.to_canonical_toml().unwrap();
+        assert_eq!(Recipe::from_str(&canonical, "old.toml").unwrap(), recipe);
+        let default = Recipe::from_str("name = \"new\"", "new.toml").unwrap();
+        assert_eq!(default.camera.ranges.framing, Framing::Distance);
+    }
+
+    #[test]
     fn shaped_densities_are_read_and_written_back() {
         let text = "name = \"shaped\"\n[camera]\n\
             fov_deg = { density = \"power\", range = [10, 140], exponent = 2 }\n\
@@ -648,8 +680,12 @@ mod tests {
         );
         assert!(
             json.contains(
-                "\"camera\":{\"fov_deg\":[10.0,140.0],\"distance_m\":[0.5,10.0],\"fill\""
+                "\"camera\":{\"fov_deg\":{\"density\":\"piecewise_linear\",\"points\":[[10.0,"
             ),
+            "{json}"
+        );
+        assert!(
+            json.contains("]]},\"fill\":[0.35,1.5],\"framing\":\"distance\",\"azimuth_deg\""),
             "{json}"
         );
         assert!(json.contains("\"body\":{\"model\":\"open\""), "{json}");

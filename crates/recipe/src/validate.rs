@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use pdhuman_camera::CameraRanges;
+use pdhuman_camera::{CameraRanges, Framing};
 use pdhuman_pose::PoseSampling;
 
 use crate::assets;
@@ -115,8 +115,14 @@ fn camera(table: &Table, written: &CameraTable) -> Result<CameraSpec, RecipeErro
     let d = &default.ranges;
     let ranges = CameraRanges {
         fov_deg: table.density("fov_deg", written.fov_deg.as_ref(), &d.fov_deg)?,
-        distance_m: table.pair("distance_m", written.distance_m.as_ref(), d.distance_m)?,
+        distance_m: table.density("distance_m", written.distance_m.as_ref(), &d.distance_m)?,
         fill: table.density("fill", written.fill.as_ref(), &d.fill)?,
+        framing: table.keyword(
+            "framing",
+            written.framing.as_ref(),
+            default_framing(written, d.framing),
+            "\"fill\" or \"distance\"",
+        )?,
         azimuth_deg: table.density("azimuth_deg", written.azimuth_deg.as_ref(), &d.azimuth_deg)?,
         elevation_deg: table.density(
             "elevation_deg",
@@ -135,14 +141,15 @@ fn camera(table: &Table, written: &CameraTable) -> Result<CameraSpec, RecipeErro
         let value = written.range(e.field);
         table.invalid(e.field, value, e.expected, e.found)
     })?;
+    let [distance_min, _] = ranges.distance_m.support();
     let near_m = table.number("near_m", written.near_m.as_ref(), default.near_m)?;
-    if !(near_m > 0.0 && near_m < ranges.distance_m[0]) {
+    if !(near_m > 0.0 && near_m < distance_min) {
         return Err(table.invalid(
             "near_m",
             written.near_m.as_ref(),
             format!(
                 "a near plane > 0 and below distance_m's minimum {} m",
-                ranges.distance_m[0]
+                distance_min
             ),
             near_m.to_string(),
         ));
@@ -165,6 +172,16 @@ fn camera(table: &Table, written: &CameraTable) -> Result<CameraSpec, RecipeErro
         near_m,
         min_visible_fraction,
     })
+}
+
+/// Before `framing` existed every recipe drew the fill, so one that writes `fill` but no
+/// `framing` keeps that meaning (and its datasets' identity); otherwise the built-in default.
+fn default_framing(written: &CameraTable, built_in: Framing) -> Framing {
+    if written.fill.is_some() {
+        Framing::Fill
+    } else {
+        built_in
+    }
 }
 
 fn positive(
