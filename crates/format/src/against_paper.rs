@@ -201,7 +201,7 @@ mod tests {
         assert!(!comparison.within());
         let text = comparison.to_text();
         assert!(text.contains("train   mean_fov_deg"), "{text}");
-        assert!(text.contains("+6.00%  OUTSIDE"), "{text}");
+        assert!(text.contains("+6.00%   OUTSIDE"), "{text}");
         assert!(text.contains("18 cell(s) outside tolerance"), "{text}");
         // A wider tolerance lets the same table through.
         let loose = Tolerance {
