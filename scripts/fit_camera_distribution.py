@@ -7,14 +7,15 @@ of training-split records (tau < 5) holds every column: p_k is its subset with t
 
 The fit has three steps (docs/CAMERA_DISTRIBUTION.md explains the choices):
 
-1. propose: records-only datasets (`pdhuman generate --records-only`, about 300 samples/s) with
-   a uniform FoV over [10, 140] and the fill uniform in narrow bins of width 0.1.
-2. search: importance reweighting of those records. A candidate (a FoV power exponent and fill
-   weights at the bin edges) gives each record the weight
-       fill mass of its bin * acceptance rate of its bin / records of its bin * p(fov) / p0(fov),
-   where the acceptance rate (accepted / camera draws, from the records' rejection counts) turns
-   the bins' conditioned samples back into one mixture. A coordinate search minimises the worst
-   cell's deviation in units of its tolerance.
+1. propose: one records-only dataset (`pdhuman generate --records-only`, about 300 samples/s)
+   with `framing = "distance"`, the FoV uniform over [10, 140] and the distance uniform over
+   [0.5, 4] m; the fill filter is the one the fit keeps (it cannot be reweighted: records do not
+   carry the fill).
+2. search: importance reweighting of those records. A candidate is a piecewise-linear FoV density
+   and a piecewise-linear distance density on fixed knots; a record's weight p(fov) q(r) / p0 q0
+   is bilinear in the knot weights, so each cell's weighted sums are one tensor contraction, and
+   a Nelder-Mead search with random restarts minimises how far the cells fall outside their
+   tolerances.
 3. confirm: real draws of the fitted recipe, both splits, read from the jsonl records.
 
 Usage (from the repository root, after `cargo build --release`):
@@ -92,18 +93,14 @@ def load(dataset, split):
     return np.array(rows)
 
 
-def columns(records, weights=None, test=None):
-    """The table's cells: {label: (mean f, mean FoV, mean T_z, weight)} plus p2..p5's shares of p1.
-
-    `records` holds train (tau < 5) and, when `test` is None, every protocol as its subset;
-    otherwise the protocols come from `test`'s records."""
-    weights = np.ones(len(records)) if weights is None else weights
+def columns(train, test):
+    """The table's cells from real draws: {label: (mean f, mean FoV, mean T_z, records)} (train
+    from `train`, p1..p5 from `test`) and p2..p5's shares of p1, percent."""
     out = {}
     for label, (tau_min, *_) in PAPER.items():
-        rows, w = (records, weights) if label == "train" or test is None else (test, np.ones(len(test)))
-        w = w * (rows[:, 3] >= tau_min)
-        total = w.sum()
-        out[label] = tuple((w * rows[:, i]).sum() / total for i in (1, 0, 2)) + (total,)
+        rows = train if label == "train" else test
+        kept = rows[rows[:, 3] >= tau_min]
+        out[label] = (kept[:, 1].mean(), kept[:, 0].mean(), kept[:, 2].mean(), len(kept))
     shares = {k: 100.0 * out[k][3] / out["p1"][3] for k in PAPER_SHARES}
     return out, shares
 
@@ -232,7 +229,7 @@ def main():
     parser.add_argument("--pdhuman", default=str(ROOT / "target" / "release" / "pdhuman"))
     parser.add_argument("--work", type=Path, required=True, help="folder for the generated datasets")
     parser.add_argument("--proposal", type=int, default=30000, help="proposal records")
-    parser.add_argument("--restarts", type=int, default=4, help="random restarts of the search")
+    parser.add_argument("--restarts", type=int, default=3, help="random restarts of the search")
     parser.add_argument("--seed", type=int, default=0, help="seed of the search's starting points")
     parser.add_argument("--confirm", type=int, default=4000, help="records per split to confirm with")
     parser.add_argument("--confirm-only", type=int, metavar="N", help="only confirm manifests/pdhuman.toml")
@@ -260,7 +257,7 @@ def main():
         out = args.work / f"confirm-manifest-{args.confirm_only}"
     generate(args.pdhuman, text, out)
     train, test = load(out, "train"), load(out, "test")
-    cells, shares = columns(train, test=test)
+    cells, shares = columns(train, test)
     print(f"real draws ({len(train)} train, {len(test)} test records):")
     print_table(cells, shares, {k: cells[k][3] for k in PAPER})
     dev = deviations(cells, shares)
