@@ -8,4 +8,5 @@ mod export;
 mod generate;
 mod humandata;
 mod robustness;
+mod stats;
 mod util;

@@ -8,13 +8,15 @@
 //! inside functions. Everything is `f64`.
 
 mod camera;
+mod density;
 mod error;
 mod intrinsics;
 mod sampler;
 mod weak;
 
 pub use camera::{Camera, Orbit};
+pub use density::{Density, Shape};
 pub use error::{CameraError, RangeError};
 pub use intrinsics::Intrinsics;
-pub use sampler::{BodyExtent, CameraRanges, CameraSampler, MAX_DRAWS, SampledCamera};
+pub use sampler::{BodyExtent, CameraRanges, CameraSampler, Framing, MAX_DRAWS, SampledCamera};
 pub use weak::{CROP_SIZE_PX, CropBox, DEFAULT_CROP_SCALE, WeakPerspective};
