@@ -1,15 +1,23 @@
 //! Environment maps from `.exr` and `.hdr` files: sizes checked from the header before decoding,
-//! then the shape and every texel validated, so a bad file fails before any sample is written.
+//! then decoded straight into a [`Reducer`] (unusable texels clamped to 0 and counted, large maps
+//! box-averaged on the way), so a bad file fails before any sample is written and a large one
+//! never needs its full size in memory.
+//!
+//! Peak memory per file: the reduced map as f64 sums (under 2048 x 1024 texels, at most 48 MiB),
+//! plus for EXR one decoded block (at most 256 scanlines) and for Radiance HDR, whose decoder
+//! returns the whole image, 12 bytes per texel (384 MiB for 8192 x 4096). Files load one at a
+//! time.
 
-use std::io::Cursor;
+use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
-use super::{Environment, EnvironmentMap};
+use super::Environment;
+use super::reduce::Reducer;
 
-/// The widest map read: 16384x8192 texels, a "16k" HDRI (1.6 GB as f32 RGB). Decoders allocate
-/// what a header claims, so the claim is checked against this before anything is decoded.
+/// The widest map read: 16384x8192 texels, a "16k" HDRI. Decoders allocate what a header claims,
+/// so the claim is checked against this before anything is decoded.
 const MAX_MAP_WIDTH: usize = 16384;
 
 #[derive(Debug, thiserror::Error)]
@@ -53,20 +61,11 @@ pub enum EnvironmentError {
         width: usize,
         height: usize,
     },
-    #[error(
-        "environment file {path}: texel ({col}, {row}) has radiance {value:?}; expected finite values >= 0"
-    )]
-    BadRadiance {
-        path: PathBuf,
-        col: usize,
-        row: usize,
-        value: [f32; 3],
-    },
 }
 
-/// Every `.exr` and `.hdr` file of `folder`, sorted by file name; see
-/// [`super::EnvironmentLibrary::from_folder`].
-pub(super) fn folder(folder: &Path) -> Result<Vec<Environment>, EnvironmentError> {
+/// Every `.exr` and `.hdr` file of `folder`, sorted by file name, with ids `{id_prefix}/{file
+/// name}`; see [`super::EnvironmentLibrary::from_folder`].
+pub(super) fn folder(folder: &Path, id_prefix: &str) -> Result<Vec<Environment>, EnvironmentError> {
     let folder_error = |source| EnvironmentError::Folder {
         path: folder.to_path_buf(),
         source,
@@ -86,35 +85,54 @@ pub(super) fn folder(folder: &Path) -> Result<Vec<Environment>, EnvironmentError
             path: folder.to_path_buf(),
         });
     }
-    paths.iter().map(|p| load_file(p)).collect()
+    paths.iter().map(|p| load_file(p, id_prefix)).collect()
 }
 
-fn load_file(path: &Path) -> Result<Environment, EnvironmentError> {
+#[derive(Clone, Copy, PartialEq)]
+enum Format {
+    OpenExr,
+    RadianceHdr,
+}
+
+impl Format {
+    fn name(self) -> &'static str {
+        match self {
+            Format::OpenExr => "OpenEXR",
+            Format::RadianceHdr => "Radiance HDR",
+        }
+    }
+}
+
+fn load_file(path: &Path, id_prefix: &str) -> Result<Environment, EnvironmentError> {
     let extension = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
     let format = match extension.as_deref() {
-        Some("exr") => "OpenEXR",
-        Some("hdr") => "Radiance HDR",
+        Some("exr") => Format::OpenExr,
+        Some("hdr") => Format::RadianceHdr,
         _ => {
             return Err(EnvironmentError::Unsupported {
                 path: path.to_path_buf(),
             });
         }
     };
-    let bytes = std::fs::read(path).map_err(|source| EnvironmentError::Read {
+    let read_error = |source| EnvironmentError::Read {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
     let decode_error = |message: String| EnvironmentError::Decode {
         path: path.to_path_buf(),
-        format,
+        format: format.name(),
         message,
     };
-    let (width, height) = if format == "OpenEXR" {
-        exr_size(&bytes)
-    } else {
-        hdr_size(&bytes)
+    let open = || {
+        std::fs::File::open(path)
+            .map(BufReader::new)
+            .map_err(read_error)
+    };
+    let (width, height) = match format {
+        Format::OpenExr => exr_size(open()?),
+        Format::RadianceHdr => hdr_size(open()?),
     }
     .map_err(decode_error)?;
     if width > MAX_MAP_WIDTH || height > MAX_MAP_WIDTH / 2 {
@@ -124,52 +142,36 @@ fn load_file(path: &Path) -> Result<Environment, EnvironmentError> {
             height,
         });
     }
-    let map = if format == "OpenEXR" {
-        decode_exr(&bytes).map_err(|e| decode_error(e.to_string()))?
-    } else {
-        let image = image::load_from_memory_with_format(&bytes, image::ImageFormat::Hdr)
-            .map_err(|e| decode_error(e.to_string()))?
-            .to_rgb32f();
-        EnvironmentMap {
-            width: image.width() as usize,
-            height: image.height() as usize,
-            texels: image.pixels().map(|p| p.0).collect(),
-        }
+    let reducer = match format {
+        Format::OpenExr => decode_exr(open()?).map_err(|e| decode_error(e.to_string()))?,
+        Format::RadianceHdr => decode_hdr(open()?).map_err(|e| decode_error(e.to_string()))?,
     };
-    if map.width != 2 * map.height || map.height == 0 {
+    let (width, height) = reducer.source_size();
+    if width != 2 * height || height == 0 {
         return Err(EnvironmentError::NotEquirectangular {
             path: path.to_path_buf(),
-            width: map.width,
-            height: map.height,
+            width,
+            height,
         });
     }
-    if let Some(i) = map
-        .texels
-        .iter()
-        .position(|t| t.iter().any(|c| !c.is_finite() || *c < 0.0))
-    {
-        return Err(EnvironmentError::BadRadiance {
-            path: path.to_path_buf(),
-            col: i % map.width,
-            row: i / map.width,
-            value: map.texels[i],
-        });
-    }
+    let (map, clamped_texels) = reducer.finish();
+    let mut hasher = Sha256::new();
+    std::io::copy(&mut open()?, &mut hasher).map_err(read_error)?;
     let file_name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     Ok(Environment {
-        id: format!("file/{file_name}"),
-        sha256: hex::encode(Sha256::digest(&bytes)),
+        id: format!("{id_prefix}/{file_name}"),
+        sha256: hex::encode(hasher.finalize()),
+        clamped_texels,
         map,
     })
 }
 
 /// The largest width and height among an EXR's layers, from its header alone.
-fn exr_size(bytes: &[u8]) -> Result<(usize, usize), String> {
-    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
-        .map_err(|e| e.to_string())?;
+fn exr_size(reader: BufReader<std::fs::File>) -> Result<(usize, usize), String> {
+    let meta = exr::meta::MetaData::read_from_buffered(reader, false).map_err(|e| e.to_string())?;
     Ok(meta.headers.iter().fold((0, 0), |(w, h), header| {
         (
             w.max(header.layer_size.width()),
@@ -179,33 +181,44 @@ fn exr_size(bytes: &[u8]) -> Result<(usize, usize), String> {
 }
 
 /// A Radiance HDR's size, from its header alone.
-fn hdr_size(bytes: &[u8]) -> Result<(usize, usize), String> {
-    let (width, height) =
-        image::ImageReader::with_format(Cursor::new(bytes), image::ImageFormat::Hdr)
-            .into_dimensions()
-            .map_err(|e| e.to_string())?;
+fn hdr_size(reader: BufReader<std::fs::File>) -> Result<(usize, usize), String> {
+    let (width, height) = image::ImageReader::with_format(reader, image::ImageFormat::Hdr)
+        .into_dimensions()
+        .map_err(|e| e.to_string())?;
     Ok((width as usize, height as usize))
 }
 
-fn decode_exr(bytes: &[u8]) -> Result<EnvironmentMap, exr::error::Error> {
+/// Decodes block by block into a [`Reducer`]. Not in parallel: blocks then arrive in the file's
+/// order, so the f64 sums are the same every run.
+fn decode_exr(reader: BufReader<std::fs::File>) -> Result<Reducer, exr::error::Error> {
     use exr::prelude::*;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
         .rgba_channels(
-            |resolution, _| EnvironmentMap {
-                width: resolution.width(),
-                height: resolution.height(),
-                texels: vec![[0.0; 3]; resolution.width() * resolution.height()],
-            },
-            |map: &mut EnvironmentMap, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-                map.texels[pos.y() * map.width + pos.x()] = [r, g, b];
+            |resolution, _| Reducer::new(resolution.width(), resolution.height()),
+            |reducer: &mut Reducer, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+                reducer.add(pos.x(), pos.y(), [r, g, b]);
             },
         )
         .first_valid_layer()
         .all_attributes()
-        .from_buffered(Cursor::new(bytes))?;
+        .non_parallel()
+        .from_buffered(reader)?;
     Ok(image.layer_data.channel_data.pixels)
+}
+
+/// The image crate decodes a Radiance HDR file whole; its texels then go through the
+/// [`Reducer`] like an EXR's.
+fn decode_hdr(reader: BufReader<std::fs::File>) -> image::ImageResult<Reducer> {
+    let image = image::ImageReader::with_format(reader, image::ImageFormat::Hdr)
+        .decode()?
+        .into_rgb32f();
+    let mut reducer = Reducer::new(image.width() as usize, image.height() as usize);
+    for (col, row, texel) in image.enumerate_pixels() {
+        reducer.add(col as usize, row as usize, texel.0);
+    }
+    Ok(reducer)
 }
 
 #[cfg(test)]
@@ -314,12 +327,77 @@ mod tests {
             );
             std::fs::remove_file(dir.path().join(name)).unwrap();
         }
+    }
 
-        write_exr(&dir.path().join("negative.exr"), 32, 16, -1.0);
-        let err = EnvironmentLibrary::from_folder(dir.path()).unwrap_err();
-        assert!(
-            matches!(err, EnvironmentError::BadRadiance { col: 0, row: 0, .. }),
-            "{err}"
+    /// Lossy EXR compressions (PolyHaven's DWAB maps in Debian's blender-data hold 506 texels
+    /// down to -0.0016) and broken exports leave unusable texels: each is clamped to 0 and counted,
+    /// never refused.
+    #[test]
+    fn negative_nan_and_infinite_texels_are_clamped_and_counted() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("lossy.exr");
+        let bad = |x: usize, y: usize| match (x, y) {
+            (3, 1) => Some((-0.0016, 0.5, 0.5)),
+            (10, 2) => Some((0.2, -3.9e-5, 4.7)),
+            (0, 7) => Some((f32::NAN, 1.0, 1.0)),
+            (31, 15) => Some((1.0, f32::INFINITY, 1.0)),
+            (5, 5) => Some((f32::NAN, f32::NAN, -1.0)),
+            _ => None,
+        };
+        exr::prelude::write_rgb_file(&path, 32, 16, |x, y| bad(x, y).unwrap_or((1.0, 2.0, 3.0)))
+            .unwrap();
+        let library = EnvironmentLibrary::from_folder(&path.with_file_name("")).unwrap();
+        let map = library.get(0).unwrap();
+        assert_eq!(map.clamped_texels, 5);
+        for (x, y) in [(3, 1), (10, 2), (0, 7), (31, 15), (5, 5)] {
+            assert_eq!(map.map.texels[y * 32 + x], [0.0; 3], "texel ({x}, {y})");
+        }
+        assert_eq!(map.map.texels[1], [1.0, 2.0, 3.0]);
+        let good = map
+            .map
+            .texels
+            .iter()
+            .filter(|t| **t == [1.0, 2.0, 3.0])
+            .count();
+        assert_eq!(good, 32 * 16 - 5);
+    }
+
+    /// An 8k map (8192x4096, 403 MB as f32 RGB) loads, box-averaged to the renderer's size while
+    /// it is decoded. Written uncompressed with a cheap pattern so the test stays quick.
+    #[test]
+    fn an_8k_map_loads_reduced_to_the_renderer_size() {
+        use exr::prelude::*;
+        let dir = tempfile::tempdir().unwrap();
+        let (width, height) = (8192, 4096);
+        let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
+            let v = if (pos.x() / 8 + pos.y() / 8) % 2 == 0 {
+                2.0f32
+            } else {
+                0.0
+            };
+            (v, 0.5f32, f32::from((pos.y() < 8) as u8))
+        });
+        let mut layer = Layer::new(
+            (width, height),
+            LayerAttributes::default(),
+            Encoding::UNCOMPRESSED,
+            channels,
         );
+        layer.encoding.line_order = LineOrder::Increasing;
+        Image::from_layer(layer)
+            .write()
+            .to_file(dir.path().join("big.exr"))
+            .unwrap();
+        let library = EnvironmentLibrary::from_folder(dir.path()).unwrap();
+        let env = library.get(0).unwrap();
+        assert_eq!(
+            (env.map.width, env.map.height),
+            super::super::ENVIRONMENT_SIZE
+        );
+        assert_eq!(env.clamped_texels, 0);
+        // Each output texel averages one 8x8 checker cell: 2 or 0 in red; the top row's blue is 1.
+        assert_eq!(env.map.texels[0], [2.0, 0.5, 1.0]);
+        assert_eq!(env.map.texels[1], [0.0, 0.5, 1.0]);
+        assert_eq!(env.map.texels[1024 * 300 + 7], [0.0, 0.5, 0.0]);
     }
 }

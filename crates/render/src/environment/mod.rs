@@ -1,7 +1,7 @@
 //! Equirectangular HDR environment maps: a deterministic procedural set ([`procedural`]),
-//! loading `.exr`/`.hdr` files from a folder ([`load`]), and the CPU-side preparation the renderer
-//! uploads: resampling to one size and a mip chain for rough reflections (here), and
-//! 9-coefficient spherical-harmonics irradiance ([`sh`]).
+//! loading `.exr`/`.hdr` files from a folder ([`load`], reduced while decoding by [`reduce`]), and
+//! the CPU-side preparation the renderer uploads: resampling to one size and a mip chain for rough
+//! reflections (here), and 9-coefficient spherical-harmonics irradiance ([`sh`]).
 //!
 //! Direction convention (world frame, Y up): texel column u in [0,1) is the longitude, with the
 //! map's centre column looking along -Z and u increasing towards +X; row v in [0,1] runs from the
@@ -10,6 +10,7 @@
 
 mod load;
 mod procedural;
+mod reduce;
 mod sh;
 
 use std::f32::consts::{PI, TAU};
@@ -18,6 +19,10 @@ use std::path::Path;
 use crate::background::BackgroundLibrary;
 
 pub use load::EnvironmentError;
+
+/// The size the renderer resamples every environment to, so all fit one texture array. Files
+/// are box-averaged towards it while they are decoded.
+pub const ENVIRONMENT_SIZE: (usize, usize) = (1024, 512);
 
 /// Linear-radiance equirectangular map; texel (col, row) covers longitude and latitude cells of
 /// equal angle, row 0 at the zenith.
@@ -32,10 +37,13 @@ pub struct EnvironmentMap {
 /// One environment of the library, with the identity recorded in `dataset.json`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Environment {
-    /// Stable id: `procedural/<name>-v1` or `file/<file name>`.
+    /// Stable id: `procedural/<name>-v1`, or `<prefix>/<file name>` for a file (`file/` for a
+    /// recipe's folder).
     pub id: String,
     /// sha256 of the file's bytes, or for a procedural map of its texels as little-endian f32.
     pub sha256: String,
+    /// Texels of the file that were negative, NaN or infinite and were read as 0.
+    pub clamped_texels: u64,
     pub map: EnvironmentMap,
 }
 
@@ -60,11 +68,18 @@ impl EnvironmentLibrary {
     }
 
     /// Loads every `.exr` and `.hdr` file of `folder` (sorted by file name; hidden files and
-    /// sub-folders are skipped). Any other file, or a file that does not decode to a finite,
-    /// non-negative 2:1 map, is an error naming it, so a generator fails before writing samples.
+    /// sub-folders are skipped), with ids `file/<file name>`. Any other file, or a file that does
+    /// not decode to a 2:1 map, is an error naming it, so a generator fails before writing
+    /// samples. Negative, NaN and infinite texels read as 0 and are counted
+    /// ([`Environment::clamped_texels`]).
     pub fn from_folder(folder: &Path) -> Result<Self, EnvironmentError> {
+        Self::from_folder_as(folder, "file")
+    }
+
+    /// [`Self::from_folder`] with ids `<id_prefix>/<file name>`, for a named asset set.
+    pub fn from_folder_as(folder: &Path, id_prefix: &str) -> Result<Self, EnvironmentError> {
         Ok(EnvironmentLibrary {
-            environments: load::folder(folder)?,
+            environments: load::folder(folder, id_prefix)?,
             backgrounds: BackgroundLibrary::default(),
         })
     }

@@ -42,6 +42,7 @@ pub(super) fn environments() -> Vec<Environment> {
             Environment {
                 id: format!("procedural/{name}-v1"),
                 sha256: hex::encode(hasher.finalize()),
+                clamped_texels: 0,
                 map,
             }
         })

@@ -5,10 +5,8 @@ use wgpu::util::DeviceExt;
 
 use super::validate::validate_masks;
 use crate::device::Gpu;
+use crate::environment::ENVIRONMENT_SIZE;
 use crate::{EnvironmentLibrary, Result, SkinAlbedo};
-
-/// Every environment is resampled to this size on upload so all fit one texture array.
-const ENVIRONMENT_SIZE: (usize, usize) = (1024, 512);
 
 /// The scene's textures, buffers and samplers, for the [`super::bindings::SCENE`] group.
 pub(super) struct SceneResources {
