@@ -1,0 +1,16 @@
+//! Asset sets pdhuman installs into its cache, as it installs the anny wheel: a pinned list of
+//! files with their sha256 ([`AssetSet`]), fetched from a Debian package ([`fetch`]) and checked
+//! before use ([`installed`]).
+//!
+//! The one set today is PolyHaven's CC0 HDRIs that Debian's `blender-data` ships
+//! ([`polyhaven_blender_data`]); its list is `manifests/assets/polyhaven-blender-data.sha256`,
+//! which `.ci/setup` checks with `sha256sum -c` and this crate embeds, so both check the same
+//! hashes.
+
+mod error;
+mod fetch;
+mod set;
+
+pub use error::AssetError;
+pub use fetch::{Tools, fetch};
+pub use set::{AssetFile, AssetSet, installed, polyhaven_blender_data};
