@@ -1,4 +1,4 @@
-//! Keys that name files: a keyword (`"open"`, `"procedural"`, `"none"`) or a path, resolved
+//! Keys that name files: a keyword (`"open"`, `"default"`, `"procedural"`, `"none"`) or a path, resolved
 //! against the recipe's directory and checked to hold what the generator will open. The keywords
 //! win over files of those names; `"./open"` means a file.
 
@@ -61,17 +61,24 @@ pub(crate) fn body_source(
     Ok(BodySource::File(path))
 }
 
-/// `appearance.environments`: `"procedural"` or a folder with at least one `.exr`/`.hdr` map.
+/// `appearance.environments`: `"default"`, `"procedural"` or a folder with at least one
+/// `.exr`/`.hdr` map.
 pub(crate) fn environments(
     table: &Table,
     value: Option<&Written>,
     base_dir: &Path,
 ) -> Result<Environments, RecipeError> {
-    const EXPECTED: &str = "\"procedural\" or a folder holding .exr or .hdr environment maps";
-    let written = table.string("environments", value, "procedural")?;
-    let Some(value) = value.filter(|_| written != "procedural") else {
-        return Ok(Environments::Procedural);
+    const EXPECTED: &str =
+        "\"default\", \"procedural\" or a folder holding .exr or .hdr environment maps";
+    let written = table.string("environments", value, "default")?;
+    let Some(value) = value else {
+        return Ok(Environments::Default);
     };
+    match written.as_str() {
+        "default" => return Ok(Environments::Default),
+        "procedural" => return Ok(Environments::Procedural),
+        _ => {}
+    }
     let path = recipe_path(&written, base_dir);
     let is_map = |file: &Path| {
         matches!(

@@ -65,7 +65,7 @@ impl Default for Splits {
 impl Default for AppearanceSpec {
     fn default() -> Self {
         Self {
-            environments: Environments::Procedural,
+            environments: Environments::Default,
             clothing: true,
             backgrounds: Backgrounds::None,
             background_probability: 1.0,

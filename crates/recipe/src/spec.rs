@@ -122,7 +122,8 @@ pub struct SplitSpec {
 /// `[appearance]`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AppearanceSpec {
-    /// `"procedural"` or a folder holding `.exr`/`.hdr` environment maps.
+    /// `"default"` (PolyHaven's CC0 set when installed, else the procedural set), `"procedural"`
+    /// or a folder holding `.exr`/`.hdr` environment maps.
     pub environments: Environments,
     /// Paint a seeded outfit on every body (default true); false shows the skin everywhere.
     pub clothing: bool,
@@ -142,9 +143,13 @@ pub enum Backgrounds {
     Files(Vec<RecipePath>),
 }
 
-/// `appearance.environments`: the built-in procedural skies and rooms, or a folder of maps.
+/// `appearance.environments`: the installed photographic set or else the procedural one, the
+/// built-in procedural skies and rooms, or a folder of maps.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Environments {
+    /// PolyHaven's CC0 HDRIs (`pdhuman assets fetch`) when the cache holds them, else
+    /// [`Environments::Procedural`]; the generator resolves it and `dataset.json` names the maps.
+    Default,
     Procedural,
     Folder(RecipePath),
 }
@@ -182,6 +187,7 @@ impl Serialize for Backgrounds {
 impl Serialize for Environments {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         match self {
+            Environments::Default => serializer.serialize_str("default"),
             Environments::Procedural => serializer.serialize_str("procedural"),
             Environments::Folder(path) => serializer.serialize_str(&path.as_written),
         }
