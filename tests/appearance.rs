@@ -183,7 +183,15 @@ fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
         .filter(|a| a["kind"] == "environment")
         .map(|a| a["id"].as_str().unwrap().to_string())
         .collect();
-    assert!(listed.len() >= 10, "{listed:?}");
+    // "default": PolyHaven's 8 CC0 maps when the cache holds them, else the procedural set.
+    let photographic = listed
+        .iter()
+        .all(|id| id.starts_with("polyhaven-blender-data/"));
+    if photographic {
+        assert_eq!(listed.len(), 8, "{listed:?}");
+    } else {
+        assert!(listed.len() >= 10, "{listed:?}");
+    }
     let used: BTreeSet<String> = records
         .iter()
         .map(|r| r["appearance"]["environment"].as_str().unwrap().to_string())

@@ -423,7 +423,7 @@ fn a_corrupt_environment_map_fails_before_any_sample_is_written() {
     std::fs::write(maps.join("studio.exr"), b"this is not an EXR file").unwrap();
     let recipe_text = std::fs::read_to_string(recipe("ci-tiny.toml"))
         .unwrap()
-        .replace("environments = \"procedural\"", "environments = \"maps\"");
+        .replace("environments = \"default\"", "environments = \"maps\"");
     let recipe_path = tmp.path().join("envs.toml");
     std::fs::write(&recipe_path, recipe_text).unwrap();
     let out = tmp.path().join("out");

@@ -211,8 +211,6 @@ fn malformed_environment_maps_are_refused_with_the_file_and_the_problem() {
     let cases: &[(&str, &[&str])] = &[
         ("truncated.exr", &["OpenEXR"]),
         ("not_2to1.hdr", &["2:1", "3x2"]),
-        ("negative.exr", &["texel (0, 0)", "-1.0"]),
-        ("infinite.exr", &["texel (0, 0)", "inf"]),
         ("garbage.hdr", &["Radiance HDR"]),
         ("huge_claim.hdr", &["2000000x1000000", "at most 16384x8192"]),
         ("huge_claim.exr", &["65536x32768", "at most 16384x8192"]),
@@ -235,6 +233,58 @@ fn malformed_environment_maps_are_refused_with_the_file_and_the_problem() {
         all.extend_from_slice(needles);
         assert_generate_refused(tmp.path(), &recipe, &format!("environment {file}"), &all);
     }
+}
+
+/// Negative and infinite texels (lossy compressions leave them) are not refused: they read as 0
+/// and `dataset.json` counts them per map.
+#[test]
+fn maps_with_unusable_texels_load_and_dataset_json_counts_them() {
+    let tmp = temp_dir();
+    let folder = tmp.path().join("maps");
+    std::fs::create_dir(&folder).unwrap();
+    for file in ["negative.exr", "infinite.exr"] {
+        std::fs::copy(corpus(&format!("environment/{file}")), folder.join(file)).unwrap();
+    }
+    let recipe = recipe_with(
+        tmp.path(),
+        "maps.toml",
+        &format!("[appearance]\nenvironments = {:?}\n", path_str(&folder)),
+    );
+    let out = tmp.path().join("out");
+    let result = run(&[
+        "generate",
+        "--recipe",
+        &path_str(&recipe),
+        "--out",
+        &path_str(&out),
+        "--records-only",
+        "--count",
+        "2",
+        "--quiet",
+    ]);
+    assert!(result.status.success(), "{}", stderr(&result));
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("dataset.json")).unwrap()).unwrap();
+    let counts: Vec<(String, u64)> = manifest["assets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|a| a["kind"] == "environment")
+        .map(|a| {
+            (
+                a["id"].as_str().unwrap().to_owned(),
+                a["clamped_texels"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    // Each corpus map is 4x2 texels, every one of them negative or infinite.
+    assert_eq!(
+        counts,
+        [
+            ("file/infinite.exr".to_owned(), 8),
+            ("file/negative.exr".to_owned(), 8)
+        ]
+    );
 }
 
 #[test]

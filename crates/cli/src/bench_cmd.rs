@@ -20,7 +20,7 @@ use pdhuman_recipe::Recipe;
 use pdhuman_render::{Antialiasing, FrameInput};
 
 use crate::CacheArgs;
-use crate::inputs::load_body;
+use crate::inputs::{load_body, load_environments};
 
 #[derive(Args, Debug)]
 #[command(after_long_help = "\
@@ -78,8 +78,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     }
 
     let body = load_body(&recipe, None, &args.cache)?;
-    let environments =
-        scene::environments(&recipe).context("loading the recipe's environment maps")?;
+    let environments = load_environments(&recipe, &args.cache, false)?;
     let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
         .context("loading the recipe's pose sources")?;
     let mut renderer = scene::open_renderer(&recipe, &body.model, &environments)?;

@@ -32,12 +32,8 @@ pub fn run(command: &BodyCommand) -> Result<ExitCode> {
             let path = match out {
                 None => crate::inputs::open_body_file(cache)?,
                 Some(out) => {
-                    let cache_dir = cache
-                        .cache_dir
-                        .clone()
-                        .unwrap_or_else(pdhuman_openbody::default_cache_dir);
                     let wheel =
-                        pdhuman_openbody::resolve_wheel(cache.wheel.as_deref(), &cache_dir)?;
+                        pdhuman_openbody::resolve_wheel(cache.wheel.as_deref(), &cache.dir())?;
                     let body = pdhuman_openbody::build_open_body(
                         &wheel,
                         &mut crate::inputs::report_stage,

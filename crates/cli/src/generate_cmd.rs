@@ -12,7 +12,7 @@ use pdhuman_generator::scene;
 use pdhuman_recipe::Recipe;
 
 use crate::CacheArgs;
-use crate::inputs::load_body;
+use crate::inputs::{load_body, load_environments};
 
 #[derive(Args, Debug)]
 #[command(after_long_help = "\
@@ -94,8 +94,7 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
     }
     let shard = parse_shard(args.shard.as_deref())?;
     let body = load_body(&recipe, args.body.as_deref(), &args.cache)?;
-    let environments =
-        scene::environments(&recipe).context("loading the recipe's environment maps")?;
+    let environments = load_environments(&recipe, &args.cache, args.quiet)?;
     let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
         .context("loading the recipe's pose sources")?;
     let mut renderer = if args.records_only {

@@ -6,6 +6,7 @@ use anyhow::{Context, Result};
 use pdhuman_body::BodyModel;
 use pdhuman_format::manifest::BodyInfo;
 use pdhuman_recipe::{BodySource, Recipe};
+use pdhuman_render::EnvironmentLibrary;
 
 use crate::CacheArgs;
 
@@ -18,15 +19,26 @@ pub struct LoadedBody {
 /// The open body's file in the cache, built from the anny wheel on first use (a few seconds;
 /// the stages are reported on stderr).
 pub fn open_body_file(cache: &CacheArgs) -> Result<PathBuf> {
-    let cache_dir = cache
-        .cache_dir
-        .clone()
-        .unwrap_or_else(pdhuman_openbody::default_cache_dir);
     Ok(pdhuman_openbody::ensure_open_body(
-        &cache_dir,
+        &cache.dir(),
         cache.wheel.as_deref(),
         &mut report_stage,
     )?)
+}
+
+/// The recipe's environments and photographs; prints on stderr (unless `quiet`) when
+/// `environments = "default"` falls back to the procedural set.
+pub fn load_environments(
+    recipe: &Recipe,
+    cache: &CacheArgs,
+    quiet: bool,
+) -> Result<EnvironmentLibrary> {
+    let loaded = pdhuman_generator::scene::environments(recipe, &cache.dir())
+        .context("loading the recipe's environment maps")?;
+    if let (Some(note), false) = (&loaded.fallback_note, quiet) {
+        eprintln!("{note}");
+    }
+    Ok(loaded.library)
 }
 
 /// Prints one progress line per stage of a long set-up step.

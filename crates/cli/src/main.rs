@@ -3,6 +3,7 @@
 //! The binary only parses arguments, resolves inputs and reports errors; every command's work
 //! lives in the library crates.
 
+mod assets_cmd;
 mod bench_cmd;
 mod body_cmd;
 mod check_cmd;
@@ -51,6 +52,9 @@ enum Command {
     /// Export a dataset as WebDataset shards, COCO keypoints or a sample's glTF scene.
     #[command(subcommand)]
     Export(export_cmd::ExportCommand),
+    /// Install or list the asset sets in the cache (PolyHaven's CC0 HDRIs).
+    #[command(subcommand)]
+    Assets(assets_cmd::AssetsCommand),
 }
 
 /// Where the open body and the anny wheel are cached.
@@ -64,6 +68,19 @@ struct CacheArgs {
     /// cache, else `pip download anny==0.6.2 --no-deps` into the cache].
     #[arg(long, value_name = "FILE")]
     wheel: Option<PathBuf>,
+}
+
+impl CacheArgs {
+    fn dir(&self) -> PathBuf {
+        cache_dir(self.cache_dir.as_ref())
+    }
+}
+
+/// `--cache-dir` when given, else the default cache directory.
+fn cache_dir(explicit: Option<&PathBuf>) -> PathBuf {
+    explicit
+        .cloned()
+        .unwrap_or_else(pdhuman_openbody::default_cache_dir)
 }
 
 fn main() -> ExitCode {
@@ -81,6 +98,7 @@ fn main() -> ExitCode {
         Command::Body(command) => body_cmd::run(&command),
         Command::Preview(args) => preview_cmd::run(&args),
         Command::Export(command) => export_cmd::run(&command),
+        Command::Assets(command) => assets_cmd::run(&command),
     };
     match result {
         Ok(code) => code,

@@ -43,6 +43,10 @@ pub struct AssetInfo {
     pub kind: String,
     pub id: String,
     pub sha256: String,
+    /// Environments only: texels of the file that were negative, NaN or infinite and were read
+    /// as 0 (lossy EXR compressions leave a few).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clamped_texels: Option<u64>,
 }
 
 /// Which part of the index space a directory holds.

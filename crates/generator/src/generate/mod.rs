@@ -249,11 +249,13 @@ fn initial_manifest(
                 kind: "environment".into(),
                 id: e.id.clone(),
                 sha256: e.sha256.clone(),
+                clamped_texels: Some(e.clamped_texels),
             })
             .chain(inputs.environments.backgrounds().iter().map(|b| AssetInfo {
                 kind: "background".into(),
                 id: b.id.clone(),
                 sha256: b.sha256.clone(),
+                clamped_texels: None,
             }))
             .collect(),
         renderer: renderer.map(FrameRenderer::adapter_json),
