@@ -7,6 +7,7 @@
 pub mod appearance;
 pub mod generate;
 pub mod labels;
+pub mod occlusion;
 pub mod progress;
 pub mod sample;
 pub mod scene;

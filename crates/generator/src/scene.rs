@@ -3,7 +3,9 @@
 //! renderer itself, opened for the recipe's images.
 
 use std::f64::consts::{PI, TAU};
+use std::path::Path;
 
+use pdhuman_assets::AssetError;
 use pdhuman_body::{BodyModel, NUM_BODY_JOINTS};
 use pdhuman_recipe::{Backgrounds, Environments, Recipe};
 use pdhuman_render::{
@@ -28,7 +30,8 @@ pub fn open_renderer(
 }
 
 /// The mesh as the renderer draws it: faces, per-corner UVs (zero when the model has none),
-/// each triangle's SMPL part and its corners' garment coordinates.
+/// each triangle's SMPL part, its corners' garment coordinates and its vertices' ambient
+/// occlusion.
 pub fn mesh_topology(model: &BodyModel) -> MeshTopology {
     let faces = model.faces();
     let corner_uvs = match model.uvs() {
@@ -46,6 +49,7 @@ pub fn mesh_topology(model: &BodyModel) -> MeshTopology {
         corner_uvs,
         corner_garments: garment_corners(model, &triangle_parts),
         triangle_parts,
+        vertex_occlusion: crate::occlusion::rest_occlusion(model),
     }
 }
 
@@ -288,12 +292,46 @@ pub enum SceneError {
     Environment(#[from] EnvironmentError),
     #[error(transparent)]
     Background(#[from] BackgroundError),
+    #[error(transparent)]
+    Asset(#[from] AssetError),
+}
+
+/// The recipe's environments and photographs, and a note for the user when
+/// `environments = "default"` fell back to the procedural set.
+pub struct SceneEnvironments {
+    pub library: EnvironmentLibrary,
+    pub fallback_note: Option<String>,
 }
 
 /// The recipe's environment maps and background photographs, loaded (and checked) before any
-/// sample is drawn.
-pub fn environments(recipe: &Recipe) -> Result<EnvironmentLibrary, SceneError> {
+/// sample is drawn. `"default"` means PolyHaven's CC0 set from `cache_dir` when it is installed
+/// (an altered copy is an error), else the procedural set.
+pub fn environments(recipe: &Recipe, cache_dir: &Path) -> Result<SceneEnvironments, SceneError> {
+    let mut fallback_note = None;
     let library = match &recipe.appearance.environments {
+        Environments::Default => {
+            let set = pdhuman_assets::polyhaven_blender_data();
+            match pdhuman_assets::installed(&set, cache_dir)? {
+                Some(folder) => {
+                    let maps: Vec<_> = set
+                        .files
+                        .iter()
+                        .filter(|f| f.name.ends_with(".exr"))
+                        .map(|f| folder.join(&f.name))
+                        .collect();
+                    EnvironmentLibrary::from_files_as(&maps, &set.name)?
+                }
+                None => {
+                    fallback_note = Some(format!(
+                        "note: appearance.environments = \"default\" uses the procedural \
+                         environments: PolyHaven's CC0 maps are not installed in {}; run \
+                         `pdhuman assets fetch` for photographic lighting",
+                        set.install_dir(cache_dir).display()
+                    ));
+                    EnvironmentLibrary::procedural()
+                }
+            }
+        }
         Environments::Procedural => EnvironmentLibrary::procedural(),
         Environments::Folder(folder) => EnvironmentLibrary::from_folder(&folder.resolved)?,
     };
@@ -304,7 +342,10 @@ pub fn environments(recipe: &Recipe) -> Result<EnvironmentLibrary, SceneError> {
             &files.iter().map(|f| f.resolved.clone()).collect::<Vec<_>>(),
         )?,
     };
-    Ok(library.with_backgrounds(backgrounds))
+    Ok(SceneEnvironments {
+        library: library.with_backgrounds(backgrounds),
+        fallback_note,
+    })
 }
 
 #[cfg(test)]

@@ -174,12 +174,13 @@ fn environment_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32>
 
 // ---- RGB pass: body ---------------------------------------------------------------------------
 
-// Static garment coordinates of a corner (clothing.rs, GarmentCorner; vertex buffer 2:
-// GarmentCornerGpu in gpu_types.rs).
-struct GarmentAttributes {
+// Static shading attributes of a corner: garment coordinates (clothing.rs, GarmentCorner) and
+// the vertex's ambient occlusion (vertex buffer 2: ShadingCornerGpu in gpu_types.rs).
+struct ShadingAttributes {
     @location(4) pattern: vec2<f32>,
     @location(5) region: vec3<f32>,   // torso height, arm coordinate, leg coordinate
     @location(6) from_neck: vec3<f32>,
+    @location(7) occlusion: f32,
 }
 
 struct ShadeVarying {
@@ -192,10 +193,11 @@ struct ShadeVarying {
     @location(5) from_neck: vec3<f32>,
     // For the single-pass variant (body_labels_fs) only.
     @location(6) @interpolate(flat) part: u32,
+    @location(7) occlusion: f32,
 }
 
 @vertex
-fn body_vs(corner: Corner, garment: GarmentAttributes) -> ShadeVarying {
+fn body_vs(corner: Corner, garment: ShadingAttributes) -> ShadeVarying {
     let p = corner.position;
     var out: ShadeVarying;
     out.clip = project(p);
@@ -206,6 +208,7 @@ fn body_vs(corner: Corner, garment: GarmentAttributes) -> ShadeVarying {
     out.pattern = garment.pattern;
     out.region = garment.region;
     out.from_neck = garment.from_neck;
+    out.occlusion = garment.occlusion;
     return out;
 }
 
@@ -278,14 +281,33 @@ fn shade_body(v: ShadeVarying) -> vec4<f32> {
     let roughness = select(frame.env.w, frame.garments[layer].fabric.z, dressed);
     let f0 = select(SKIN_F0, CLOTH_F0, dressed);
     let n_dot_v = clamp(dot(n, to_eye), 0.0, 1.0);
-    let fresnel = f0 + (1.0 - f0) * pow(1.0 - n_dot_v, 5.0);
     let light = frame.light.rgb;
     var diffuse = albedo * irradiance(n) * light / PI;
     // Fibres scatter light forward at grazing angles: a soft rim on cloth (Ashikhmin-style sheen).
     diffuse *= select(1.0, 1.0 + 0.35 * pow(1.0 - n_dot_v, 3.0), dressed);
-    let specular = sample_environment(reflect(-to_eye, n), roughness * frame.env.z) * light;
-    // Rough surfaces reflect less of the grazing Fresnel gain (a cheap stand-in for the
-    // split-sum lookup table).
-    let f = fresnel * (1.0 - 0.5 * roughness);
-    return vec4<f32>(tone_map(diffuse * (1.0 - f) + specular * f), 1.0);
+    let specular = sample_environment(reflect(-to_eye, n), reflection_lod(roughness)) * light;
+    let f = environment_brdf(f0, roughness, n_dot_v);
+    // The body's own folds and creases hide part of the environment from both terms.
+    diffuse *= v.occlusion;
+    let occluded_specular = specular * v.occlusion;
+    return vec4<f32>(tone_map(diffuse * (1.0 - f) + occluded_specular * f), 1.0);
+}
+
+// The mip whose texels match the GGX lobe of `roughness` (alpha = roughness^2; the lobe is about
+// 2 alpha radians wide): a box-filtered level as wide as the lobe, so a rough surface shows a
+// broad soft highlight of the sun, not a small bright spot.
+fn reflection_lod(roughness: f32) -> f32 {
+    let alpha = roughness * roughness;
+    let texels_per_radian = f32(textureDimensions(env_maps).y) / PI;
+    return clamp(log2(max(2.0 * alpha * texels_per_radian, 1.0)), 0.0, frame.env.z);
+}
+
+// Fraction of the environment a rough dielectric reflects towards the eye: the split-sum GGX
+// term integrated over the lobe, in Karis' analytic fit (Physically Based Shading on Mobile,
+// 2014). Unlike plain Schlick it keeps rough surfaces from turning to mirrors at grazing angles.
+fn environment_brdf(f0: f32, roughness: f32, n_dot_v: f32) -> f32 {
+    let r = roughness * vec4<f32>(-1.0, -0.0275, -0.572, 0.022) + vec4<f32>(1.0, 0.0425, 1.04, -0.04);
+    let a004 = min(r.x * r.x, exp2(-9.28 * n_dot_v)) * r.x + r.y;
+    let ab = vec2<f32>(-1.04, 1.04) * a004 + r.zw;
+    return f0 * ab.x + ab.y;
 }

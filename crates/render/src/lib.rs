@@ -68,6 +68,9 @@ pub struct MeshTopology {
     /// Garment coordinates of each triangle's three corners, or empty for a body that cannot be
     /// dressed (frames must then have no clothing).
     pub corner_garments: Vec<[GarmentCorner; 3]>,
+    /// Ambient occlusion of each vertex in [0, 1] (1: nothing of the body in the way), a soft
+    /// self-shadow on the RGB image only; empty for none.
+    pub vertex_occlusion: Vec<f32>,
 }
 
 /// A UV-space coverage mask that tints the skin, e.g. MakeHuman's lips, face or nails masks.

@@ -20,6 +20,7 @@ fn missing_vulkan_driver_gives_the_install_hint() {
         corner_uvs: vec![[[0.0; 2]; 3]],
         triangle_parts: vec![1],
         corner_garments: Vec::new(),
+        vertex_occlusion: Vec::new(),
     };
     let result = Renderer::new(
         16,

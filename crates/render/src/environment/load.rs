@@ -63,9 +63,9 @@ pub enum EnvironmentError {
     },
 }
 
-/// Every `.exr` and `.hdr` file of `folder`, sorted by file name, with ids `{id_prefix}/{file
-/// name}`; see [`super::EnvironmentLibrary::from_folder`].
-pub(super) fn folder(folder: &Path, id_prefix: &str) -> Result<Vec<Environment>, EnvironmentError> {
+/// Every `.exr` and `.hdr` file of `folder`, sorted by file name, with ids `file/{file name}`;
+/// see [`super::EnvironmentLibrary::from_folder`].
+pub(super) fn folder(folder: &Path) -> Result<Vec<Environment>, EnvironmentError> {
     let folder_error = |source| EnvironmentError::Folder {
         path: folder.to_path_buf(),
         source,
@@ -85,6 +85,14 @@ pub(super) fn folder(folder: &Path, id_prefix: &str) -> Result<Vec<Environment>,
             path: folder.to_path_buf(),
         });
     }
+    files(&paths, "file")
+}
+
+/// Each of `paths`, in order, with ids `{id_prefix}/{file name}`.
+pub(super) fn files(
+    paths: &[PathBuf],
+    id_prefix: &str,
+) -> Result<Vec<Environment>, EnvironmentError> {
     paths.iter().map(|p| load_file(p, id_prefix)).collect()
 }
 

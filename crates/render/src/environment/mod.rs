@@ -14,7 +14,7 @@ mod reduce;
 mod sh;
 
 use std::f32::consts::{PI, TAU};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::background::BackgroundLibrary;
 
@@ -73,13 +73,17 @@ impl EnvironmentLibrary {
     /// samples. Negative, NaN and infinite texels read as 0 and are counted
     /// ([`Environment::clamped_texels`]).
     pub fn from_folder(folder: &Path) -> Result<Self, EnvironmentError> {
-        Self::from_folder_as(folder, "file")
+        Ok(EnvironmentLibrary {
+            environments: load::folder(folder)?,
+            backgrounds: BackgroundLibrary::default(),
+        })
     }
 
-    /// [`Self::from_folder`] with ids `<id_prefix>/<file name>`, for a named asset set.
-    pub fn from_folder_as(folder: &Path, id_prefix: &str) -> Result<Self, EnvironmentError> {
+    /// The `.exr`/`.hdr` maps `paths`, in that order, with ids `<id_prefix>/<file name>`: a
+    /// named asset set's maps. Checked and clamped as [`Self::from_folder`] does.
+    pub fn from_files_as(paths: &[PathBuf], id_prefix: &str) -> Result<Self, EnvironmentError> {
         Ok(EnvironmentLibrary {
-            environments: load::folder(folder, id_prefix)?,
+            environments: load::files(paths, id_prefix)?,
             backgrounds: BackgroundLibrary::default(),
         })
     }

@@ -70,20 +70,22 @@ impl PosedCorner {
         wgpu::vertex_attr_array![2 => Float32x3, 3 => Float32x3];
 }
 
-/// Static garment coordinates of one triangle corner (vertex buffer 2, body pipeline only): WGSL
-/// `struct GarmentAttributes`, locations 4 (`vec2<f32>`), 5 and 6 (`vec3<f32>`), 32 bytes.
+/// Static shading attributes of one triangle corner (vertex buffer 2, body pipeline only): its
+/// garment coordinates and its vertex's ambient occlusion. WGSL `struct ShadingAttributes`,
+/// locations 4 (`vec2<f32>`), 5 and 6 (`vec3<f32>`) and 7 (`f32`), 36 bytes.
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
-pub(super) struct GarmentCornerGpu {
+pub(super) struct ShadingCornerGpu {
     pub pattern: [f32; 2],
     pub region: [f32; 3],
     pub from_neck: [f32; 3],
+    pub occlusion: f32,
 }
-const _: () = assert!(std::mem::size_of::<GarmentCornerGpu>() == 32);
+const _: () = assert!(std::mem::size_of::<ShadingCornerGpu>() == 36);
 
-impl GarmentCornerGpu {
-    pub const ATTRIBUTES: [wgpu::VertexAttribute; 3] =
-        wgpu::vertex_attr_array![4 => Float32x2, 5 => Float32x3, 6 => Float32x3];
+impl ShadingCornerGpu {
+    pub const ATTRIBUTES: [wgpu::VertexAttribute; 4] =
+        wgpu::vertex_attr_array![4 => Float32x2, 5 => Float32x3, 6 => Float32x3, 7 => Float32];
 }
 
 /// The vertex buffer layout of an array of `T` with `attributes`.

@@ -4,7 +4,7 @@
 use bytemuck::Zeroable;
 use wgpu::util::DeviceExt;
 
-use super::gpu_types::{Corner, GarmentCornerGpu, PosedCorner};
+use super::gpu_types::{Corner, PosedCorner, ShadingCornerGpu};
 use crate::MeshTopology;
 
 /// The mesh's buffers and the scratch space each frame's corners are gathered in.
@@ -103,7 +103,7 @@ struct DistinctCorners {
     /// Mesh vertex of each distinct corner.
     vertices: Vec<u32>,
     corners: Vec<Corner>,
-    garments: Vec<GarmentCornerGpu>,
+    garments: Vec<ShadingCornerGpu>,
     indices: Vec<u32>,
 }
 
@@ -116,7 +116,7 @@ impl DistinctCorners {
             indices: Vec::with_capacity(mesh.triangles.len() * 3),
         };
         // Keyed by the corner's bytes: identical attributes, bit for bit, are one corner.
-        let mut seen: std::collections::HashMap<(u32, [u32; 3], [u32; 8]), u32> =
+        let mut seen: std::collections::HashMap<(u32, [u32; 3], [u32; 9]), u32> =
             std::collections::HashMap::new();
         for (t, (triangle, uvs)) in mesh.triangles.iter().zip(&mesh.corner_uvs).enumerate() {
             for k in 0..3 {
@@ -124,17 +124,26 @@ impl DistinctCorners {
                     part: u32::from(mesh.triangle_parts[t]),
                     uv: uvs[k],
                 };
-                // Never read for colour on undressable meshes (they reject clothing), but the
-                // body pipeline always binds the buffer.
-                let garment =
-                    mesh.corner_garments
-                        .get(t)
-                        .map_or_else(GarmentCornerGpu::zeroed, |g| GarmentCornerGpu {
-                            pattern: g[k].pattern,
-                            region: [g[k].torso_height, g[k].arm, g[k].leg],
-                            from_neck: g[k].from_neck,
-                        });
                 let vertex = triangle[k];
+                // Garment coordinates are never read for colour on undressable meshes (they
+                // reject clothing), but the body pipeline always binds the buffer.
+                let occlusion = mesh
+                    .vertex_occlusion
+                    .get(vertex as usize)
+                    .copied()
+                    .unwrap_or(1.0);
+                let garment = mesh.corner_garments.get(t).map_or(
+                    ShadingCornerGpu {
+                        occlusion,
+                        ..ShadingCornerGpu::zeroed()
+                    },
+                    |g| ShadingCornerGpu {
+                        pattern: g[k].pattern,
+                        region: [g[k].torso_height, g[k].arm, g[k].leg],
+                        from_neck: g[k].from_neck,
+                        occlusion,
+                    },
+                );
                 let next = merged.vertices.len() as u32;
                 let key = (vertex, bytemuck::cast(corner), bytemuck::cast(garment));
                 let index = *seen.entry(key).or_insert_with(|| {
@@ -221,6 +230,7 @@ mod tests {
             ],
             triangle_parts: vec![3, 3, 5],
             corner_garments: Vec::new(),
+            vertex_occlusion: Vec::new(),
         };
         let merged = DistinctCorners::of(&mesh);
         // Shared: vertex 1 (part 3, same UV) between triangles 0 and 1. Not shared: vertex 2

@@ -1,6 +1,6 @@
 //! The render pipelines, all from one shader module, and the layout of a frame's passes.
 
-use super::gpu_types::{Corner, GarmentCornerGpu, PosedCorner, vertex_layout};
+use super::gpu_types::{Corner, PosedCorner, ShadingCornerGpu, vertex_layout};
 use super::targets::{DEPTH_FORMAT, PART_FORMAT, RGB_FORMAT, UV_FORMAT, Z_FORMAT, attachment};
 
 /// The whole shader, kept next to the code that binds it. It holds the rule that no condition
@@ -50,7 +50,7 @@ impl Pipelines {
         });
         let corner_layout = vertex_layout::<Corner>(&Corner::ATTRIBUTES);
         let posed_layout = vertex_layout::<PosedCorner>(&PosedCorner::ATTRIBUTES);
-        let garment_layout = vertex_layout::<GarmentCornerGpu>(&GarmentCornerGpu::ATTRIBUTES);
+        let garment_layout = vertex_layout::<ShadingCornerGpu>(&ShadingCornerGpu::ATTRIBUTES);
         let depth_state = |write, compare| wgpu::DepthStencilState {
             format: DEPTH_FORMAT,
             depth_write_enabled: Some(write),

@@ -61,6 +61,24 @@ pub(super) fn validate_mesh(mesh: &MeshTopology) -> Result<()> {
             mesh.corner_garments.len().to_string(),
         );
     }
+    if !mesh.vertex_occlusion.is_empty() && mesh.vertex_occlusion.len() != mesh.vertex_count {
+        return invalid(
+            "vertex_occlusion",
+            format!("none or {} entries (one per vertex)", mesh.vertex_count),
+            mesh.vertex_occlusion.len().to_string(),
+        );
+    }
+    if let Some(v) = mesh
+        .vertex_occlusion
+        .iter()
+        .position(|o| !(0.0..=1.0).contains(o))
+    {
+        return invalid(
+            "vertex_occlusion",
+            "values in [0, 1]".into(),
+            format!("vertex {v} = {}", mesh.vertex_occlusion[v]),
+        );
+    }
     if let Some(t) = mesh.corner_garments.iter().position(|c| {
         c.iter()
             .flat_map(|g| {
@@ -299,6 +317,7 @@ mod tests {
             corner_uvs: vec![[[0.0; 2]; 3]],
             triangle_parts: vec![25],
             corner_garments: Vec::new(),
+            vertex_occlusion: Vec::new(),
         };
         let err = validate_mesh(&mesh).unwrap_err().to_string();
         assert!(
@@ -313,6 +332,24 @@ mod tests {
         let err = validate_mesh(&mesh).unwrap_err().to_string();
         assert!(
             err.contains("vertex_count 3") && err.contains("[0, 1, 3]"),
+            "{err}"
+        );
+        let occluded = |vertex_occlusion: Vec<f32>| {
+            let mesh = MeshTopology {
+                triangle_parts: vec![1],
+                vertex_occlusion,
+                ..mesh.clone()
+            };
+            validate_mesh(&mesh).unwrap_err().to_string()
+        };
+        let err = occluded(vec![1.0; 2]);
+        assert!(
+            err.contains("vertex_occlusion") && err.contains("3 entries"),
+            "{err}"
+        );
+        let err = occluded(vec![1.0, f32::NAN, 0.5]);
+        assert!(
+            err.contains("vertex_occlusion") && err.contains("vertex 1"),
             "{err}"
         );
     }

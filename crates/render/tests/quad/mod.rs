@@ -82,6 +82,7 @@ pub fn two_band_quad() -> (MeshTopology, Vec<[f32; 3]>) {
         triangle_parts: vec![7, 7, 2, 2],
         triangles,
         corner_garments,
+        vertex_occlusion: Vec::new(),
     };
     (mesh, vertices)
 }

@@ -25,6 +25,7 @@ impl Scene {
                 corner_uvs: Vec::new(),
                 triangle_parts: Vec::new(),
                 corner_garments: Vec::new(),
+                vertex_occlusion: Vec::new(),
             },
             vertices: Vec::new(),
             objects: Vec::new(),
