@@ -12,7 +12,7 @@ use pdhuman_generator::scene;
 use pdhuman_recipe::Recipe;
 
 use crate::CacheArgs;
-use crate::inputs::{load_body, non_smpl_body_warning};
+use crate::inputs::{load_body, load_environments, non_smpl_body_warning};
 
 #[derive(Args, Debug)]
 #[command(after_long_help = "\
@@ -57,7 +57,8 @@ pub struct GenerateArgs {
     /// Write into a non-empty directory even if it is not this dataset.
     #[arg(long)]
     force: bool,
-    /// No progress output, and no log messages even with RUST_LOG set.
+    /// No progress output, no notes (e.g. about the body or the environments), and no log
+    /// messages even with RUST_LOG set.
     #[arg(long, short)]
     pub quiet: bool,
     #[command(flatten)]
@@ -94,11 +95,12 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
     }
     let shard = parse_shard(args.shard.as_deref())?;
     let body = load_body(&recipe, args.body.as_deref(), &args.cache)?;
-    if let Some(warning) = non_smpl_body_warning(&body.info.file_name, body.info.vertices) {
+    if let Some(warning) = non_smpl_body_warning(&body.info.file_name, body.info.vertices)
+        && !args.quiet
+    {
         eprintln!("{warning}");
     }
-    let environments =
-        scene::environments(&recipe).context("loading the recipe's environment maps")?;
+    let environments = load_environments(&recipe, &args.cache, args.quiet)?;
     let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
         .context("loading the recipe's pose sources")?;
     let mut renderer = if args.records_only {
