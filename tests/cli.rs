@@ -149,3 +149,50 @@ fn help_teaches_each_command() {
         assert!(help.contains(needle), "{needle} in generate --help");
     }
 }
+
+/// `pdhuman assets fetch` where apt cannot get the package (a stub apt-get first on PATH that
+/// fails as apt does, exit code 100): a clear error saying what to do, and nothing installed.
+#[test]
+fn assets_fetch_without_the_package_says_what_to_do() {
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let bin = tmp.path().join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    let apt = bin.join("apt-get");
+    std::fs::write(
+        &apt,
+        "#!/bin/sh\necho 'E: Unable to locate package blender-data' >&2\nexit 100\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&apt, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let cache = tmp.path().join("cache");
+    let out = pdhuman()
+        .args(["assets", "fetch", "--cache-dir", &path_str(&cache)])
+        .env("PATH", &bin)
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    for needle in [
+        "apt-get download blender-data",
+        "exit status: 100",
+        "Unable to locate package",
+        "3.4.1+dfsg-2",
+        "sudo apt-get update",
+    ] {
+        assert!(err.contains(needle), "{needle:?} not in {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!cache.join("environments/polyhaven-blender-data").exists());
+
+    let list =
+        String::from_utf8(run_ok(&["assets", "list", "--cache-dir", &path_str(&cache)]).stdout)
+            .unwrap();
+    assert!(
+        list.contains("not installed")
+            && list.contains(
+                "70940108df90c0721799d29f758ca79e67e509d9a2636487e639db7779561524  city.exr"
+            ),
+        "{list}"
+    );
+}

@@ -484,6 +484,30 @@ mod tests {
         assert!(
             matches!(&recipe.appearance.environments, Environments::Folder(p) if p.resolved.is_dir())
         );
+        for (text, expected) in [
+            ("", Environments::Default),
+            (
+                "[appearance]\nenvironments = \"default\"",
+                Environments::Default,
+            ),
+            (
+                "[appearance]\nenvironments = \"procedural\"",
+                Environments::Procedural,
+            ),
+        ] {
+            let recipe = write(text).unwrap();
+            assert_eq!(recipe.appearance.environments, expected, "{text:?}");
+            let keyword = if expected == Environments::Default {
+                "default"
+            } else {
+                "procedural"
+            };
+            let canonical = recipe.to_canonical_toml().unwrap();
+            assert!(
+                canonical.contains(&format!("environments = \"{keyword}\"")),
+                "{canonical}"
+            );
+        }
         // What serialises is the path as written, not where this machine keeps it.
         let text = recipe.to_canonical_toml().unwrap();
         assert!(text.contains("model = \"../models/smpl.npz\""), "{text}");
