@@ -324,12 +324,31 @@ fn malformed_wheels_are_refused_with_the_file_and_the_member() {
 
 // ---- faults during a run ----
 
-/// `generate` of ci-tiny with `--count N` into `dir`, as arguments.
+/// ci-tiny with the procedural environments, whatever the cache holds: the fault tests' file sizes
+/// (the full-disk limit stops the run part-way) must not depend on which scenes are installed.
+fn procedural_tiny_recipe() -> PathBuf {
+    static RECIPE: OnceLock<tempfile::TempDir> = OnceLock::new();
+    let dir = RECIPE.get_or_init(|| {
+        let dir = temp_dir();
+        let text = std::fs::read_to_string(recipe("ci-tiny.toml"))
+            .unwrap()
+            .replace(
+                "environments = \"default\"",
+                "environments = \"procedural\"",
+            );
+        assert!(text.contains("environments = \"procedural\""));
+        std::fs::write(dir.path().join("ci-tiny.toml"), text).unwrap();
+        dir
+    });
+    dir.path().join("ci-tiny.toml")
+}
+
+/// `generate` of ci-tiny (procedural environments) with `--count N` into `dir`, as arguments.
 fn tiny_args(dir: &Path, count: u64, extra: &[&str]) -> Vec<String> {
     let mut args: Vec<String> = [
         "generate",
         "--recipe",
-        &recipe("ci-tiny.toml"),
+        &path_str(&procedural_tiny_recipe()),
         "--out",
         &path_str(dir),
         "--quiet",

@@ -336,6 +336,7 @@ mod tests {
         );
         let occluded = |vertex_occlusion: Vec<f32>| {
             let mesh = MeshTopology {
+                triangles: vec![[0, 1, 2]],
                 triangle_parts: vec![1],
                 vertex_occlusion,
                 ..mesh.clone()
