@@ -74,7 +74,9 @@ fn assert_counts(humandata: &Value, file: &str, smpl_54: f64, h36m: f64) {
 #[test]
 fn zolly_gets_every_smpl_54_and_h36m_joint_from_the_open_body() {
     let tmp = temp_dir();
-    let out = generate_tiny(tmp.path(), &[]);
+    // Without --quiet, so that the warning at the start is printed.
+    let (recipe, dir) = (recipe("ci-tiny.toml"), path_str(tmp.path()));
+    let out = run_ok(&["generate", "--recipe", &recipe, "--out", &dir]);
     assert!(
         stderr(&out).contains("Zolly's SMPL_NEUTRAL will not reproduce these meshes"),
         "the open body is not SMPL's topology: generate must say so"

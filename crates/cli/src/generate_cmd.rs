@@ -40,7 +40,9 @@ pub struct GenerateArgs {
     /// Override the recipe's master seed.
     #[arg(long, value_name = "N")]
     seed: Option<u64>,
-    /// A SMPL-format model (.npz or .pkl) instead of the recipe's body.
+    /// A SMPL-format model (.npz or .pkl) instead of the recipe's body. A SMPL body (6,890 vertices)
+    /// needs J_regressor_extra.npy and J_regressor_h36m.npy in the same folder (SPIN's and Zolly's
+    /// body_models/smpl/), for the smpl_54 and h36m keypoints.
     #[arg(long, value_name = "FILE")]
     body: Option<PathBuf>,
     /// Write records (cameras, bodies, keypoints) without rendering images.
@@ -94,7 +96,9 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
     }
     let shard = parse_shard(args.shard.as_deref())?;
     let body = load_body(&recipe, args.body.as_deref(), &args.cache)?;
-    if let Some(warning) = non_smpl_body_warning(&body.info.file_name, body.info.vertices) {
+    if let Some(warning) =
+        non_smpl_body_warning(&body.info.file_name, body.info.vertices).filter(|_| !args.quiet)
+    {
         eprintln!("{warning}");
     }
     let environments =

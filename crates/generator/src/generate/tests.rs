@@ -39,7 +39,7 @@ impl PoseProvider for RestPose {
 }
 
 /// The first frame of every tag shows no body; later ones show one body pixel at half the
-/// pelvis depth (vertex 0 of the skeleton model is the pelvis), so their tau is 2. Two frames
+/// pelvis depth (vertex 0 of the skeleton model is the pelvis), so their tau is 2 T_z / pelvis z. Two frames
 /// stay in flight, as on a GPU.
 #[derive(Default)]
 struct FakeRenderer {
@@ -212,8 +212,11 @@ fn a_frame_that_shows_no_body_is_redrawn_from_the_samples_own_stream() {
         assert_eq!(record.appearance.exposure, look.exposure);
         assert_eq!(record.appearance.clothing, look.outfit);
         assert_eq!(record.rejections.get("empty_image"), Some(&1));
+        // The one body pixel lies at half the pelvis depth; tau = T_z / that depth, 2 when T_z (SMPL's
+        // transl z) equals the pelvis depth.
         let tau = record.tau.unwrap();
-        assert!((tau - 2.0).abs() < 1e-5, "{tau}");
+        let expected = record.t_z / (record.pelvis_cam[2] / 2.0);
+        assert!((tau - expected).abs() < 1e-5, "{tau} vs {expected}");
         assert_eq!(record.bbox_xywh, [64.0, 64.0, 1.0, 1.0]);
         let files = record.files.as_ref().unwrap();
         assert!(
