@@ -3,6 +3,7 @@
 //! The binary only parses arguments, resolves inputs and reports errors; every command's work
 //! lives in the library crates.
 
+mod assets_cmd;
 mod bench_cmd;
 mod body_cmd;
 mod check_cmd;
@@ -22,6 +23,9 @@ use clap::{Args, Parser, Subcommand};
 /// tau-split protocols and HumanData annotations that Zolly's loader reads.
 ///
 /// Start with:  pdhuman generate --recipe manifests/ci-tiny.toml --out out/ci-tiny
+///
+/// Logs: RUST_LOG=warn (or e.g. wgpu_hal=info,naga=warn) prints wgpu's and naga's messages on
+/// stderr; add WGPU_DEBUG=1 for the Vulkan driver's own.
 #[derive(Parser, Debug)]
 #[command(name = "pdhuman", version, about, long_about)]
 struct Cli {
@@ -51,6 +55,9 @@ enum Command {
     /// Export a dataset as WebDataset shards, COCO keypoints or a sample's glTF scene.
     #[command(subcommand)]
     Export(export_cmd::ExportCommand),
+    /// Install or list the asset sets in the cache (PolyHaven's CC0 HDRIs).
+    #[command(subcommand)]
+    Assets(assets_cmd::AssetsCommand),
 }
 
 /// Where the open body and the anny wheel are cached.
@@ -66,11 +73,25 @@ struct CacheArgs {
     wheel: Option<PathBuf>,
 }
 
+impl CacheArgs {
+    fn dir(&self) -> PathBuf {
+        cache_dir(self.cache_dir.as_ref())
+    }
+}
+
+/// `--cache-dir` when given, else the default cache directory.
+fn cache_dir(explicit: Option<&PathBuf>) -> PathBuf {
+    explicit
+        .cloned()
+        .unwrap_or_else(pdhuman_openbody::default_cache_dir)
+}
+
 fn main() -> ExitCode {
     quiet_mesa_warnings();
     ignore_file_size_signal();
     keep_freed_memory_for_reuse();
     let cli = Cli::parse();
+    install_logger(matches!(&cli.command, Command::Generate(args) if args.quiet));
     let result = match cli.command {
         Command::Generate(args) => generate_cmd::run(&args),
         Command::Bench(args) => bench_cmd::run(&args),
@@ -81,6 +102,7 @@ fn main() -> ExitCode {
         Command::Body(command) => body_cmd::run(&command),
         Command::Preview(args) => preview_cmd::run(&args),
         Command::Export(command) => export_cmd::run(&command),
+        Command::Assets(command) => assets_cmd::run(&command),
     };
     match result {
         Ok(code) => code,
@@ -91,6 +113,16 @@ fn main() -> ExitCode {
             }
             ExitCode::from(2)
         }
+    }
+}
+
+/// wgpu, naga and the Vulkan driver report through the `log` crate, which drops every message
+/// until a logger is installed. `RUST_LOG` (e.g. `warn`, `wgpu_hal=info,naga=warn`) chooses what
+/// reaches stderr; unset, nothing is logged, and `generate --quiet` stays silent either way.
+/// The Vulkan driver's own messages need wgpu's debug messenger too: `WGPU_DEBUG=1`.
+fn install_logger(quiet: bool) {
+    if !quiet {
+        env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("off")).init();
     }
 }
 

@@ -1,9 +1,11 @@
 // PDHuman renderer: the label pass (part, U, V, camera z at pixel centres) and the RGB pass
-// (environment background + image-based-lit body). Compiled into pdhuman-render with include_str!.
+// (environment background + image-based-lit body). Compiled into pdhuman-render with include_str!
+// (src/renderer/pipelines.rs).
 //
 // Camera frame: OpenCV (x right, y down, z forward). A camera-space point (X, Y, Z) lands at pixel
 // coordinates (fx X/Z + cx, fy Y/Z + cy), pixel (i, j) centred at (i + 0.5, j + 0.5).
 
+// Mirrored by FrameUniforms in src/renderer/gpu_types.rs (size asserted there).
 struct Frame {
     intrinsics: vec4<f32>,   // fx, fy, cx, cy
     viewport: vec4<f32>,     // width, height, near plane (m), exposure
@@ -20,23 +22,27 @@ struct Frame {
     light: vec4<f32>,        // rgb: tint on the environment's light, w unused
 }
 
+// Mirrored by GarmentUniforms in gpu_types.rs.
 struct Garment {
     region: vec4<f32>,
     fabric: vec4<f32>,
 }
 
-@group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var env_maps: texture_2d_array<f32>;
-@group(0) @binding(2) var env_sampler: sampler;
-// 9 irradiance SH coefficients (rgb) per environment, see environment.rs::irradiance_sh.
-@group(0) @binding(3) var<storage, read> env_sh: array<vec4<f32>>;
-@group(0) @binding(4) var albedo_map: texture_2d<f32>;
-@group(0) @binding(5) var albedo_sampler: sampler;
+// Bindings: crates/render/src/renderer/bindings.rs declares them in one table per group (a unit
+// test there checks these lines against it). Group 0 is bound for the renderer's life, group 1
+// holds the per-frame uniforms.
+@group(0) @binding(0) var env_maps: texture_2d_array<f32>;
+@group(0) @binding(1) var env_sampler: sampler;
+// 9 irradiance SH coefficients (rgb) per environment, see environment/sh.rs::irradiance_sh.
+@group(0) @binding(2) var<storage, read> env_sh: array<vec4<f32>>;
+@group(0) @binding(3) var albedo_map: texture_2d<f32>;
+@group(0) @binding(4) var albedo_sampler: sampler;
 // One tile (one pattern period) per garment slot, sRGB, with mips.
-@group(0) @binding(6) var pattern_tiles: texture_2d_array<f32>;
-@group(0) @binding(7) var pattern_sampler: sampler;
+@group(0) @binding(5) var pattern_tiles: texture_2d_array<f32>;
+@group(0) @binding(6) var pattern_sampler: sampler;
 // The frame-sized background photograph, drawn by backplate_fs.
-@group(0) @binding(8) var backplate: texture_2d<f32>;
+@group(0) @binding(7) var backplate: texture_2d<f32>;
+@group(1) @binding(0) var<uniform> frame: Frame;
 
 const PI: f32 = 3.14159265358979;
 // Normal-incidence Fresnel reflectance of skin (refractive index about 1.4).
@@ -46,7 +52,8 @@ const CLOTH_F0: f32 = 0.04;
 const BARE_SKIN: u32 = 4u;
 
 // One triangle corner: static part and UV, then the posed vertex (camera frame) and its smooth
-// normal, expanded per corner on the CPU each frame.
+// normal, expanded per corner on the CPU each frame (vertex buffers 0 and 1: Corner and
+// PosedCorner in gpu_types.rs).
 struct Corner {
     @location(0) part: u32,
     @location(1) uv: vec2<f32>,
@@ -144,7 +151,7 @@ fn background_vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> 
 // branches on a uniform flag: lavapipe (Mesa 22/23) recompiles, and never frees, a shader whose
 // branch conditions depend on uniforms alone, each time its pipeline is bound (uniform inlining).
 // That cost about 0.5 MiB and a JIT compile per draw. No condition in this file may depend on
-// uniforms alone; tests/gpu.rs measures the memory of a long run to hold that.
+// uniforms alone; crates/render/tests/memory.rs measures the memory of a long run to hold that.
 
 // The photograph is already an image: shown pixel for pixel, no exposure or tone curve.
 @fragment
@@ -167,11 +174,13 @@ fn environment_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32>
 
 // ---- RGB pass: body ---------------------------------------------------------------------------
 
-// Static garment coordinates of a corner (clothing.rs, GarmentCorner).
-struct GarmentAttributes {
+// Static shading attributes of a corner: garment coordinates (clothing.rs, GarmentCorner) and
+// the vertex's ambient occlusion (vertex buffer 2: ShadingCornerGpu in gpu_types.rs).
+struct ShadingAttributes {
     @location(4) pattern: vec2<f32>,
     @location(5) region: vec3<f32>,   // torso height, arm coordinate, leg coordinate
     @location(6) from_neck: vec3<f32>,
+    @location(7) occlusion: f32,
 }
 
 struct ShadeVarying {
@@ -184,10 +193,11 @@ struct ShadeVarying {
     @location(5) from_neck: vec3<f32>,
     // For the single-pass variant (body_labels_fs) only.
     @location(6) @interpolate(flat) part: u32,
+    @location(7) occlusion: f32,
 }
 
 @vertex
-fn body_vs(corner: Corner, garment: GarmentAttributes) -> ShadeVarying {
+fn body_vs(corner: Corner, garment: ShadingAttributes) -> ShadeVarying {
     let p = corner.position;
     var out: ShadeVarying;
     out.clip = project(p);
@@ -198,6 +208,7 @@ fn body_vs(corner: Corner, garment: GarmentAttributes) -> ShadeVarying {
     out.pattern = garment.pattern;
     out.region = garment.region;
     out.from_neck = garment.from_neck;
+    out.occlusion = garment.occlusion;
     return out;
 }
 
@@ -270,14 +281,33 @@ fn shade_body(v: ShadeVarying) -> vec4<f32> {
     let roughness = select(frame.env.w, frame.garments[layer].fabric.z, dressed);
     let f0 = select(SKIN_F0, CLOTH_F0, dressed);
     let n_dot_v = clamp(dot(n, to_eye), 0.0, 1.0);
-    let fresnel = f0 + (1.0 - f0) * pow(1.0 - n_dot_v, 5.0);
     let light = frame.light.rgb;
     var diffuse = albedo * irradiance(n) * light / PI;
     // Fibres scatter light forward at grazing angles: a soft rim on cloth (Ashikhmin-style sheen).
     diffuse *= select(1.0, 1.0 + 0.35 * pow(1.0 - n_dot_v, 3.0), dressed);
-    let specular = sample_environment(reflect(-to_eye, n), roughness * frame.env.z) * light;
-    // Rough surfaces reflect less of the grazing Fresnel gain (a cheap stand-in for the
-    // split-sum lookup table).
-    let f = fresnel * (1.0 - 0.5 * roughness);
-    return vec4<f32>(tone_map(diffuse * (1.0 - f) + specular * f), 1.0);
+    let specular = sample_environment(reflect(-to_eye, n), reflection_lod(roughness)) * light;
+    let f = environment_brdf(f0, roughness, n_dot_v);
+    // The body's own folds and creases hide part of the environment from both terms.
+    diffuse *= v.occlusion;
+    let occluded_specular = specular * v.occlusion;
+    return vec4<f32>(tone_map(diffuse * (1.0 - f) + occluded_specular * f), 1.0);
+}
+
+// The mip whose texels match the GGX lobe of `roughness` (alpha = roughness^2; the lobe is about
+// 2 alpha radians wide): a box-filtered level as wide as the lobe, so a rough surface shows a
+// broad soft highlight of the sun, not a small bright spot.
+fn reflection_lod(roughness: f32) -> f32 {
+    let alpha = roughness * roughness;
+    let texels_per_radian = f32(textureDimensions(env_maps).y) / PI;
+    return clamp(log2(max(2.0 * alpha * texels_per_radian, 1.0)), 0.0, frame.env.z);
+}
+
+// Fraction of the environment a rough dielectric reflects towards the eye: the split-sum GGX
+// term integrated over the lobe, in Karis' analytic fit (Physically Based Shading on Mobile,
+// 2014). Unlike plain Schlick it keeps rough surfaces from turning to mirrors at grazing angles.
+fn environment_brdf(f0: f32, roughness: f32, n_dot_v: f32) -> f32 {
+    let r = roughness * vec4<f32>(-1.0, -0.0275, -0.572, 0.022) + vec4<f32>(1.0, 0.0425, 1.04, -0.04);
+    let a004 = min(r.x * r.x, exp2(-9.28 * n_dot_v)) * r.x + r.y;
+    let ab = vec2<f32>(-1.04, 1.04) * a004 + r.zw;
+    return f0 * ab.x + ab.y;
 }
