@@ -14,6 +14,9 @@ use pdhuman_body::{BodyModel, SmplParams};
 use pdhuman_check::raycast::{Intrinsics, RayCaster};
 use pdhuman_format::files::{encode_exr_channel, encode_iuv_png, encode_rgb_png};
 
+/// A named hot path and the closure that runs it once.
+type Case<'a> = (&'a str, Box<dyn FnMut() + 'a>);
+
 const SIZE: u32 = 512;
 
 fn main() -> Result<(), Box<dyn Error>> {
@@ -45,7 +48,7 @@ fn main() -> Result<(), Box<dyn Error>> {
         100.0 * labels.part.iter().filter(|&&p| p != 0).count() as f64 / labels.part.len() as f64
     );
 
-    let mut cases: Vec<(&str, Box<dyn FnMut()>)> = vec![
+    let mut cases: Vec<Case<'_>> = vec![
         (
             "skinning: forward pass (shape, pose, LBS)",
             Box::new(|| {

@@ -294,7 +294,7 @@ mod tests {
         assert!(lit.len() > 30, "glyphs were drawn: {} pixels", lit.len());
         assert!(
             lit.iter()
-                .all(|&(x, y)| x >= 2 && (x as f32) < 2.0 + width + 1.0 && y >= 2 && y < 18),
+                .all(|&(x, y)| x >= 2 && (x as f32) < 2.0 + width + 1.0 && (2..18).contains(&y)),
             "{lit:?}"
         );
     }

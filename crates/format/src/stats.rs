@@ -117,12 +117,8 @@ pub fn render_table(columns: &[Column], image_width: u32) -> String {
             .collect::<String>()
     );
     type Field = fn(&Column) -> f64;
-    let rows: [(
-        &str,
-        Field,
-        Option<fn(&(&str, usize, f64, f64, f64, f64)) -> f64>,
-        usize,
-    ); 5] = [
+    type PaperField = fn(&(&str, usize, f64, f64, f64, f64)) -> f64;
+    let rows: [(&str, Field, Option<PaperField>, usize); 5] = [
         ("samples", |c| c.samples as f64, Some(|p| p.1 as f64), 0),
         ("tau >=", |c| c.tau_threshold, Some(|p| p.2), 1),
         ("mean f (px)", |c| c.mean_focal_px, None, 0),

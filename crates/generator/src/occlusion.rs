@@ -40,7 +40,7 @@ pub fn rest_occlusion(model: &BodyModel) -> Vec<f32> {
                     let disc = &discs[emitter];
                     let v = [0, 1, 2].map(|k| positions[emitter][k] - p[k]);
                     let d2 = dot(v, v);
-                    if emitter == receiver || d2 > REACH_M * REACH_M || d2 < 1e-12 {
+                    if emitter == receiver || !(1e-12..=REACH_M * REACH_M).contains(&d2) {
                         continue;
                     }
                     let d = d2.sqrt();

@@ -74,15 +74,15 @@ impl Pair {
     fn joints(self) -> [SmplJoint; 2] {
         use SmplJoint::*;
         match self {
-            Pair::Hip => [LeftHip, RightHip],
-            Pair::Knee => [LeftKnee, RightKnee],
-            Pair::Ankle => [LeftAnkle, RightAnkle],
-            Pair::Foot => [LeftFoot, RightFoot],
-            Pair::Collar => [LeftCollar, RightCollar],
-            Pair::Shoulder => [LeftShoulder, RightShoulder],
-            Pair::Elbow => [LeftElbow, RightElbow],
-            Pair::Wrist => [LeftWrist, RightWrist],
-            Pair::Hand => [LeftHand, RightHand],
+            Hip => [LeftHip, RightHip],
+            Knee => [LeftKnee, RightKnee],
+            Ankle => [LeftAnkle, RightAnkle],
+            Foot => [LeftFoot, RightFoot],
+            Collar => [LeftCollar, RightCollar],
+            Shoulder => [LeftShoulder, RightShoulder],
+            Elbow => [LeftElbow, RightElbow],
+            Wrist => [LeftWrist, RightWrist],
+            Hand => [LeftHand, RightHand],
         }
     }
 }
@@ -109,8 +109,8 @@ impl LibraryPose {
         let mut body_deg = [[0.0; 3]; NUM_BODY_POSE_JOINTS];
         for row in self.rows {
             let (joints, angles): (&[SmplJoint], [f64; 3]) = match row {
-                Row::J(joint, angles) => (std::slice::from_ref(joint), *angles),
-                Row::B(pair, angles) => (&pair.joints()[..], *angles),
+                J(joint, angles) => (std::slice::from_ref(joint), *angles),
+                B(pair, angles) => (&pair.joints()[..], *angles),
             };
             for joint in joints {
                 body_deg[joint.index() - 1] = angles;

@@ -80,17 +80,30 @@ fn gender_letter(gender: &str) -> &'static str {
     }
 }
 
+/// What one row of a HumanData array should hold, computed from its record.
+type RowValues = fn(&Record) -> Vec<f32>;
+
+/// The records one HumanData file holds, in its row order.
+struct FileRows<'a> {
+    file: &'a str,
+    split: &'a str,
+    records: &'a [&'a Record],
+}
+
 /// Compares `array` (shape `[N, rest...]`) row by row with `expected(record)`, bit-exactly in f32.
 fn compare_rows(
     p: &mut Probe,
-    file: &str,
-    split: &str,
+    rows: &FileRows<'_>,
     key: &str,
     array: &NpyArray,
     rest: &[usize],
-    rows: &[&Record],
     expected: impl Fn(&Record) -> Vec<f32>,
 ) {
+    let FileRows {
+        file,
+        split,
+        records: rows,
+    } = *rows;
     let mut shape = vec![rows.len()];
     shape.extend_from_slice(rest);
     if !p.equal(
@@ -171,6 +184,11 @@ fn check_file(
         }
     };
     let n = rows.len();
+    let file_rows = FileRows {
+        file,
+        split,
+        records: rows,
+    };
     if let Some(a) = get("__data_len__", p) {
         p.equal(
             &format!("{file} __data_len__"),
@@ -224,41 +242,39 @@ fn check_file(
         }
     }
     if let Some(a) = get("image_size", p) {
-        compare_rows(p, file, split, "image_size", &a, &[2], rows, |r| {
+        compare_rows(p, &file_rows, "image_size", &a, &[2], |r| {
             r.image_size.map(|s| s as f32).to_vec()
         });
     }
     if let Some(a) = get("bbox_xywh", p) {
-        compare_rows(p, file, split, "bbox_xywh", &a, &[5], rows, |r| {
+        compare_rows(p, &file_rows, "bbox_xywh", &a, &[5], |r| {
             let [x, y, w, h] = r.bbox_xywh;
             let (sw, sh) = (w * BBOX_SCALE, h * BBOX_SCALE);
             f32s([x + w / 2.0 - sw / 2.0, y + h / 2.0 - sh / 2.0, sw, sh, 1.0])
         });
     }
     if let Some(a) = get("K", p) {
-        compare_rows(p, file, split, "K", &a, &[3, 3], rows, |r| {
+        compare_rows(p, &file_rows, "K", &a, &[3, 3], |r| {
             f32s(r.camera.k.into_iter().flatten())
         });
     }
     if let Some(a) = get("focal_length", p) {
-        compare_rows(p, file, split, "focal_length", &a, &[2], rows, |r| {
+        compare_rows(p, &file_rows, "focal_length", &a, &[2], |r| {
             f32s([r.camera.k[0][0], r.camera.k[1][1]])
         });
     }
     if let Some(a) = get("distortion_max", p) {
-        compare_rows(p, file, split, "distortion_max", &a, &[], rows, |r| {
+        compare_rows(p, &file_rows, "distortion_max", &a, &[], |r| {
             f32s([r.protocol_tau()])
         });
     }
     if let Some(a) = get("keypoints2d", p) {
         compare_rows(
             p,
-            file,
-            split,
+            &file_rows,
             "keypoints2d",
             &a,
             &[HUMAN_DATA_JOINTS, 3],
-            rows,
             |r| {
                 let mut out = vec![0f32; HUMAN_DATA_JOINTS * 3];
                 let [w, h] = r.image_size.map(f64::from);
@@ -280,12 +296,10 @@ fn check_file(
     if let Some(a) = get("keypoints3d", p) {
         compare_rows(
             p,
-            file,
-            split,
+            &file_rows,
             "keypoints3d",
             &a,
             &[HUMAN_DATA_JOINTS, 4],
-            rows,
             |r| {
                 let mut out = vec![0f32; HUMAN_DATA_JOINTS * 4];
                 for (j, k) in smpl_54(r).into_iter().enumerate() {
@@ -328,7 +342,7 @@ fn check_file(
         }),
         Ok(smpl) => {
             let betas = rows.first().map_or(10, |r| r.body.betas.len());
-            let entries: [(&str, Vec<usize>, fn(&Record) -> Vec<f32>); 4] = [
+            let entries: [(&str, Vec<usize>, RowValues); 4] = [
                 ("global_orient", vec![3], |r| f32s(r.body.global_orient)),
                 ("body_pose", vec![JOINTS - 1, 3], |r| {
                     f32s(r.body.body_pose.into_iter().flatten())
@@ -338,16 +352,9 @@ fn check_file(
             ];
             for (key, rest, expected) in entries {
                 match smpl.get(key).map(PyValue::to_array) {
-                    Some(Ok(a)) => compare_rows(
-                        p,
-                        file,
-                        split,
-                        &format!("smpl.{key}"),
-                        &a,
-                        &rest,
-                        rows,
-                        expected,
-                    ),
+                    Some(Ok(a)) => {
+                        compare_rows(p, &file_rows, &format!("smpl.{key}"), &a, &rest, expected)
+                    }
                     _ => p.require(&format!("{file} smpl.{key}"), None, false, || {
                         (smpl.describe(), format!("a dict with an array `{key}`"))
                     }),

@@ -10,6 +10,9 @@ use crate::dataset::{Record, SplitRecords};
 use crate::json::Field;
 use crate::report::{CheckResult, Probe};
 
+/// One figure of a sample, averaged over a protocol's members.
+type RecordFigure = fn(&Record) -> f64;
+
 const MEAN_REL_TOL: f64 = 1e-9;
 
 /// The members of a protocol: the samples with tau >= threshold, sorted by id (the order of the
@@ -199,7 +202,7 @@ fn check_split_json(p: &mut Probe, entry: &Field, split: &SplitRecords) {
                 p.equal(&label(key), None, v, expected);
             }
         }
-        let means: [(&str, fn(&Record) -> f64); 4] = [
+        let means: [(&str, RecordFigure); 4] = [
             ("mean_focal_px", |r| r.camera.focal_px),
             ("mean_fov_deg", |r| r.camera.fov_deg),
             ("mean_t_z", |r| r.t_z),

@@ -378,7 +378,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let (width, height) = (8192, 4096);
         let channels = SpecificChannels::rgb(|pos: Vec2<usize>| {
-            let v = if (pos.x() / 8 + pos.y() / 8) % 2 == 0 {
+            let v = if (pos.x() / 8 + pos.y() / 8).is_multiple_of(2) {
                 2.0f32
             } else {
                 0.0

@@ -22,7 +22,7 @@ pub(super) struct FrameUniforms {
     /// Light tint (rgb), w unused.
     pub light: [f32; 4],
 }
-const _: () = assert!(std::mem::size_of::<FrameUniforms>() == 272);
+const _: () = assert!(size_of::<FrameUniforms>() == 272);
 
 /// One garment slot of the uniform block: WGSL `struct Garment` (two `vec4`s, 32 bytes).
 #[repr(C)]
@@ -33,7 +33,7 @@ pub(super) struct GarmentUniforms {
     /// 1 when worn, 1 / pattern period in metres, roughness, unused.
     pub fabric: [f32; 4],
 }
-const _: () = assert!(std::mem::size_of::<GarmentUniforms>() == 32);
+const _: () = assert!(size_of::<GarmentUniforms>() == 32);
 
 /// Static attributes of one triangle corner (vertex buffer 0): WGSL `struct Corner`, locations 0
 /// (`u32`) and 1 (`vec2<f32>`), 12 bytes.
@@ -43,7 +43,7 @@ pub(super) struct Corner {
     pub part: u32,
     pub uv: [f32; 2],
 }
-const _: () = assert!(std::mem::size_of::<Corner>() == 12);
+const _: () = assert!(size_of::<Corner>() == 12);
 
 impl Corner {
     pub const ATTRIBUTES: [wgpu::VertexAttribute; 2] =
@@ -63,7 +63,7 @@ pub(super) struct PosedCorner {
     pub position: [f32; 3],
     pub normal: [f32; 3],
 }
-const _: () = assert!(std::mem::size_of::<PosedCorner>() == 24);
+const _: () = assert!(size_of::<PosedCorner>() == 24);
 
 impl PosedCorner {
     pub const ATTRIBUTES: [wgpu::VertexAttribute; 2] =
@@ -81,7 +81,7 @@ pub(super) struct ShadingCornerGpu {
     pub from_neck: [f32; 3],
     pub occlusion: f32,
 }
-const _: () = assert!(std::mem::size_of::<ShadingCornerGpu>() == 36);
+const _: () = assert!(size_of::<ShadingCornerGpu>() == 36);
 
 impl ShadingCornerGpu {
     pub const ATTRIBUTES: [wgpu::VertexAttribute; 4] =
