@@ -488,7 +488,9 @@ fn a_full_disk_fails_cleanly_and_resume_completes_byte_identical() {
     // RLIMIT_FSIZE stands in for a full disk: a write past it fails with EFBIG (pdhuman ignores
     // SIGXFSZ, which would otherwise kill it). The limit lets small files through and stops the
     // first image larger than it, part-way through the run.
-    let limit_kib = 24;
+    // 30 KiB: with the default camera every training image of ci-tiny fits and the first test
+    // distortion EXR (32 KiB) does not.
+    let limit_kib = 30;
     let args = tiny_args(&dir, KILL_COUNT, &[]);
     let out = Command::new("sh")
         .arg("-c")

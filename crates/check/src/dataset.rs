@@ -123,8 +123,8 @@ impl Manifest {
                 image.get("height").u64()? as u32,
             ],
             rgb_extension,
-            fov_range_deg: camera.get("fov_deg").array::<2>()?,
-            distance_range_m: camera.get("distance_m").array::<2>()?,
+            fov_range_deg: support(&camera.get("fov_deg"))?,
+            distance_range_m: support(&camera.get("distance_m"))?,
             near_m: camera.get("near_m").f64()?,
             splits,
         })
@@ -385,4 +385,53 @@ fn read_split(root: &Path, info: &SplitInfo) -> Result<SplitRecords, CheckError>
         records,
         bad_lines,
     })
+}
+
+/// The interval a recipe camera key covers: a `[min, max]` pair, or a density table's support
+/// (the `range` of a power density, the first and last x of a piecewise-linear one).
+fn support(field: &Field<'_>) -> Result<[f64; 2], SchemaError> {
+    if !matches!(field.value()?, Value::Object(_)) {
+        return field.array::<2>();
+    }
+    let density = field.get("density");
+    match density.str()? {
+        "power" => field.get("range").array::<2>(),
+        "piecewise_linear" => {
+            let points = field.get("points");
+            match points.items()?.as_slice() {
+                [first, .., last] => Ok([first.array::<2>()?[0], last.array::<2>()?[0]]),
+                _ => Err(SchemaError {
+                    path: points.path().into(),
+                    expected: "at least two [x, weight] points".into(),
+                    found: crate::json::describe(points.value()?),
+                }),
+            }
+        }
+        other => Err(SchemaError {
+            path: density.path().into(),
+            expected: "\"power\" or \"piecewise_linear\"".into(),
+            found: format!("{other:?}"),
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_camera_key_covers_its_pair_or_its_densitys_support() {
+        let camera = serde_json::json!({
+            "pair": [10.0, 140.0],
+            "power": {"density": "power", "range": [0.3, 1.2], "exponent": 2.0},
+            "linear": {"density": "piecewise_linear", "points": [[0.5, 1.0], [1.5, 0.2], [4.0, 0.0]]},
+            "beta": {"density": "beta"},
+        });
+        let root = Field::root(&camera);
+        assert_eq!(support(&root.get("pair")).unwrap(), [10.0, 140.0]);
+        assert_eq!(support(&root.get("power")).unwrap(), [0.3, 1.2]);
+        assert_eq!(support(&root.get("linear")).unwrap(), [0.5, 4.0]);
+        let err = support(&root.get("beta")).unwrap_err();
+        assert_eq!(err.path, "beta.density");
+    }
 }
