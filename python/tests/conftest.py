@@ -12,6 +12,12 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
+# A relative $PDHUMAN_BIN (CI passes target/release/pdhuman) is made absolute once, here, so test
+# subprocesses that run in another directory (the dependency-floor venv's pytest) find the same binary.
+if os.sep in os.environ.get("PDHUMAN_BIN", ""):
+    os.environ["PDHUMAN_BIN"] = os.path.abspath(os.environ["PDHUMAN_BIN"])
+
+
 def pdhuman_command():
     if os.environ.get("PDHUMAN_BIN"):
         return [os.environ["PDHUMAN_BIN"]]
