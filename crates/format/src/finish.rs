@@ -11,7 +11,7 @@ use serde::Serialize;
 use crate::files::{self, FileError};
 use crate::humandata::{HumanDataRow, encode_humandata, record_tau};
 use crate::layout;
-use crate::manifest::{BodyInfo, DatasetManifest};
+use crate::manifest::{BodyInfo, DatasetManifest, SplitSummary};
 use crate::protocols::{Protocol, ProtocolEntry, build_protocols, member_list};
 use crate::record::SampleRecord;
 use crate::split::Split;
@@ -139,10 +139,7 @@ pub fn finish_dataset(root: &Path, manifest: &mut DatasetManifest) -> Result<(),
     let mut json = serde_json::to_string_pretty(&all).expect("protocol statistics are plain data");
     json.push('\n');
     files::write_atomic(&layout::protocols_json_path(root), json.as_bytes())?;
-    manifest.complete = manifest
-        .splits
-        .values()
-        .all(|s| s.done == s.range[1] - s.range[0]);
+    manifest.complete = manifest.splits.values().all(SplitSummary::is_complete);
     files::write_atomic(
         &root.join(layout::DATASET_JSON),
         manifest.to_json().as_bytes(),

@@ -90,6 +90,13 @@ pub struct SplitSummary {
     pub rejections: BTreeMap<String, u64>,
 }
 
+impl SplitSummary {
+    /// Whether every sample of the range held here is finished.
+    pub fn is_complete(&self) -> bool {
+        self.done == self.range[1] - self.range[0]
+    }
+}
+
 /// The content of `dataset.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DatasetManifest {

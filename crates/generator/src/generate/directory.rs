@@ -63,7 +63,7 @@ pub(super) fn prepare_directory(
     if let Some((&split, held)) = repeated
         && !options.resume
     {
-        let state = if held.done == held.range[1] - held.range[0] {
+        let state = if held.is_complete() {
             "complete"
         } else {
             "interrupted"
