@@ -235,13 +235,17 @@ impl OpenBody {
 
     /// Writes the model as the body crate writes SMPL-format `.npz` files, plus `anny_phenotype` (6,),
     /// `anny_tpose_deltas` (bones, 4, 4) and `anny_bone_labels` (bones,) so that external checks can
-    /// reproduce the template, and the keypoint arrays ([`BodyKeypoints::arrays`]). Written to `<path>.tmp` and renamed; identical builds give identical bytes.
+    /// reproduce the template, and the keypoint arrays ([`BodyKeypoints::arrays`]). Written to `<path>.<pid>.tmp` and renamed; identical builds give identical bytes.
     pub fn save_npz(&self, path: &Path) -> Result<(), OpenBodyError> {
         let write_error = |source| OpenBodyError::Write {
             path: path.to_path_buf(),
             source: Box::new(source),
         };
-        let staging = with_suffix(path, ".body.tmp");
+        // Temporary names carry the process id: two processes that build the open body into one
+        // cache at once (parallel tests on a fresh machine) must not remove each other's files.
+        // Both write the same bytes, so whichever rename lands last leaves the same file.
+        let pid = std::process::id();
+        let staging = with_suffix(path, &format!(".{pid}.body.tmp"));
         self.to_body_model()?.save_npz(&staging)?;
         // The body crate writes the SMPL keys; copy them and append the anny provenance arrays.
         let mut body = NpzReader::open(&staging).map_err(write_error)?;
@@ -292,7 +296,7 @@ impl OpenBody {
             source,
         };
         std::fs::remove_file(&staging).map_err(|e| io_error("remove the staging file", e))?;
-        let temporary = with_suffix(path, ".tmp");
+        let temporary = with_suffix(path, &format!(".{pid}.tmp"));
         std::fs::write(&temporary, bytes).map_err(|e| io_error("write", e))?;
         std::fs::rename(&temporary, path)
             .map_err(|e| io_error("rename the finished file into place", e))
