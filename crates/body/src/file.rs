@@ -333,17 +333,7 @@ fn read_parts(
         &joints_by_vertex,
         &expected,
     )?;
-    let j_regressor = floats(file, "J_regressor", &j_regressor)?
-        // (chunks_exact needs a nonzero size; a file without vertices fails in from_parts.)
-        .chunks_exact(vertex_count.max(1))
-        .map(|row| {
-            (0u32..)
-                .zip(row)
-                .filter(|(_, weight)| **weight != 0.0)
-                .map(|(vertex, &weight)| (vertex, weight))
-                .collect()
-        })
-        .collect();
+    let j_regressor = nonzero_rows(&floats(file, "J_regressor", &j_regressor)?, vertex_count);
 
     let weights = take("weights", "the (V, 24) skinning weights")?;
     let expected = format!("(V, 24) with {by_vertex}");
@@ -478,6 +468,21 @@ fn conversion_error(file: &str, key: &str) -> impl Fn(pdhuman_pyio::PyIoError) -
 }
 
 /// Numbers as f64; booleans and strings are not model data.
+/// A dense (rows, V) regressor as its nonzero (vertex, weight) entries per row.
+pub(crate) fn nonzero_rows(dense: &[f64], vertex_count: usize) -> Vec<Vec<(u32, f64)>> {
+    // (chunks_exact needs a nonzero size; a file without vertices fails in from_parts.)
+    dense
+        .chunks_exact(vertex_count.max(1))
+        .map(|row| {
+            (0u32..)
+                .zip(row)
+                .filter(|(_, weight)| **weight != 0.0)
+                .map(|(vertex, &weight)| (vertex, weight))
+                .collect()
+        })
+        .collect()
+}
+
 pub(crate) fn floats(file: &str, key: &str, array: &NpyArray) -> Result<Vec<f64>, BodyError> {
     match array.dtype() {
         DType::Bool | DType::Unicode(_) => Err(dtype_error(

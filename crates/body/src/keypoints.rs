@@ -12,7 +12,7 @@ use std::path::Path;
 use pdhuman_pyio::{NpyArray, NpzReader, Origin};
 
 use crate::error::BodyError;
-use crate::file::{check_shape, floats, integers};
+use crate::file::{check_shape, floats, integers, nonzero_rows};
 use crate::joints::NUM_BODY_JOINTS;
 use crate::model::{BodyModel, sparse_rows};
 
@@ -170,16 +170,7 @@ impl Regressor {
             &[Some(joints), Some(vertex_count)],
             &expected,
         )?;
-        let rows = floats(file, key, array)?
-            .chunks_exact(vertex_count.max(1))
-            .map(|row| {
-                (0u32..)
-                    .zip(row)
-                    .filter(|(_, weight)| **weight != 0.0)
-                    .map(|(vertex, &weight)| (vertex, weight))
-                    .collect()
-            })
-            .collect();
+        let rows = nonzero_rows(&floats(file, key, array)?, vertex_count);
         Self::new(file, key, rows, joints, vertex_count)
     }
 }
