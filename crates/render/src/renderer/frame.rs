@@ -157,18 +157,20 @@ impl Renderer {
             }),
         };
         self.bind_groups.set(&mut pass);
-        pass.set_pipeline(if backplate {
-            &self.pipelines.backplate
-        } else {
-            &self.pipelines.environment
-        });
-        pass.draw(0..3, 0..1);
+        // The body first, then the background behind it: the depth test keeps the background's
+        // shader off every pixel (or sample) the body covers, the same image for less shading.
         pass.set_pipeline(&self.pipelines.body);
         pass.set_vertex_buffer(0, mesh.corners.slice(..));
         pass.set_vertex_buffer(1, mesh.posed_corners.slice(..));
         pass.set_vertex_buffer(2, mesh.garment_corners.slice(..));
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        pass.set_pipeline(if backplate {
+            &self.pipelines.backplate
+        } else {
+            &self.pipelines.environment
+        });
+        pass.draw(0..3, 0..1);
         drop(pass);
         if let Some(slot) = readback_slot {
             self.readback

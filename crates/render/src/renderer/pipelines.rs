@@ -133,7 +133,9 @@ impl Pipelines {
                 fs,
                 &[],
                 background_targets,
-                depth_state(false, wgpu::CompareFunction::Always),
+                // Drawn after the body at depth 0 (infinitely far, the clear value): it passes
+                // only where nothing nearer was drawn, and writes no depth.
+                depth_state(false, wgpu::CompareFunction::GreaterEqual),
                 samples,
             )
         };
