@@ -37,6 +37,13 @@
 //! the body is transformed and binned once instead of twice, which on lavapipe makes the frame
 //! about 15 % faster (docs/PERFORMANCE.md).
 //!
+//! With FXAA ([`Antialiasing::Fxaa`], the default) the frame is drawn exactly as without MSAA,
+//! except that the RGB image goes to an intermediate target; a fullscreen pass then filters it
+//! into the readable RGB target (an FXAA 3.11-class filter, `shaders/fxaa.wgsl`): edges found
+//! on perceptual luma, blended in linear light along them. The label targets are the same
+//! textures, written by the same pass, as without antialiasing, and the filter never reads or
+//! writes them. [`quality`] measures how close each mode comes to a 16x supersampled image.
+//!
 //! Readback copies every target into padded (256-byte rows) staging buffers in the same
 //! submission. Two staging sets let a caller keep two frames in flight: [`Renderer::submit`]
 //! queues a frame, [`Renderer::collect`] returns finished frames in submission order.
@@ -46,6 +53,7 @@ pub mod background;
 pub mod clothing;
 mod device;
 pub mod environment;
+pub mod quality;
 mod renderer;
 
 pub use antialiasing::{Antialiasing, ParseAntialiasingError};
@@ -127,7 +135,8 @@ pub struct FrameInput<'a> {
 pub struct RenderedImages {
     pub width: u32,
     pub height: u32,
-    /// 8-bit sRGB RGB, 4x MSAA antialiased, `width * height * 3` bytes.
+    /// 8-bit sRGB RGB, antialiased as the renderer's [`Antialiasing`] says, `width * height * 3`
+    /// bytes.
     pub rgb: Vec<u8>,
     /// Part index at each pixel centre: 0 background, 1..=24 body.
     pub part: Vec<u8>,

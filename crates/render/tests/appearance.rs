@@ -1,17 +1,19 @@
 //! Clothing and backplates on a real Vulkan device (lavapipe on CPU-only machines): a garment
 //! changes the RGB image where it covers the body and nothing else, never the labels; a
-//! background photograph shows behind the body. Without a Vulkan adapter these fail with the
-//! install hint, unless `PDHUMAN_SKIP_GPU_TESTS=1`.
+//! background photograph shows behind the body; FXAA smooths the silhouette towards a 16x
+//! supersampled reference and leaves the labels and flat regions alone. Without a Vulkan adapter
+//! these fail with the install hint, unless `PDHUMAN_SKIP_GPU_TESTS=1`.
 
 mod quad;
 
+use pdhuman_render::quality::{BAND_RADIUS_PX, REFERENCE_FACTOR, edge_error, supersampled};
 use pdhuman_render::{
     Antialiasing, Bottom, Clothing, EnvironmentLibrary, Fabric, FrameInput, Pattern, RenderError,
     RenderedImages, Top,
 };
 use quad::{
-    GREEN, SIZE, backplate, frame, library_with_green_photograph, open_renderer, solid, top,
-    two_band_quad,
+    GREEN, SIZE, backplate, frame, library_with_green_photograph, open_renderer,
+    open_renderer_of_size, solid, top, two_band_quad,
 };
 
 /// Mean RGB over the pixels (i, j) of a box.
@@ -235,16 +237,21 @@ fn clothing_on_an_undressable_mesh_is_an_error() {
     );
 }
 
+/// The square turned and leaned so its edges cross the pixel grid at an angle.
+fn tilted(vertices: &[[f32; 3]]) -> Vec<[f32; 3]> {
+    vertices
+        .iter()
+        .map(|&[x, y, z]| [0.9 * x - 0.3 * y, 0.3 * x + 0.9 * y, z + 0.2 * x])
+        .collect()
+}
+
 #[test]
 fn without_antialiasing_the_rgb_silhouette_is_the_label_silhouette() {
     let dir = tempfile::tempdir().unwrap();
     let library = library_with_green_photograph(dir.path());
     let (mesh, vertices) = two_band_quad();
     // Tilted so the square's edges cross pixels at an angle: MSAA blends them.
-    let tilted: Vec<[f32; 3]> = vertices
-        .iter()
-        .map(|&[x, y, z]| [0.9 * x - 0.3 * y, 0.3 * x + 0.9 * y, z + 0.2 * x])
-        .collect();
+    let tilted = tilted(&vertices);
     let plate = backplate(&library, SIZE);
     let render = |antialiasing| {
         let mut renderer = open_renderer(&mesh, &library, antialiasing)?;
@@ -276,3 +283,116 @@ fn without_antialiasing_the_rgb_silhouette_is_the_label_silhouette() {
         .count();
     assert!(blended > 20, "{blended} blended edge pixels");
 }
+
+// ---- FXAA against no antialiasing and the 16x supersampled reference ------------------------
+
+/// The tilted square in front of the overcast sky, `size` x `size`
+/// pixels with `antialiasing`: at `SIZE` the frame under test, larger its supersampled view.
+fn render_tilted_square(antialiasing: Antialiasing, size: u32) -> Option<RenderedImages> {
+    let library = EnvironmentLibrary::procedural();
+    let (mesh, vertices) = two_band_quad();
+    // Edges at an angle to the pixel grid, so an unfiltered silhouette is a staircase.
+    let tilted = tilted(&vertices);
+    let mut renderer = open_renderer_of_size(&mesh, &library, antialiasing, size)?;
+    let input = frame(&tilted, None);
+    let input = if size == SIZE {
+        input
+    } else {
+        supersampled(&input).unwrap()
+    };
+    Some(renderer.render(&input).unwrap())
+}
+
+/// The frame at `SIZE` without antialiasing and with FXAA, and the 16x reference.
+fn frames() -> Option<[RenderedImages; 3]> {
+    Some([
+        render_tilted_square(Antialiasing::None, SIZE)?,
+        render_tilted_square(Antialiasing::Fxaa, SIZE)?,
+        render_tilted_square(Antialiasing::None, REFERENCE_FACTOR * SIZE)?,
+    ])
+}
+
+#[test]
+fn fxaa_leaves_the_labels_byte_identical() {
+    let Some([none, fxaa, _]) = frames() else {
+        return;
+    };
+    assert_eq!(fxaa.part, none.part);
+    assert_eq!(bits(&fxaa.uv.concat()), bits(&none.uv.concat()));
+    assert_eq!(bits(&fxaa.depth), bits(&none.depth));
+    assert!(fxaa.part.iter().filter(|&&p| p != 0).count() > 500);
+}
+
+/// The bit patterns of floats, so equal means byte-identical (NaN and -0.0 included).
+fn bits(values: &[f32]) -> Vec<u32> {
+    values.iter().map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn fxaa_copies_pixels_far_from_the_silhouette() {
+    let Some([none, fxaa, _]) = frames() else {
+        return;
+    };
+    let width = SIZE as usize;
+    // More than 3 pixels from both sides of the silhouette: the filter's 3x3 neighbourhood and
+    // its first search fetch see one smooth surface, under the edge threshold. The copy goes
+    // through the sRGB decode of the texel fetch and the encode of the store; Vulkan lets an
+    // implementation round that trip to the neighbouring byte, hence 1 LSB.
+    let far = |p: usize| {
+        let (x, y) = ((p % width) as i64, (p / width) as i64);
+        let inside = none.part[p] != 0;
+        (-3..=3).all(|dy| {
+            (-3..=3).all(|dx| {
+                let (nx, ny) = (x + dx, y + dy);
+                let q = (ny.clamp(0, width as i64 - 1) * width as i64
+                    + nx.clamp(0, width as i64 - 1)) as usize;
+                (none.part[q] != 0) == inside
+            })
+        })
+    };
+    let mut checked = 0;
+    for p in (0..none.part.len()).filter(|&p| far(p)) {
+        for c in 3 * p..3 * p + 3 {
+            assert!(
+                none.rgb[c].abs_diff(fxaa.rgb[c]) <= 1,
+                "pixel {p}: none {:?}, fxaa {:?}",
+                &none.rgb[3 * p..3 * p + 3],
+                &fxaa.rgb[3 * p..3 * p + 3]
+            );
+        }
+        checked += 1;
+    }
+    assert!(
+        checked > SIZE as usize * SIZE as usize / 2,
+        "{checked} flat pixels"
+    );
+}
+
+#[test]
+fn fxaa_brings_the_silhouette_closer_to_the_supersampled_reference() {
+    let Some([none, fxaa, reference]) = frames() else {
+        return;
+    };
+    let none_error = edge_error(&none, &reference).unwrap();
+    let fxaa_error = edge_error(&fxaa, &reference).unwrap();
+    // The band is the square's outline, about 4 edges x 60 px x (2 BAND_RADIUS_PX) pixels.
+    let band_pixels = fxaa_error.band.values / 3;
+    assert!(
+        band_pixels > 100 * BAND_RADIUS_PX as u64,
+        "{band_pixels} band pixels"
+    );
+    let (none_db, fxaa_db) = (none_error.band.psnr_db(), fxaa_error.band.psnr_db());
+    eprintln!(
+        "band PSNR: none {none_db:.2} dB, fxaa {fxaa_db:.2} dB; image: none {:.2}, fxaa {:.2}",
+        none_error.image.psnr_db(),
+        fxaa_error.image.psnr_db()
+    );
+    assert!(
+        fxaa_db > none_db + MIN_BAND_GAIN_DB,
+        "band PSNR: none {none_db:.2} dB, fxaa {fxaa_db:.2} dB"
+    );
+    assert!(fxaa_error.image.psnr_db() > none_error.image.psnr_db());
+}
+
+/// The least improvement of the band PSNR that counts as antialiasing.
+const MIN_BAND_GAIN_DB: f64 = 2.0;

@@ -57,7 +57,7 @@ impl Renderer {
         queue.write_buffer(&self.bind_groups.uniforms, 0, bytemuck::bytes_of(uniforms));
     }
 
-    /// Records both passes, the background from the backplate or the environment, and, with a
+    /// Records both passes (and FXAA's filter after them), the background from the backplate or the environment, and, with a
     /// staging slot, the copies of every readable target.
     pub(super) fn encode(
         &self,
@@ -142,19 +142,25 @@ impl Renderer {
                     multiview_mask: None,
                 })
             }
-            PassLayout::SinglePass => encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("rgb and labels"),
-                color_attachments: &[
-                    rgb_attachment(&rgb.view, None, wgpu::StoreOp::Store),
-                    clear(&part.view),
-                    clear(&uv.view),
-                    clear(&z.view),
-                ],
-                depth_stencil_attachment: depth(&self.targets.rgb_depth),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            }),
+            PassLayout::SinglePass { fxaa } => {
+                encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("rgb and labels"),
+                    color_attachments: &[
+                        rgb_attachment(
+                            fxaa.as_ref().map_or(&rgb.view, |f| &f.unfiltered),
+                            None,
+                            wgpu::StoreOp::Store,
+                        ),
+                        clear(&part.view),
+                        clear(&uv.view),
+                        clear(&z.view),
+                    ],
+                    depth_stencil_attachment: depth(&self.targets.rgb_depth),
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                })
+            }
         };
         self.bind_groups.set(&mut pass);
         pass.set_pipeline(if backplate {
@@ -170,6 +176,9 @@ impl Renderer {
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..mesh.index_count, 0, 0..1);
         drop(pass);
+        if let PassLayout::SinglePass { fxaa: Some(fxaa) } = &self.passes {
+            fxaa.record(&mut encoder, &rgb.view);
+        }
         if let Some(slot) = readback_slot {
             self.readback
                 .record_copies(&mut encoder, &self.targets.readables, slot);

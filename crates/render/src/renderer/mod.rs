@@ -3,10 +3,12 @@
 //! One module per concern: the GPU-side structs ([`gpu_types`]), the binding tables
 //! ([`bindings`]), what is uploaded once ([`scene`], [`mesh`]), the textures each frame repaints
 //! ([`materials`]), pipelines and targets ([`pipelines`], [`targets`]), one frame's preparation
-//! and passes ([`frame`]), readback ([`readback`]) and input checks ([`validate`]).
+//! and passes ([`frame`]), the FXAA post-process ([`fxaa`]), readback ([`readback`]) and input
+//! checks ([`validate`]).
 
 mod bindings;
 mod frame;
+mod fxaa;
 mod gpu_types;
 mod materials;
 mod mesh;
@@ -90,8 +92,10 @@ impl Renderer {
                 let backplates = !environments.backgrounds().is_empty();
                 let textures = FrameTextures::new(device, size, backplates);
                 let bind_groups = BindGroups::new(device, &scene, &textures);
-                let pipelines = Pipelines::new(device, bind_groups.layouts(), size, samples);
                 let targets = Targets::new(device, size, samples);
+                let part_labels = &targets.readables[1].view;
+                let layouts = bind_groups.layouts();
+                let pipelines = Pipelines::new(device, layouts, size, antialiasing, part_labels);
                 let readback = Readback::new(device, &targets.readables);
                 Ok((
                     MeshBuffers::new(device, mesh),

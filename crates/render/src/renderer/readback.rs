@@ -37,7 +37,10 @@ impl Readable {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            // Bindable too: the FXAA pass reads the part labels (renderer/fxaa.rs).
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::TEXTURE_BINDING,
             view_formats: &[],
         });
         let bytes_per_pixel = format.block_copy_size(None).unwrap_or(4);

@@ -92,14 +92,24 @@ pub fn open_renderer(
     library: &EnvironmentLibrary,
     antialiasing: Antialiasing,
 ) -> Option<Renderer> {
+    open_renderer_of_size(mesh, library, antialiasing, SIZE)
+}
+
+/// [`open_renderer`] for `size` x `size` images (a supersampled reference's, say).
+pub fn open_renderer_of_size(
+    mesh: &MeshTopology,
+    library: &EnvironmentLibrary,
+    antialiasing: Antialiasing,
+    size: u32,
+) -> Option<Renderer> {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
         // SAFETY: set before any wgpu instance exists in this test, and every test sets the
         // same value.
         unsafe { std::env::set_var("XDG_RUNTIME_DIR", "/tmp") };
     }
     match Renderer::new(
-        SIZE,
-        SIZE,
+        size,
+        size,
         mesh,
         &SkinAlbedo::default(),
         library,
