@@ -27,7 +27,7 @@ use crate::inputs::{load_body, load_environments};
 Examples:
   pdhuman bench                               # 200 samples at 512x512 from manifests/pdhuman.toml
   pdhuman bench --count 1000 --size 256
-  pdhuman bench --antialiasing none           # the RGB image without 4x MSAA
+  pdhuman bench --antialiasing none           # the RGB image without antialiasing
   LP_NUM_THREADS=1 RAYON_NUM_THREADS=1 pdhuman bench   # compare thread splits
 
 The machine's load average is printed with the figures: on a shared machine, compare runs made
@@ -42,7 +42,7 @@ pub struct BenchArgs {
     /// Image width and height in pixels (overrides the recipe's).
     #[arg(long, value_name = "S", default_value_t = 512)]
     size: u32,
-    /// Antialiasing of the RGB image, msaa4 or none (overrides the recipe's).
+    /// Antialiasing of the RGB image, fxaa, msaa4 or none (overrides the recipe's).
     #[arg(long, value_name = "MODE")]
     antialiasing: Option<Antialiasing>,
     /// Frames for the isolated renderer figures.

@@ -17,7 +17,7 @@ impl Default for ImageSpec {
             height: 512,
             rgb_format: RgbFormat::Png,
             jpeg_quality: 95,
-            antialiasing: Antialiasing::Msaa4,
+            antialiasing: Antialiasing::Fxaa,
         }
     }
 }

@@ -155,8 +155,8 @@ mod tests {
     }
 
     #[test]
-    fn antialiasing_is_msaa4_unless_turned_off() {
-        assert_eq!(ImageSpec::default().antialiasing, Antialiasing::Msaa4);
+    fn antialiasing_is_fxaa_unless_chosen() {
+        assert_eq!(ImageSpec::default().antialiasing, Antialiasing::Fxaa);
         let text = "name = \"fast\"\n[image]\nantialiasing = \"none\"\n";
         let recipe = Recipe::from_str(text, "fast.toml").unwrap();
         assert_eq!(recipe.image.antialiasing, Antialiasing::None);
@@ -345,8 +345,12 @@ mod tests {
                 &["`image.rgb_format`", "\"png\" or \"jpeg\"", "\"gif\""],
             ),
             (
-                "[image]\nantialiasing = \"fxaa\"",
-                &["`image.antialiasing`", "\"msaa4\" or \"none\"", "\"fxaa\""],
+                "[image]\nantialiasing = \"smaa\"",
+                &[
+                    "`image.antialiasing`",
+                    "\"fxaa\", \"msaa4\" or \"none\"",
+                    "\"smaa\"",
+                ],
             ),
             (
                 "[image]\njpeg_quality = 0",

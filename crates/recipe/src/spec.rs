@@ -51,8 +51,9 @@ pub struct ImageSpec {
     pub rgb_format: RgbFormat,
     /// JPEG quality 1..=100 (default 95), used only when `rgb_format = "jpeg"`.
     pub jpeg_quality: u8,
-    /// Antialiasing of the RGB image (default msaa4); label images never are. On lavapipe 4x
-    /// MSAA about doubles the render time (docs/PERFORMANCE.md).
+    /// Antialiasing of the RGB image (default fxaa); label images never are. On lavapipe FXAA
+    /// costs a few per cent of the render time and 4x MSAA about doubles it
+    /// (docs/PERFORMANCE.md).
     pub antialiasing: Antialiasing,
 }
 

@@ -92,7 +92,7 @@ fn image(table: &Table, written: &ImageTable) -> Result<ImageSpec, RecipeError> 
         "antialiasing",
         written.antialiasing.as_ref(),
         default.antialiasing,
-        "\"msaa4\" or \"none\"",
+        "\"fxaa\", \"msaa4\" or \"none\"",
     )?;
     Ok(ImageSpec {
         width: side("width", written.width.as_ref(), default.width)?,

@@ -1,5 +1,5 @@
 //! Throughput at 512x512 on a mesh the size of the body (13,861 vertices, 27,224 triangles):
-//! `cargo run -p pdhuman-render --release --example bench [frames] [msaa4|none]`.
+//! `cargo run -p pdhuman-render --release --example bench [frames] [fxaa|msaa4|none]`.
 
 #[path = "../tests/scene/mod.rs"]
 mod scene;
