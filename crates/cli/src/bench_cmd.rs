@@ -20,6 +20,7 @@ use pdhuman_recipe::Recipe;
 use pdhuman_render::{Antialiasing, FrameInput};
 
 use crate::CacheArgs;
+use crate::bench_quality;
 use crate::inputs::{load_body, load_environments};
 
 #[derive(Args, Debug)]
@@ -28,6 +29,7 @@ Examples:
   pdhuman bench                               # 200 samples at 512x512 from manifests/pdhuman.toml
   pdhuman bench --count 1000 --size 256
   pdhuman bench --antialiasing none           # the RGB image without antialiasing
+  pdhuman bench --quality 8 --frames 30       # none, fxaa and msaa4 against a 16x reference
   LP_NUM_THREADS=1 RAYON_NUM_THREADS=1 pdhuman bench   # compare thread splits
 
 The machine's load average is printed with the figures: on a shared machine, compare runs made
@@ -45,6 +47,11 @@ pub struct BenchArgs {
     /// Antialiasing of the RGB image, fxaa, msaa4 or none (overrides the recipe's).
     #[arg(long, value_name = "MODE")]
     antialiasing: Option<Antialiasing>,
+    /// Instead of the end-to-end run: PSNR of none, fxaa and msaa4 against a 16x supersampled
+    /// reference, on the silhouette band and the whole image, over the standing body and N scenes
+    /// drawn from the recipe, with each mode's render frames/s.
+    #[arg(long, value_name = "N")]
+    quality: Option<u64>,
     /// Frames for the isolated renderer figures.
     #[arg(long, value_name = "N", default_value_t = 60)]
     frames: u32,
@@ -63,7 +70,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     let mut recipe = Recipe::from_path(&args.recipe)?;
     recipe.image.width = args.size;
     recipe.image.height = args.size;
-    recipe.splits.train.count = args.count;
+    recipe.splits.train.count = args.quality.unwrap_or(args.count);
     if let Some(mode) = args.antialiasing {
         recipe.image.antialiasing = mode;
     }
@@ -81,6 +88,23 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     let environments = load_environments(&recipe, &args.cache, false)?;
     let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
         .context("loading the recipe's pose sources")?;
+    let inputs = Inputs {
+        recipe: &recipe,
+        model: &body.model,
+        keypoints: &body.keypoints,
+        body: body.info.clone(),
+        poses: &poses,
+        environments: &environments,
+    };
+    let posed = standing_body(&body.model)?;
+    let standing = standing_frame(&posed, args.size);
+    if args.quality.is_some() {
+        let load = load_average();
+        println!("machine: {} CPUs, load average {load}", cpu_count());
+        bench_quality::run(&inputs, &scratch, &standing, args.frames)?;
+        println!("load average after: {}", load_average());
+        return Ok(ExitCode::SUCCESS);
+    }
     let mut renderer = scene::open_renderer(&recipe, &body.model, &environments)?;
 
     println!(
@@ -109,14 +133,6 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         resume: false,
         force: false,
         progress: ProgressMode::Quiet,
-    };
-    let inputs = Inputs {
-        recipe: &recipe,
-        model: &body.model,
-        keypoints: &body.keypoints,
-        body: body.info.clone(),
-        poses: &poses,
-        environments: &environments,
     };
     let started = Instant::now();
     let generated = generate(&inputs, &options, Some(&mut renderer));
@@ -168,8 +184,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         skinning.as_secs_f64() * 1e3
     );
 
-    let posed = standing_body(&body.model)?;
-    let frame = standing_frame(&posed, args.size);
+    let frame = standing;
     renderer.render(&frame)?; // shader variants are compiled on first use
     let started = Instant::now();
     for _ in 0..args.frames {

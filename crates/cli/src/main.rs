@@ -5,6 +5,7 @@
 
 mod assets_cmd;
 mod bench_cmd;
+mod bench_quality;
 mod body_cmd;
 mod check_cmd;
 mod dataset_cmd;
