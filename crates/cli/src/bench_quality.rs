@@ -133,9 +133,9 @@ pub fn run(inputs: &Inputs, scratch: &Path, standing: &FrameInput, frames: u32) 
         }
     }
     println!(
-        "edges against a {0}x{0} supersampled reference (linear-light box filter) over {1} frames \
-         (the standing body and {2} drawn scenes):",
-        REFERENCE_FACTOR * REFERENCE_FACTOR,
+        "edges against a {0}x{0}-sample-per-pixel reference (linear-light box filter) over {1} \
+         frames (the standing body and {2} drawn scenes):",
+        REFERENCE_FACTOR,
         probe.frames,
         probe.frames - 1
     );

@@ -9,8 +9,8 @@
 // sqrt of linear luma (gamma 2, within a few 1/255 of the sRGB curve), so dark and bright
 // silhouettes get the same thresholds.
 //
-// Only pixels at a geometry edge are filtered: where the part labels of the 3x3 neighbourhood
-// differ (the silhouette, a limb in front of the body, a seam between parts). Everything else is
+// Only pixels at a geometry edge are filtered: where a pixel's part label differs from a 4-neighbour's
+// (the silhouette, a limb in front of the body, a seam between parts). Everything else is
 // already filtered where it is drawn (environment and patterns by mip maps, the photograph is an
 // image), and FXAA would only blur its detail.
 //
@@ -57,18 +57,16 @@ fn luma_at(uv: vec2<f32>) -> f32 {
     return luma(textureSampleLevel(source, source_sampler, uv, 0.0).rgb);
 }
 
-// Whether the part labels of the 3x3 neighbourhood of `pixel` are not all the same.
+// Whether a 4-neighbour of `pixel` has another part label: both pixels of every step of a
+// staircase edge qualify, for five loads instead of nine.
 fn at_geometry_edge(pixel: vec2<i32>) -> bool {
     let last = vec2<i32>(textureDimensions(part)) - 1;
     let own = textureLoad(part, pixel, 0).r;
-    var differs = false;
-    for (var dy = -1; dy <= 1; dy++) {
-        for (var dx = -1; dx <= 1; dx++) {
-            let neighbour = clamp(pixel + vec2<i32>(dx, dy), vec2<i32>(0), last);
-            differs |= textureLoad(part, neighbour, 0).r != own;
-        }
-    }
-    return differs;
+    let n = textureLoad(part, vec2<i32>(pixel.x, max(pixel.y - 1, 0)), 0).r;
+    let s = textureLoad(part, vec2<i32>(pixel.x, min(pixel.y + 1, last.y)), 0).r;
+    let w = textureLoad(part, vec2<i32>(max(pixel.x - 1, 0), pixel.y), 0).r;
+    let e = textureLoad(part, vec2<i32>(min(pixel.x + 1, last.x), pixel.y), 0).r;
+    return (n != own) | (s != own) | (w != own) | (e != own);
 }
 
 @fragment
