@@ -1,0 +1,55 @@
+"""The pure pieces of scripts/bench_peers.py: the derived no-AA recipe and the verdicts it prints.
+
+The benchmark itself (pyrender, OSMesa, Blender) is not run here: it is a measurement, not a test.
+"""
+
+import importlib.util
+
+import pytest
+
+from conftest import REPO
+
+
+def load_bench():
+    spec = importlib.util.spec_from_file_location("bench_peers", REPO / "scripts" / "bench_peers.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+bench = load_bench()
+
+
+def test_no_aa_recipe_changes_only_the_antialiasing_line():
+    text = (REPO / "manifests" / "pdhuman.toml").read_text()
+    derived = bench.derive_no_aa_recipe(text)
+    changed = [(a, b) for a, b in zip(text.splitlines(), derived.splitlines()) if a != b]
+    assert changed == [('antialiasing = "msaa4"', 'antialiasing = "none"')]
+    assert len(derived.splitlines()) == len(text.splitlines())
+
+
+@pytest.mark.parametrize("text", ['[image]\nwidth = 512\n', '[image]\nantialiasing = "msaa4"\nantialiasing = "none"\n'])
+def test_no_aa_recipe_refuses_a_recipe_without_exactly_one_antialiasing_line(text):
+    with pytest.raises(bench.BenchError, match="exactly once"):
+        bench.derive_no_aa_recipe(text)
+
+
+def test_ratios_compare_cycles_seconds_per_frame_with_seconds_per_sample():
+    figures = {"pdhuman_default": 13.0, "pdhuman_none": 26.0, "peer": 5.0, "cycles_s_per_frame": 60.0}
+    rows = {name: (ratio, target, met) for name, ratio, target, met in bench.ratio_rows(figures)}
+    assert rows["pdhuman default / pyrender peer"] == pytest.approx((2.6, 3.0, False))
+    assert rows["pdhuman no AA / pyrender peer"] == pytest.approx((5.2, 4.0, True))
+    assert rows["Cycles s/frame / pdhuman default s/sample"] == pytest.approx((780.0, 700.0, True))
+    table = bench.format_table(figures, bench.ratio_rows(figures))
+    assert "780.0x" in table and "missed" in table
+
+
+def test_ratios_without_blender_leave_the_cycles_row_out():
+    rows = bench.ratio_rows({"pdhuman_default": 13.0, "pdhuman_none": 26.0, "peer": 5.0})
+    assert [name for name, *_ in rows] == ["pdhuman default / pyrender peer", "pdhuman no AA / pyrender peer"]
+
+
+def test_arguments_refuse_zero_counts():
+    with pytest.raises(SystemExit):
+        bench.parse_arguments(["--count", "0"])
+    assert bench.parse_arguments(["--skip-blender"]).count == 300
