@@ -4,17 +4,19 @@
 What runs, in turns within each round (pdhuman default, peer, pdhuman without AA, peer, ...) so
 that load from other processes falls on all alike; the table gives the median over rounds:
   pdhuman default   `pdhuman generate` of manifests/pdhuman.toml, --split train --count N, every
-                    output (RGB, IUV, depth, distortion, records, protocols, HumanData); samples/s
-                    from the process's wall time, startup included (body load, device, finish).
+                    output (RGB, IUV, depth, distortion, records, protocols, HumanData).
   pdhuman no AA     the same with a copy of the recipe whose [image] antialiasing = "none".
   pyrender peer     scripts/peers/pyrender_peer.py under OSMesa (llvmpipe): per sample the same four
                     image files (8-bit RGB PNG, 16-bit IUV PNG, float32 depth and distortion EXRs)
                     of the open body's rest mesh under a random dolly-zoom camera, flat (baked)
-                    lighting, no antialiasing, approximate IUV from vertex colours, no records;
-                    samples/s over its render-and-write loop, startup excluded.
+                    lighting, no antialiasing, approximate IUV from vertex colours, no records.
   Blender Cycles    scripts/peers/cycles_peer.py, K frames of the rest mesh under a CC0 HDRI at
                     16 spp, CPU, 512x512 RGB only; seconds per frame around bpy.ops.render.render
                     alone (Blender's start and the PNG write excluded); median over frames.
+Two rates per run: "end to end" = N / the process's wall time, startup included (pdhuman: body
+load, device, shaders, the finish step; the peer: Python imports, OSMesa context); "loop only" =
+pdhuman's own final progress rate, and the peer's timed render-and-write loop. Verdicts use end
+to end; the loop-only ratios are printed beside them.
 Targets: pdhuman default >= 3x the peer, no AA >= 4x, Blender's s/frame >= 700x pdhuman's s/sample.
 
 Installs what the peers need first, idempotently, and says what: Debian packages libosmesa6,
@@ -63,6 +65,8 @@ PYTHON_PACKAGES = [
 ]
 HDRI_FOLDERS = [Path("/usr/share/blender/datafiles/studiolights/world")]
 HDRI_NAME = "courtyard.exr"
+# pdhuman's default recipe covers about 11 % of the frame on average, the peer about 14 %.
+MIN_MEAN_COVERAGE = 0.05
 TARGETS = {"default_over_peer": 3.0, "none_over_peer": 4.0, "cycles_over_default": 700.0}
 
 
@@ -97,31 +101,29 @@ def derive_no_aa_recipe(text):
     return pattern.sub('antialiasing = "none"', text)
 
 
-def ratio_rows(figures):
-    """(name, measured ratio, target, met) per target, from the median figures; None if not run."""
-    per_sample = 1.0 / figures["pdhuman_default"]
+def ratio_rows(rates, cycles_s_per_frame=None):
+    """(name, measured ratio, target, met) per target from median samples/s; Cycles if it ran."""
     rows = [
-        ("pdhuman default / pyrender peer", figures["pdhuman_default"] / figures["peer"], TARGETS["default_over_peer"]),
-        ("pdhuman no AA / pyrender peer", figures["pdhuman_none"] / figures["peer"], TARGETS["none_over_peer"]),
+        ("pdhuman default / pyrender peer", rates["pdhuman_default"] / rates["peer"], TARGETS["default_over_peer"]),
+        ("pdhuman no AA / pyrender peer", rates["pdhuman_none"] / rates["peer"], TARGETS["none_over_peer"]),
     ]
-    if figures.get("cycles_s_per_frame") is not None:
-        rows.append(("Cycles s/frame / pdhuman default s/sample", figures["cycles_s_per_frame"] / per_sample, TARGETS["cycles_over_default"]))
+    if cycles_s_per_frame is not None:
+        # Seconds per Cycles frame over seconds per pdhuman sample.
+        rows.append(("Cycles s/frame / pdhuman default s/sample", cycles_s_per_frame * rates["pdhuman_default"], TARGETS["cycles_over_default"]))
     return [(name, ratio, target, ratio >= target) for name, ratio, target in rows]
 
 
-def format_table(figures, rows):
-    lines = [
-        f"{'renderer':<34}{'rate':>22}",
-        f"{'pdhuman default (msaa4)':<34}{figures['pdhuman_default']:>14.2f} samples/s",
-        f"{'pdhuman no AA':<34}{figures['pdhuman_none']:>14.2f} samples/s",
-        f"{'pyrender peer (OSMesa)':<34}{figures['peer']:>14.2f} samples/s",
-    ]
-    if figures.get("cycles_s_per_frame") is not None:
-        lines.append(f"{'Blender Cycles (16 spp)':<34}{figures['cycles_s_per_frame']:>14.2f} s/frame")
-    lines.append("")
-    lines.append(f"{'ratio':<44}{'measured':>10}{'target':>9}  verdict")
-    for name, ratio, target, met in rows:
-        lines.append(f"{name:<44}{ratio:>9.1f}x{target:>8.0f}x  {'met' if met else 'missed'}")
+def format_table(figures):
+    """The rates (end to end and loop only), then the ratios with their verdicts (end to end)."""
+    end, loop, cycles = figures["end_to_end"], figures["loop"], figures.get("cycles_s_per_frame")
+    lines = [f"{'samples/s':<34}{'end to end':>12}{'loop only':>12}"]
+    for key, label in (("pdhuman_default", "pdhuman default (msaa4)"), ("pdhuman_none", "pdhuman no AA"), ("peer", "pyrender peer (OSMesa)")):
+        lines.append(f"{label:<34}{end[key]:>12.2f}{loop[key]:>12.2f}")
+    if cycles is not None:
+        lines.append(f"{'Blender Cycles, s/frame':<34}{'':>12}{cycles:>12.2f}")
+    lines += ["", f"{'ratio':<44}{'end to end':>11}{'loop only':>11}{'target':>8}  verdict (end to end)"]
+    for (name, ratio, target, met), (_, loop_ratio, _, _) in zip(ratio_rows(end, cycles), ratio_rows(loop, cycles)):
+        lines.append(f"{name:<44}{ratio:>10.1f}x{loop_ratio:>10.1f}x{target:>7.0f}x  {'met' if met else 'missed'}")
     return "\n".join(lines)
 
 
@@ -130,11 +132,20 @@ def say(message):
 
 
 def run(command, env=None, capture=True):
+    """The finished process (stdout and stderr as text when captured); a failure is a BenchError."""
     result = subprocess.run(command, env=env, capture_output=capture, text=True)
     if result.returncode != 0:
-        tail = (result.stderr or "")[-2000:] if capture else ""
+        tail = ((result.stdout or "")[-1500:] + (result.stderr or "")[-1500:]) if capture else ""
         raise BenchError(f"{' '.join(map(str, command))} exited with {result.returncode}\n{tail}")
-    return result.stdout if capture else ""
+    return result
+
+
+def progress_rate(stderr):
+    """pdhuman's own samples/s from its last progress line ("train: 100/100 samples, 12.9/s, ...")."""
+    rates = re.findall(r"(\d+)/(\d+) samples, ([0-9.]+)/s", stderr)
+    if not rates or rates[-1][0] != rates[-1][1]:
+        raise BenchError(f"pdhuman generate printed no final progress line; its stderr ends: {stderr[-500:]!r}")
+    return float(rates[-1][2])
 
 
 def missing_debian(packages):
@@ -206,28 +217,30 @@ class Runners:
         self.recipes["none"].write_text(derive_no_aa_recipe(recipe_text))
 
     def coverage(self, depth_folder):
-        fraction = float(run([self.python, str(PEERS / "depth_coverage.py"), str(depth_folder)], env=self.peer_env))
-        if fraction < 0.05:
-            raise BenchError(f"{depth_folder}: the body covers {fraction:.1%} of the frames read back, expected at least 5 %")
-        return fraction
+        """The body's share of each written depth image; an empty frame or a tiny mean is an error."""
+        coverage = json.loads(run([self.python, str(PEERS / "depth_coverage.py"), str(depth_folder)], env=self.peer_env).stdout)
+        if coverage["files"] != self.args.count or coverage["min"] == 0.0 or coverage["mean"] < MIN_MEAN_COVERAGE:
+            raise BenchError(f"{depth_folder}: expected {self.args.count} depth images, none empty, the body covering at least {MIN_MEAN_COVERAGE:.0%} on average; found {coverage}")
+        return coverage
 
     def pdhuman(self, variant):
         out = self.work / f"pdhuman-{variant}"
         shutil.rmtree(out, ignore_errors=True)
-        command = [self.args.pdhuman, "generate", "--recipe", str(self.recipes[variant]), "--out", str(out), "--split", "train", "--count", str(self.args.count), "--quiet"]
+        command = [self.args.pdhuman, "generate", "--recipe", str(self.recipes[variant]), "--out", str(out), "--split", "train", "--count", str(self.args.count)]
         start = time.perf_counter()
-        run(command, env=self.render_env)
+        stderr = run(command, env=self.render_env).stderr
         seconds = time.perf_counter() - start
-        return {"samples_per_s": self.args.count / seconds, "seconds": seconds, "mask_coverage": self.coverage(out / "images" / "train" / "depth")}
+        return timed(self.args.count, seconds, progress_rate(stderr), self.coverage(out / "images" / "train" / "depth"))
 
     def peer(self):
         out = self.work / "pyrender-peer"
         shutil.rmtree(out, ignore_errors=True)
         command = [self.python, str(PEERS / "pyrender_peer.py"), "--body", str(self.body), "--out", str(out), "--count", str(self.args.count)]
-        result = json.loads(run(command, env=self.peer_env).strip().splitlines()[-1])
-        if result["mask_coverage"] < 0.05:
-            raise BenchError(f"{out}: the peer's body covers {result['mask_coverage']:.1%} of its frames, expected at least 5 %")
-        return result
+        start = time.perf_counter()
+        stdout = run(command, env=self.peer_env).stdout
+        seconds = time.perf_counter() - start
+        loop = json.loads(stdout.strip().splitlines()[-1])
+        return timed(self.args.count, seconds, loop["samples_per_s"], self.coverage(out / "depth"))
 
     def cycles(self):
         out = self.work / "cycles"
@@ -235,10 +248,24 @@ class Runners:
         out.mkdir(parents=True)
         command = ["blender", "-b", "--factory-startup", "--python-exit-code", "1", "--python", str(PEERS / "cycles_peer.py"), "--"]
         command += ["--body", str(self.body), "--hdri", str(hdri_file()), "--out", str(out), "--frames", str(self.args.blender_frames), "--samples", str(self.args.blender_samples)]
-        lines = [line for line in run(command).splitlines() if line.startswith("CYCLES_RESULT ")]
+        lines = [line for line in run(command, env=blender_env()).stdout.splitlines() if line.startswith("CYCLES_RESULT ")]
         if not lines:
             raise BenchError("blender printed no CYCLES_RESULT line")
         return json.loads(lines[-1].split(" ", 1)[1])
+
+
+def blender_env():
+    """Blender's folder first on PATH: its embedded Python takes its prefix (and so numpy) from the
+    first python3 on PATH, which under pyenv or a venv is not the one Blender was built against."""
+    blender = shutil.which("blender")
+    if blender is None:
+        raise BenchError("no blender on PATH: run without --skip-install, or pass --skip-blender")
+    return dict(os.environ, PATH=os.path.dirname(os.path.realpath(blender)) + os.pathsep + os.environ.get("PATH", ""))
+
+
+def timed(count, seconds, loop_rate, mask_coverage):
+    """One run's figures: end to end from the process's wall time, loop only as the run reports it."""
+    return {"end_to_end": count / seconds, "loop": loop_rate, "seconds": seconds, "mask_coverage": mask_coverage}
 
 
 def load_average():
@@ -257,8 +284,11 @@ def measure(args):
         for name, step in (("pdhuman_default", lambda: runners.pdhuman("default")), ("peer", runners.peer), ("pdhuman_none", lambda: runners.pdhuman("none")), ("peer", runners.peer)):
             result = step()
             runs[name].append(result)
-            say(f"round {round_index + 1}/{args.rounds} {name}: {result['samples_per_s']:.2f} samples/s ({result['seconds']:.1f} s, body covers {result['mask_coverage']:.0%}), load {load_average()[0]:.1f}")
-    figures = {name: statistics.median(r["samples_per_s"] for r in results) for name, results in runs.items()}
+            say(
+                f"round {round_index + 1}/{args.rounds} {name}: {result['end_to_end']:.2f} samples/s end to end, {result['loop']:.2f} loop only"
+                f" ({result['seconds']:.1f} s; body covers {result['mask_coverage']['mean']:.0%} of the frame on average), load {load_average()[0]:.1f}"
+            )
+    figures = {kind: {name: statistics.median(r[kind] for r in results) for name, results in runs.items()} for kind in ("end_to_end", "loop")}
     cycles = None
     if not args.skip_blender:
         cycles = runners.cycles()
@@ -271,9 +301,9 @@ def main():
     args = parse_arguments()
     load_before = load_average()
     figures, details = measure(args)
-    rows = ratio_rows(figures)
+    rows = ratio_rows(figures["end_to_end"], figures.get("cycles_s_per_frame"))
     print()
-    print(format_table(figures, rows))
+    print(format_table(figures))
     load_after = load_average()
     print(f"\n{args.count} samples per run, {args.rounds} round(s), medians; load average before {load_before[0]:.2f}, after {load_after[0]:.2f} (1 min)")
     if args.json:

@@ -35,18 +35,31 @@ def test_no_aa_recipe_refuses_a_recipe_without_exactly_one_antialiasing_line(tex
 
 
 def test_ratios_compare_cycles_seconds_per_frame_with_seconds_per_sample():
-    figures = {"pdhuman_default": 13.0, "pdhuman_none": 26.0, "peer": 5.0, "cycles_s_per_frame": 60.0}
-    rows = {name: (ratio, target, met) for name, ratio, target, met in bench.ratio_rows(figures)}
+    rates = {"pdhuman_default": 13.0, "pdhuman_none": 26.0, "peer": 5.0}
+    rows = {name: (ratio, target, met) for name, ratio, target, met in bench.ratio_rows(rates, 60.0)}
     assert rows["pdhuman default / pyrender peer"] == pytest.approx((2.6, 3.0, False))
     assert rows["pdhuman no AA / pyrender peer"] == pytest.approx((5.2, 4.0, True))
     assert rows["Cycles s/frame / pdhuman default s/sample"] == pytest.approx((780.0, 700.0, True))
-    table = bench.format_table(figures, bench.ratio_rows(figures))
-    assert "780.0x" in table and "missed" in table
+
+
+def test_table_gives_verdicts_on_end_to_end_rates_and_shows_loop_ratios_beside_them():
+    end = {"pdhuman_default": 13.0, "pdhuman_none": 26.0, "peer": 5.0}
+    loop = {"pdhuman_default": 16.0, "pdhuman_none": 32.0, "peer": 5.0}
+    table = bench.format_table({"end_to_end": end, "loop": loop, "cycles_s_per_frame": 60.0})
+    default_line = next(line for line in table.splitlines() if line.startswith("pdhuman default / pyrender peer"))
+    assert default_line.split()[-4:] == ["2.6x", "3.2x", "3x", "missed"]
 
 
 def test_ratios_without_blender_leave_the_cycles_row_out():
     rows = bench.ratio_rows({"pdhuman_default": 13.0, "pdhuman_none": 26.0, "peer": 5.0})
     assert [name for name, *_ in rows] == ["pdhuman default / pyrender peer", "pdhuman no AA / pyrender peer"]
+
+
+def test_progress_rate_is_read_from_the_final_progress_line():
+    stderr = "warning: ...\ntrain: 40/100 samples, 9.0/s, ETA 7 s\ntrain: 100/100 samples, 12.9/s, ETA 0 s, 15 draws rejected\n"
+    assert bench.progress_rate(stderr) == 12.9
+    with pytest.raises(bench.BenchError, match="no final progress line"):
+        bench.progress_rate("train: 40/100 samples, 9.0/s, ETA 7 s\n")
 
 
 def test_arguments_refuse_zero_counts():

@@ -1,9 +1,10 @@
-"""Mean body fraction (depth > 0) of up to five depth EXRs spread over a folder, read from disk.
+"""The body's share of every depth EXR in a folder (depth > 0), read back from disk.
 
-Both the peer and pdhuman's output are checked with it, so neither is timed on empty frames:
-    python depth_coverage.py DEPTH_FOLDER   ->  prints the fraction, e.g. 0.21
+Both the peer's and pdhuman's files are checked with it, so neither is timed on empty frames:
+    python depth_coverage.py DEPTH_FOLDER   ->  {"files": 100, "mean": 0.114, "min": 0.013}
 """
 
+import json
 import sys
 from pathlib import Path
 
@@ -14,14 +15,13 @@ def mask_coverage(depth_folder):
     files = sorted(Path(depth_folder).glob("*.exr"))
     if not files:
         raise FileNotFoundError(f"no .exr files in {depth_folder}")
-    picks = sorted({0, len(files) // 4, len(files) // 2, 3 * len(files) // 4, len(files) - 1})
     fractions = []
-    for index in picks:
-        with OpenEXR.File(str(files[index])) as exr:
+    for path in files:
+        with OpenEXR.File(str(path)) as exr:
             depth = next(iter(exr.channels().values())).pixels
         fractions.append(float((depth > 0).mean()))
-    return sum(fractions) / len(fractions)
+    return {"files": len(files), "mean": sum(fractions) / len(fractions), "min": min(fractions)}
 
 
 if __name__ == "__main__":
-    print(mask_coverage(sys.argv[1]))
+    print(json.dumps(mask_coverage(sys.argv[1])))

@@ -1,7 +1,7 @@
 """The pyrender/OSMesa peer: per sample the four image files pdhuman writes, timed as a loop.
 
 Run by scripts/bench_peers.py in its own venv with PYOPENGL_PLATFORM=osmesa; prints one JSON line
-{"samples", "seconds", "samples_per_s", "mask_coverage"}. What it does, and does not do:
+{"samples", "seconds", "samples_per_s"}. What it does, and does not do:
 - the open body's rest mesh (T pose, from the cache's open_body_v2.npz), unposed and unshaped;
   the camera's random azimuth stands in for a random body rotation;
 - dolly-zoom cameras drawn like the default recipe's: FoV in [10, 140] deg, fill phi = R / (r
@@ -26,7 +26,6 @@ import cv2
 import numpy as np
 import OpenEXR
 import pyrender
-from depth_coverage import mask_coverage
 
 NEAR_M, FAR_M = 0.01, 100.0
 LIGHT_DIRECTION = np.array([0.3, 0.5, 0.8]) / np.linalg.norm([0.3, 0.5, 0.8])
@@ -146,7 +145,7 @@ def run(args):
         write_sample(out, index, rgb[..., :3], iuv8[..., :3], depth, t_z)
     seconds = time.perf_counter() - start
     renderer.delete()
-    return {"samples": args.count, "seconds": seconds, "samples_per_s": args.count / seconds, "mask_coverage": mask_coverage(out / "depth")}
+    return {"samples": args.count, "seconds": seconds, "samples_per_s": args.count / seconds}
 
 
 def main():
