@@ -13,10 +13,12 @@ that load from other processes falls on all alike; the table gives the median ov
   Blender Cycles    scripts/peers/cycles_peer.py, K frames of the rest mesh under a CC0 HDRI at
                     16 spp, CPU, 512x512 RGB only; seconds per frame around bpy.ops.render.render
                     alone (Blender's start and the PNG write excluded); median over frames.
-Two rates per run: "end to end" = N / the process's wall time, startup included (pdhuman: body
-load, device, shaders, the finish step; the peer: Python imports, OSMesa context); "loop only" =
-pdhuman's own final progress rate, and the peer's timed render-and-write loop. Verdicts use end
-to end; the loop-only ratios are printed beside them.
+Three figures per run: "end to end" = N / the process's wall time, startup included (pdhuman:
+body load, device, shaders, the finish step; the peer: Python imports, OSMesa context); "loop
+only" = pdhuman's own final progress rate, and the peer's timed render-and-write loop; "CPU
+s/sample" = the process's user + system CPU seconds over N (Cycles: CPU seconds of the render
+call), which holds still when other load takes cores away and wall-time rates do not. Verdicts
+use end to end; the loop-only and CPU-time ratios are printed beside them.
 Targets: pdhuman default >= 3x the peer, no AA >= 4x, Blender's s/frame >= 700x pdhuman's s/sample.
 
 Installs what the peers need first, idempotently, and says what: Debian packages libosmesa6,
@@ -35,6 +37,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -46,8 +49,10 @@ REPO = Path(__file__).resolve().parents[1]
 PEERS = REPO / "scripts" / "peers"
 DEBIAN_FOR_PYRENDER = ["libosmesa6"]
 DEBIAN_FOR_CYCLES = ["blender", "python3-numpy"]
-# Versions that work together: pyrender 0.1.45 pins PyOpenGL 3.1.0, which fails under numpy 2, so
-# it is installed without its pins and its dependencies are named here; pyglet 2 breaks its import.
+# Versions that work together. pyrender 0.1.45 pins PyOpenGL 3.1.0, whose OpenGL.osmesa lacks the
+# OSMesaCreateContextAttribs that pyrender's OSMesa platform imports, so pyrender is installed
+# without its pins and its dependencies are named here; pyglet stays on 1.5, the series pyrender
+# was written for (it imports its pyglet viewer even off screen).
 PYRENDER = "pyrender==0.1.45"
 PYTHON_PACKAGES = [
     "numpy==2.4.6",
@@ -114,16 +119,20 @@ def ratio_rows(rates, cycles_s_per_frame=None):
 
 
 def format_table(figures):
-    """The rates (end to end and loop only), then the ratios with their verdicts (end to end)."""
-    end, loop, cycles = figures["end_to_end"], figures["loop"], figures.get("cycles_s_per_frame")
-    lines = [f"{'samples/s':<34}{'end to end':>12}{'loop only':>12}"]
+    """The rates, then the ratios: verdicts on end to end; loop only and CPU time beside them."""
+    end, loop, cpu = figures["end_to_end"], figures["loop"], figures["cpu_s_per_sample"]
+    cycles, cycles_cpu = figures.get("cycles_s_per_frame"), figures.get("cycles_cpu_s_per_frame")
+    lines = [f"{'samples/s':<34}{'end to end':>12}{'loop only':>12}{'CPU s/sample':>14}"]
     for key, label in (("pdhuman_default", "pdhuman default (msaa4)"), ("pdhuman_none", "pdhuman no AA"), ("peer", "pyrender peer (OSMesa)")):
-        lines.append(f"{label:<34}{end[key]:>12.2f}{loop[key]:>12.2f}")
+        lines.append(f"{label:<34}{end[key]:>12.2f}{loop[key]:>12.2f}{cpu[key]:>14.3f}")
     if cycles is not None:
-        lines.append(f"{'Blender Cycles, s/frame':<34}{'':>12}{cycles:>12.2f}")
-    lines += ["", f"{'ratio':<44}{'end to end':>11}{'loop only':>11}{'target':>8}  verdict (end to end)"]
-    for (name, ratio, target, met), (_, loop_ratio, _, _) in zip(ratio_rows(end, cycles), ratio_rows(loop, cycles)):
-        lines.append(f"{name:<44}{ratio:>10.1f}x{loop_ratio:>10.1f}x{target:>7.0f}x  {'met' if met else 'missed'}")
+        lines.append(f"{'Blender Cycles, s/frame':<34}{'':>12}{cycles:>12.2f}{cycles_cpu:>14.3f}")
+    # Samples per CPU-second compare work done, whatever share of the cores each run was given.
+    per_cpu_second = {key: 1.0 / seconds for key, seconds in cpu.items()}
+    lines += ["", f"{'ratio':<44}{'end to end':>11}{'loop only':>11}{'CPU time':>10}{'target':>8}  verdict (end to end)"]
+    columns = zip(ratio_rows(end, cycles), ratio_rows(loop, cycles), ratio_rows(per_cpu_second, cycles_cpu))
+    for (name, ratio, target, met), (_, loop_ratio, _, _), (_, cpu_ratio, _, _) in columns:
+        lines.append(f"{name:<44}{ratio:>10.1f}x{loop_ratio:>10.1f}x{cpu_ratio:>9.1f}x{target:>7.0f}x  {'met' if met else 'missed'}")
     return "\n".join(lines)
 
 
@@ -227,20 +236,16 @@ class Runners:
         out = self.work / f"pdhuman-{variant}"
         shutil.rmtree(out, ignore_errors=True)
         command = [self.args.pdhuman, "generate", "--recipe", str(self.recipes[variant]), "--out", str(out), "--split", "train", "--count", str(self.args.count)]
-        start = time.perf_counter()
-        stderr = run(command, env=self.render_env).stderr
-        seconds = time.perf_counter() - start
-        return timed(self.args.count, seconds, progress_rate(stderr), self.coverage(out / "images" / "train" / "depth"))
+        result, seconds, cpu_seconds = timed_run(command, self.render_env)
+        return figures_of_run(self.args.count, seconds, cpu_seconds, progress_rate(result.stderr), self.coverage(out / "images" / "train" / "depth"))
 
     def peer(self):
         out = self.work / "pyrender-peer"
         shutil.rmtree(out, ignore_errors=True)
         command = [self.python, str(PEERS / "pyrender_peer.py"), "--body", str(self.body), "--out", str(out), "--count", str(self.args.count)]
-        start = time.perf_counter()
-        stdout = run(command, env=self.peer_env).stdout
-        seconds = time.perf_counter() - start
-        loop = json.loads(stdout.strip().splitlines()[-1])
-        return timed(self.args.count, seconds, loop["samples_per_s"], self.coverage(out / "depth"))
+        result, seconds, cpu_seconds = timed_run(command, self.peer_env)
+        loop = json.loads(result.stdout.strip().splitlines()[-1])
+        return figures_of_run(self.args.count, seconds, cpu_seconds, loop["samples_per_s"], self.coverage(out / "depth"))
 
     def cycles(self):
         out = self.work / "cycles"
@@ -263,9 +268,19 @@ def blender_env():
     return dict(os.environ, PATH=os.path.dirname(os.path.realpath(blender)) + os.pathsep + os.environ.get("PATH", ""))
 
 
-def timed(count, seconds, loop_rate, mask_coverage):
-    """One run's figures: end to end from the process's wall time, loop only as the run reports it."""
-    return {"end_to_end": count / seconds, "loop": loop_rate, "seconds": seconds, "mask_coverage": mask_coverage}
+def timed_run(command, env):
+    """The finished process, its wall seconds and the CPU seconds (user + system) it used."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    result = run(command, env=env)
+    seconds = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return result, seconds, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def figures_of_run(count, seconds, cpu_seconds, loop_rate, mask_coverage):
+    """One run's figures: end to end from wall and CPU time, loop only as the run reports it."""
+    return {"end_to_end": count / seconds, "loop": loop_rate, "cpu_s_per_sample": cpu_seconds / count, "seconds": seconds, "mask_coverage": mask_coverage}
 
 
 def load_average():
@@ -285,15 +300,17 @@ def measure(args):
             result = step()
             runs[name].append(result)
             say(
-                f"round {round_index + 1}/{args.rounds} {name}: {result['end_to_end']:.2f} samples/s end to end, {result['loop']:.2f} loop only"
+                f"round {round_index + 1}/{args.rounds} {name}: {result['end_to_end']:.2f} samples/s end to end, {result['loop']:.2f} loop only,"
+                f" {result['cpu_s_per_sample']:.3f} CPU s/sample"
                 f" ({result['seconds']:.1f} s; body covers {result['mask_coverage']['mean']:.0%} of the frame on average), load {load_average()[0]:.1f}"
             )
-    figures = {kind: {name: statistics.median(r[kind] for r in results) for name, results in runs.items()} for kind in ("end_to_end", "loop")}
+    figures = {kind: {name: statistics.median(r[kind] for r in results) for name, results in runs.items()} for kind in ("end_to_end", "loop", "cpu_s_per_sample")}
     cycles = None
     if not args.skip_blender:
         cycles = runners.cycles()
         figures["cycles_s_per_frame"] = statistics.median(cycles["seconds"])
-        say(f"Cycles: {', '.join(f'{s:.1f}' for s in cycles['seconds'])} s per frame, load {load_average()[0]:.1f}")
+        figures["cycles_cpu_s_per_frame"] = statistics.median(cycles["cpu_seconds"])
+        say(f"Cycles: {', '.join(f'{s:.1f}' for s in cycles['seconds'])} s per frame ({', '.join(f'{s:.1f}' for s in cycles['cpu_seconds'])} CPU s), load {load_average()[0]:.1f}")
     return figures, {"runs": runs, "cycles": cycles}
 
 

@@ -42,12 +42,16 @@ def test_ratios_compare_cycles_seconds_per_frame_with_seconds_per_sample():
     assert rows["Cycles s/frame / pdhuman default s/sample"] == pytest.approx((780.0, 700.0, True))
 
 
-def test_table_gives_verdicts_on_end_to_end_rates_and_shows_loop_ratios_beside_them():
+def test_table_gives_verdicts_on_end_to_end_rates_and_shows_loop_and_cpu_ratios_beside_them():
     end = {"pdhuman_default": 13.0, "pdhuman_none": 26.0, "peer": 5.0}
     loop = {"pdhuman_default": 16.0, "pdhuman_none": 32.0, "peer": 5.0}
-    table = bench.format_table({"end_to_end": end, "loop": loop, "cycles_s_per_frame": 60.0})
-    default_line = next(line for line in table.splitlines() if line.startswith("pdhuman default / pyrender peer"))
-    assert default_line.split()[-4:] == ["2.6x", "3.2x", "3x", "missed"]
+    cpu = {"pdhuman_default": 0.1, "pdhuman_none": 0.05, "peer": 0.4}
+    figures = {"end_to_end": end, "loop": loop, "cpu_s_per_sample": cpu, "cycles_s_per_frame": 60.0, "cycles_cpu_s_per_frame": 100.0}
+    lines = bench.format_table(figures).splitlines()
+    default_line = next(line for line in lines if line.startswith("pdhuman default / pyrender peer"))
+    assert default_line.split()[-5:] == ["2.6x", "3.2x", "4.0x", "3x", "missed"]
+    cycles_line = next(line for line in lines if line.startswith("Cycles s/frame"))
+    assert cycles_line.split()[-5:] == ["780.0x", "960.0x", "1000.0x", "700x", "met"]
 
 
 def test_ratios_without_blender_leave_the_cycles_row_out():

@@ -1,7 +1,7 @@
 """The Blender Cycles peer (PDHuman's own renderer): seconds per frame at a given sample count.
 
 Run by scripts/bench_peers.py as `blender -b --factory-startup --python cycles_peer.py -- ARGS`;
-prints one line `CYCLES_RESULT {json}` with each frame's seconds. Each frame is the open body's rest
+prints one line `CYCLES_RESULT {json}` with each frame's wall and CPU seconds. Each frame is the open body's rest
 mesh (T pose, smooth shaded, one Principled BSDF skin) lit by an equirectangular HDRI that is also
 the background, seen by a camera whose azimuth, elevation and FoV change per frame; Cycles on the
 CPU, path tracing at --samples, no denoising (Blender's default denoiser would only add time).
@@ -12,12 +12,16 @@ RGB only: the labels PDHuman also needs (IUV, depth, distortion) would cost Cycl
 import argparse
 import json
 import math
+import os
 import random
 import sys
 import time
 
 import bpy
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from dolly_zoom import draw_camera  # noqa: E402
 
 
 def arguments():
@@ -73,22 +77,15 @@ def set_renderer(scene, args):
     scene.render.image_settings.file_format = "PNG"
 
 
-def place_camera(camera, rng, centre, radius):
-    """A dolly-zoom camera as the pyrender peer draws it (FoV, fill, azimuth, elevation)."""
-    while True:
-        fov = math.radians(rng.uniform(10.0, 140.0))
-        distance = radius / (rng.uniform(0.35, 1.5) * math.tan(fov / 2))
-        if 0.5 <= distance <= 10.0:
-            break
-    azimuth, elevation = math.radians(rng.uniform(-180.0, 180.0)), math.radians(rng.uniform(-20.0, 40.0))
-    camera.data.angle = fov
-    camera.location = (
-        centre[0] + distance * math.cos(elevation) * math.sin(azimuth),
-        centre[1] - distance * math.cos(elevation) * math.cos(azimuth),
-        centre[2] + distance * math.sin(elevation),
-    )
-    # Point the camera's -z at the centre: pitch about x, then yaw about z.
-    camera.rotation_euler = (math.pi / 2 - elevation, 0.0, azimuth)
+def place_camera(camera, drawn, centre):
+    """The drawn camera in Blender's z-up frame, looking at the centre plus the offset (no roll)."""
+    x, y, z = drawn.direction()
+    target = [c + o for c, o in zip(centre, drawn.look_at_offset)]
+    camera.data.angle = drawn.fov
+    # The peers' y-up (x, y, z) is Blender's (x, -z, y).
+    camera.location = (target[0] + drawn.distance * x, target[1] - drawn.distance * z, target[2] + drawn.distance * y)
+    # The camera looks down its -z: pitch about x, then yaw about z.
+    camera.rotation_euler = (math.pi / 2 - drawn.elevation, 0.0, drawn.azimuth)
 
 
 def main():
@@ -106,14 +103,15 @@ def main():
     centre = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
     radius = float(vertices[:, 2].max() - vertices[:, 2].min()) / 2
     rng = random.Random(args.seed)
-    seconds = []
+    seconds, cpu_seconds = [], []
     for frame in range(args.frames):
-        place_camera(camera, rng, centre, radius)
-        start = time.perf_counter()
+        place_camera(camera, draw_camera(rng, radius), centre)
+        start, cpu_start = time.perf_counter(), time.process_time()
         bpy.ops.render.render()
         seconds.append(time.perf_counter() - start)
+        cpu_seconds.append(time.process_time() - cpu_start)
         bpy.data.images["Render Result"].save_render(f"{args.out}/cycles_{frame:02d}.png")
-    print("CYCLES_RESULT " + json.dumps({"frames": args.frames, "samples": args.samples, "seconds": seconds}), flush=True)
+    print("CYCLES_RESULT " + json.dumps({"frames": args.frames, "samples": args.samples, "seconds": seconds, "cpu_seconds": cpu_seconds}), flush=True)
 
 
 main()

@@ -4,9 +4,7 @@ Run by scripts/bench_peers.py in its own venv with PYOPENGL_PLATFORM=osmesa; pri
 {"samples", "seconds", "samples_per_s"}. What it does, and does not do:
 - the open body's rest mesh (T pose, from the cache's open_body_v2.npz), unposed and unshaped;
   the camera's random azimuth stands in for a random body rotation;
-- dolly-zoom cameras drawn like the default recipe's: FoV in [10, 140] deg, fill phi = R / (r
-  tan(fov/2)) in [0.35, 1.5] with r in [0.5, 10] m, azimuth [-180, 180], elevation [-20, 40],
-  roll within 10 deg, look-at offset 0.1 m;
+- dolly-zoom cameras drawn like the default recipe's (dolly_zoom.py);
 - RGB: one skin colour with a Lambert term baked into the vertex colours once, rendered unlit
   (pyrender's FLAT flag): flat lighting, no environment map, no clothing, no antialiasing;
 - IUV: part index (argmax skinning weight per vertex) and one UV per vertex as vertex colours,
@@ -19,6 +17,7 @@ Two render passes per sample (pyrender draws into one colour target).
 import argparse
 import json
 import math
+import random
 import time
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import cv2
 import numpy as np
 import OpenEXR
 import pyrender
+from dolly_zoom import draw_camera
 
 NEAR_M, FAR_M = 0.01, 100.0
 LIGHT_DIRECTION = np.array([0.3, 0.5, 0.8]) / np.linalg.norm([0.3, 0.5, 0.8])
@@ -74,21 +74,6 @@ def look_at_pose(eye, target, roll_rad):
     return pose
 
 
-def draw_camera(rng, centre, radius):
-    """A dolly-zoom camera: FoV, then a fill that fixes the distance, redrawn until in range."""
-    while True:
-        fov = math.radians(rng.uniform(10.0, 140.0))
-        distance = radius / (rng.uniform(0.35, 1.5) * math.tan(fov / 2))
-        if 0.5 <= distance <= 10.0:
-            break
-    azimuth = math.radians(rng.uniform(-180.0, 180.0))
-    elevation = math.radians(rng.uniform(-20.0, 40.0))
-    direction = np.array([math.cos(elevation) * math.sin(azimuth), math.sin(elevation), math.cos(elevation) * math.cos(azimuth)])
-    target = centre + rng.uniform(-0.1, 0.1, 3)
-    pose = look_at_pose(target + distance * direction, target, math.radians(rng.uniform(-10.0, 10.0)))
-    return fov, pose
-
-
 def render_only(renderer, scene, meshes, shown, flags):
     """Colour and depth of the scene with only meshes[shown] visible."""
     for index, mesh in enumerate(meshes):
@@ -133,11 +118,13 @@ def run(args):
     for kind in ("rgb", "iuv", "depth", "distortion"):
         (out / kind).mkdir(parents=True, exist_ok=True)
     renderer = pyrender.OffscreenRenderer(args.width, args.height)
-    rng = np.random.default_rng(args.seed)
+    rng = random.Random(args.seed)
     flags = pyrender.RenderFlags.FLAT
     start = time.perf_counter()
     for index in range(args.count):
-        camera.yfov, pose = draw_camera(rng, centre, radius)
+        drawn = draw_camera(rng, radius)
+        target = centre + np.array(drawn.look_at_offset)
+        camera.yfov, pose = drawn.fov, look_at_pose(target + drawn.distance * np.array(drawn.direction()), target, drawn.roll)
         scene.set_pose(camera_node, pose)
         rgb, _ = render_only(renderer, scene, meshes, 0, flags)
         iuv8, depth = render_only(renderer, scene, meshes, 1, flags)
