@@ -24,10 +24,13 @@ Targets: pdhuman default >= 3x the peer, no AA >= 4x, Blender's s/frame >= 700x 
 Installs what the peers need first, idempotently, and says what: Debian packages libosmesa6,
 blender and python3-numpy (Blender's Python reads the body's .npz) with apt-get, and pinned Python
 packages (pyrender and its dependencies, OpenEXR, OpenCV) into WORK/venv. The first install takes
-about 3 minutes and 1.2 GB (658 MB Debian packages, 513 MB venv); later runs skip it.
+about 2.5 minutes (apt 1.5, pip 1) and 1.2 GB (658 MB Debian packages, 513 MB venv); later runs
+check it in about a second. Each run's outputs stay in WORK (about 0.7 MB a pdhuman sample, 0.4 MB
+a peer sample, each run replacing the last: about 550 MB at N=300).
 
-Time on a quiet 2-core machine, default options: install once ~3 min; per round about 25 s
-(pdhuman default) + 12 s (no AA) + 2 x 20 s (peer); Blender ~20 s to start plus ~15 s a frame.
+Time on a quiet 2-core machine, default options (from the rates in docs/PERFORMANCE.md): per
+round about 25 s (pdhuman default) + 12 s (no AA) + 2 x 20 s (peer), plus the read-back checks;
+Blender about 5 s to start and 10-15 s a frame.
 
     python3 scripts/bench_peers.py                       # N=300, 1 round, 3 Blender frames
     python3 scripts/bench_peers.py --count 100 --rounds 3 --blender-frames 2 --json peers.json
