@@ -39,7 +39,7 @@ def body_arrays(npz_path):
     faces = body["f"].astype(np.uint32)
     parts = body["weights"].argmax(axis=1) + 1
     uv = np.zeros((len(vertices), 2), np.float32)
-    # One UV per vertex: the last corner that names it wins (seams become approximate).
+    # One UV per vertex: one of the corners that name it wins (seams become approximate).
     uv[faces.reshape(-1)] = body["vt"][body["ft"].reshape(-1)]
     pelvis = body["J_regressor"][0] @ vertices
     return vertices, faces, parts, uv, pelvis
