@@ -22,17 +22,23 @@ def read_bytes(path):
         return f.read()
 
 
-def _imdecode(data, name):
-    """OpenCV's decode with the file's own bit depth and channels (IMREAD_UNCHANGED), channels in
-    OpenCV's BGR order."""
-    image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+# OpenCV with IMREAD_COLOR_RGB (4.11 on) decodes colour straight into RGB order (libpng swaps as it
+# writes), which saves a pass over the image and a copy; older versions decode to BGR and swap after.
+_IMREAD_COLOR_RGB = getattr(cv2, "IMREAD_COLOR_RGB", None)
+
+
+def _imdecode(data, name, flags=cv2.IMREAD_UNCHANGED):
+    """OpenCV's decode, by default with the file's own bit depth and channels (IMREAD_UNCHANGED),
+    colour channels in OpenCV's BGR order."""
+    image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), flags)
     if image is None:
         raise ValueError(f"{name}: OpenCV cannot decode this image")
     return image
 
 
-def _bgr_to_rgb_in_place(image):
-    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB, dst=image)
+def _bgr_to_rgb(image):
+    """A new RGB array: cvtColor into the source itself would copy the source first."""
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 
 def png_header(data, name):
@@ -49,7 +55,7 @@ def decode_rgb(data, name="<rgb>"):
     channels = image.shape[2] if image.ndim == 3 else 1
     if image.dtype != np.uint8 or channels != 3:
         raise ValueError(f"{name}: expected an 8-bit RGB image, found {8 * image.dtype.itemsize}-bit samples with {channels} channel(s)")
-    return _bgr_to_rgb_in_place(image)
+    return _bgr_to_rgb(image)
 
 
 def decode_iuv_png(data, name="<iuv>"):
@@ -57,7 +63,11 @@ def decode_iuv_png(data, name="<iuv>"):
     bit_depth, colour = png_header(data, name)
     if (bit_depth, colour) != (16, "RGB"):
         raise ValueError(f"{name}: expected a 16-bit RGB PNG (the IUV image), found bit depth {bit_depth}, colour type {colour}")
-    return _bgr_to_rgb_in_place(_imdecode(data, name))
+    # The header is checked, so colour at the file's depth, orientation as stored (as IMREAD_UNCHANGED
+    # reads it), changes nothing but the channel order.
+    if _IMREAD_COLOR_RGB is not None:
+        return _imdecode(data, name, _IMREAD_COLOR_RGB | cv2.IMREAD_ANYDEPTH | cv2.IMREAD_IGNORE_ORIENTATION)
+    return _bgr_to_rgb(_imdecode(data, name))
 
 
 def decode_exr_channel(data, channel, name="<exr>"):
@@ -79,7 +89,12 @@ def decode_exr_channel(data, channel, name="<exr>"):
 
 def part_and_uv(iuv):
     """The IUV array split into the part index (H, W) uint8 and UV (H, W, 2) float32 in [0, 1]."""
-    return iuv[..., 0].astype(np.uint8), np.divide(iuv[..., 1:], np.float32(65535.0), dtype=np.float32)
+    uv16 = np.empty(iuv.shape[:2] + (2,), dtype=np.uint16)
+    # OpenCV gathers U and V out of the three channels in one pass; numpy's cast and divide of the
+    # strided view iuv[..., 1:] took three times as long. The division is numpy's, as before.
+    uv = cv2.mixChannels([iuv], [uv16], [1, 0, 2, 1])[0].astype(np.float32)
+    uv /= np.float32(65535.0)
+    return iuv[..., 0].astype(np.uint8), uv
 
 
 def read_rgb(path):
