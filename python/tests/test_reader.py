@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 from independent_decoders import decode_exr_single_f32, decode_png16_rgb
 
-from pdhuman_reader import PDHumanDataset, torch_dataset
+import pdhuman_reader.decode
+from pdhuman_reader import PDHumanDataset, read_iuv_png, torch_dataset
+from pdhuman_reader.decode import part_and_uv
 
 
 @pytest.fixture(scope="session")
@@ -79,3 +81,26 @@ def test_torch_adapter_yields_tensors(dataset_dir):
     assert sample["rgb"].shape == (2, *plain[0]["rgb"].shape)
     assert torch.equal(sample["depth"][1], torch.from_numpy(plain[1]["depth"]))
     assert torch.equal(sample["smpl"]["body_pose"][0], torch.from_numpy(plain[0]["smpl"]["body_pose"]))
+
+
+@pytest.mark.parametrize("rgb_order_decode", [True, False], ids=["IMREAD_COLOR_RGB", "BGR then swapped"])
+def test_both_iuv_decode_paths_equal_the_file(dataset_dir, records, monkeypatch, rgb_order_decode):
+    """OpenCV with IMREAD_COLOR_RGB decodes the IUV straight into RGB order; older OpenCV (the
+    dependency floor) decodes BGR and swaps: both give the file's 16-bit values."""
+    if not rgb_order_decode:
+        monkeypatch.setattr(pdhuman_reader.decode, "_IMREAD_COLOR_RGB", None)
+    elif pdhuman_reader.decode._IMREAD_COLOR_RGB is None:
+        pytest.skip("this OpenCV has no IMREAD_COLOR_RGB")
+    for rec in records["test"][:2]:
+        path = dataset_dir / rec["files"]["iuv"]["path"]
+        iuv = read_iuv_png(path)
+        assert iuv.dtype == np.uint16 and iuv.flags.c_contiguous
+        np.testing.assert_array_equal(iuv, decode_png16_rgb(path))
+
+
+def test_part_and_uv_over_every_16_bit_value():
+    iuv = np.stack([np.arange(65536) % 25, np.arange(65536), np.arange(65536)[::-1]], axis=-1).astype(np.uint16).reshape(256, 256, 3)
+    part, uv = part_and_uv(iuv)
+    assert part.dtype == np.uint8 and uv.dtype == np.float32 and uv.shape == (256, 256, 2) and uv.flags.c_contiguous
+    np.testing.assert_array_equal(part, iuv[..., 0])
+    np.testing.assert_array_equal(uv, iuv[..., 1:].astype(np.float32) / np.float32(65535))
