@@ -5,7 +5,7 @@ The bare loop decodes the same four files per sample with the fastest decoders f
 conversions or annotations: the floor the reader is measured against. Variants run in turns within
 each round (A, B, C, A, B, C, ...) so that load from other processes falls on all of them alike; the
 table gives the median over rounds, with the page faults per sample (fresh memory the process took
-from the kernel: glibc hands a sample's freed arrays back, so the next sample's fault in again).
+from the kernel: glibc hands a sample's freed arrays back, so the next sample's arrays fault in again).
 `--steps` also times each step of the reader beside its bare counterpart, `--candidates` the
 decoders the reader did not choose.
 
