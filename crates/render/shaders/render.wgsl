@@ -20,6 +20,11 @@ struct Frame {
     // fabric (1 when worn, 1 / pattern period in metres, roughness, unused).
     garments: array<Garment, 4>,
     light: vec4<f32>,        // rgb: tint on the environment's light, w unused
+    // The frame's environment's 9 irradiance SH coefficients (rgb), see
+    // environment/sh.rs::irradiance_sh. In the uniforms, not a storage buffer indexed by the
+    // environment: llvmpipe's bounds-checked storage loads made them a fifth of the body's
+    // shading time.
+    irradiance_sh: array<vec4<f32>, 9>,
 }
 
 // Mirrored by GarmentUniforms in gpu_types.rs.
@@ -33,15 +38,13 @@ struct Garment {
 // holds the per-frame uniforms.
 @group(0) @binding(0) var env_maps: texture_2d_array<f32>;
 @group(0) @binding(1) var env_sampler: sampler;
-// 9 irradiance SH coefficients (rgb) per environment, see environment/sh.rs::irradiance_sh.
-@group(0) @binding(2) var<storage, read> env_sh: array<vec4<f32>>;
-@group(0) @binding(3) var albedo_map: texture_2d<f32>;
-@group(0) @binding(4) var albedo_sampler: sampler;
+@group(0) @binding(2) var albedo_map: texture_2d<f32>;
+@group(0) @binding(3) var albedo_sampler: sampler;
 // One tile (one pattern period) per garment slot, sRGB, with mips.
-@group(0) @binding(5) var pattern_tiles: texture_2d_array<f32>;
-@group(0) @binding(6) var pattern_sampler: sampler;
+@group(0) @binding(4) var pattern_tiles: texture_2d_array<f32>;
+@group(0) @binding(5) var pattern_sampler: sampler;
 // The frame-sized background photograph, drawn by backplate_fs.
-@group(0) @binding(7) var backplate: texture_2d<f32>;
+@group(0) @binding(6) var backplate: texture_2d<f32>;
 @group(1) @binding(0) var<uniform> frame: Frame;
 
 const PI: f32 = 3.14159265358979;
@@ -90,11 +93,10 @@ fn sample_environment(world_dir: vec3<f32>, lod: f32) -> vec3<f32> {
 
 fn irradiance(world_normal: vec3<f32>) -> vec3<f32> {
     let n = normalize(to_environment(world_normal));
-    let base = frame.env_index.x * 9u;
     let p = array<f32, 9>(1.0, n.y, n.z, n.x, n.x * n.y, n.y * n.z, 3.0 * n.z * n.z - 1.0, n.x * n.z, n.x * n.x - n.y * n.y);
     var e = vec3<f32>(0.0);
     for (var i = 0u; i < 9u; i++) {
-        e += env_sh[base + i].rgb * p[i];
+        e += frame.irradiance_sh[i].rgb * p[i];
     }
     return max(e, vec3<f32>(0.0));
 }

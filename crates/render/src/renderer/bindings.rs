@@ -51,7 +51,7 @@ const fn binding(binding: u32, name: &'static str, ty: wgpu::BindingType) -> Bin
 }
 
 /// Group 0: bound for the renderer's life.
-pub(super) const SCENE: BindGroupTable<8> = BindGroupTable {
+pub(super) const SCENE: BindGroupTable<7> = BindGroupTable {
     group: 0,
     label: "scene bindings",
     bindings: [
@@ -63,27 +63,18 @@ pub(super) const SCENE: BindGroupTable<8> = BindGroupTable {
         binding(1, "env_sampler", FILTERING_SAMPLER),
         binding(
             2,
-            "env_sh",
-            wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only: true },
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-        ),
-        binding(
-            3,
             "albedo_map",
             float_texture(wgpu::TextureViewDimension::D2),
         ),
-        binding(4, "albedo_sampler", FILTERING_SAMPLER),
+        binding(3, "albedo_sampler", FILTERING_SAMPLER),
         binding(
-            5,
+            4,
             "pattern_tiles",
             float_texture(wgpu::TextureViewDimension::D2Array),
         ),
-        binding(6, "pattern_sampler", FILTERING_SAMPLER),
+        binding(5, "pattern_sampler", FILTERING_SAMPLER),
         binding(
-            7,
+            6,
             "backplate",
             float_texture(wgpu::TextureViewDimension::D2),
         ),
@@ -187,7 +178,6 @@ impl BindGroups {
                     "env_sampler",
                     wgpu::BindingResource::Sampler(&scene.env_sampler),
                 ),
-                ("env_sh", scene.env_sh.as_entire_binding()),
                 (
                     "albedo_map",
                     wgpu::BindingResource::TextureView(&scene.albedo_map),

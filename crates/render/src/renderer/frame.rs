@@ -10,7 +10,7 @@ use crate::{FrameInput, Result};
 impl Renderer {
     /// Validates the frame, computes its normals into the scratch buffer and its uniforms.
     pub(super) fn prepare_frame(&mut self, frame: &FrameInput) -> Result<FrameUniforms> {
-        validate_frame(frame, self.mesh.vertex_count, self.environment_count)?;
+        validate_frame(frame, self.mesh.vertex_count, self.irradiance_sh.len())?;
         let plate_size = self.textures.backplate_size((self.width, self.height));
         validate_materials(frame, self.mesh.dressable, plate_size)?;
         self.mesh.pose(frame.vertices_cam);
@@ -45,6 +45,7 @@ impl Renderer {
                 frame.light_tint[2],
                 0.0,
             ],
+            irradiance_sh: self.irradiance_sh[frame.environment],
         })
     }
 

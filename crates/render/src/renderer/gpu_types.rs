@@ -6,8 +6,8 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::clothing::GARMENT_SLOTS;
 
-/// The per-frame uniform block: WGSL `struct Frame` (272 bytes: eight `vec4`s, four `Garment`s,
-/// one more `vec4`).
+/// The per-frame uniform block: WGSL `struct Frame` (416 bytes: eight `vec4`s, four `Garment`s,
+/// one more `vec4`, nine SH coefficients).
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 pub(super) struct FrameUniforms {
@@ -21,8 +21,10 @@ pub(super) struct FrameUniforms {
     pub garments: [GarmentUniforms; GARMENT_SLOTS],
     /// Light tint (rgb), w unused.
     pub light: [f32; 4],
+    /// The frame's environment's irradiance SH (rgb, w unused).
+    pub irradiance_sh: [[f32; 4]; 9],
 }
-const _: () = assert!(size_of::<FrameUniforms>() == 272);
+const _: () = assert!(size_of::<FrameUniforms>() == 416);
 
 /// One garment slot of the uniform block: WGSL `struct Garment` (two `vec4`s, 32 bytes).
 #[repr(C)]

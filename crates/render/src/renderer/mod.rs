@@ -45,7 +45,8 @@ pub struct Renderer {
     gpu: Gpu,
     width: u32,
     height: u32,
-    environment_count: usize,
+    /// Per environment, the irradiance SH its frames' uniforms carry.
+    irradiance_sh: Vec<[[f32; 4]; 9]>,
     /// Index of the environment maps' 1x1 mip level.
     coarsest_mip: f32,
     mesh: MeshBuffers,
@@ -84,34 +85,41 @@ impl Renderer {
         }
         let size = (width, height);
         let samples = antialiasing.samples();
-        let (mesh, coarsest_mip, textures, bind_groups, (pipelines, passes), targets, readback) =
-            gpu.scoped("renderer set-up", || {
-                let device = &gpu.device;
-                let albedo = (albedo_width, albedo_height, albedo.as_slice());
-                let scene = SceneResources::upload(&gpu, environments, albedo);
-                let backplates = !environments.backgrounds().is_empty();
-                let textures = FrameTextures::new(device, size, backplates);
-                let bind_groups = BindGroups::new(device, &scene, &textures);
-                let targets = Targets::new(device, size, samples);
-                let part_labels = &targets.readables[1].view;
-                let layouts = bind_groups.layouts();
-                let pipelines = Pipelines::new(device, layouts, size, antialiasing, part_labels);
-                let readback = Readback::new(device, &targets.readables);
-                Ok((
-                    MeshBuffers::new(device, mesh),
-                    scene.coarsest_mip,
-                    textures,
-                    bind_groups,
-                    pipelines,
-                    targets,
-                    readback,
-                ))
-            })?;
+        let (
+            mesh,
+            (irradiance_sh, coarsest_mip),
+            textures,
+            bind_groups,
+            (pipelines, passes),
+            targets,
+            readback,
+        ) = gpu.scoped("renderer set-up", || {
+            let device = &gpu.device;
+            let albedo = (albedo_width, albedo_height, albedo.as_slice());
+            let scene = SceneResources::upload(&gpu, environments, albedo);
+            let backplates = !environments.backgrounds().is_empty();
+            let textures = FrameTextures::new(device, size, backplates);
+            let bind_groups = BindGroups::new(device, &scene, &textures);
+            let targets = Targets::new(device, size, samples);
+            let part_labels = &targets.readables[1].view;
+            let layouts = bind_groups.layouts();
+            let pipelines = Pipelines::new(device, layouts, size, antialiasing, part_labels);
+            let readback = Readback::new(device, &targets.readables);
+            Ok((
+                MeshBuffers::new(device, mesh),
+                (scene.irradiance_sh, scene.coarsest_mip),
+                textures,
+                bind_groups,
+                pipelines,
+                targets,
+                readback,
+            ))
+        })?;
         Ok(Renderer {
             gpu,
             width,
             height,
-            environment_count: environments.len(),
+            irradiance_sh,
             coarsest_mip,
             mesh,
             textures,

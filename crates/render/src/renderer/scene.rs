@@ -1,5 +1,6 @@
 //! What is uploaded once and bound for the renderer's life: every environment map (one texture
-//! array with mips) and its irradiance SH, the baked skin albedo, and the samplers.
+//! array with mips), the baked skin albedo, and the samplers; and each map's irradiance SH, which
+//! each frame's uniforms carry.
 
 use wgpu::util::DeviceExt;
 
@@ -12,7 +13,9 @@ use crate::{EnvironmentLibrary, Result, SkinAlbedo};
 pub(super) struct SceneResources {
     pub env_maps: wgpu::TextureView,
     pub env_sampler: wgpu::Sampler,
-    pub env_sh: wgpu::Buffer,
+    /// Per environment, its 9 irradiance SH coefficients (rgb, w unused), copied into the
+    /// uniforms of each frame that uses it.
+    pub irradiance_sh: Vec<[[f32; 4]; 9]>,
     /// Index of the environment maps' 1x1 mip level.
     pub coarsest_mip: f32,
     pub albedo_map: wgpu::TextureView,
@@ -24,7 +27,7 @@ impl SceneResources {
     /// Uploads `environments` and the albedo baked by [`bake_albedo`] (width, height, RGBA8).
     pub fn upload(gpu: &Gpu, environments: &EnvironmentLibrary, albedo: (u32, u32, &[u8])) -> Self {
         let device = &gpu.device;
-        let (env_maps, env_sh, mip_count) = upload_environments(gpu, environments);
+        let (env_maps, irradiance_sh, mip_count) = upload_environments(gpu, environments);
         let env_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("environment sampler"),
             // Longitude wraps; latitude must not (the top row is the zenith, not the nadir).
@@ -54,7 +57,7 @@ impl SceneResources {
         SceneResources {
             env_maps,
             env_sampler,
-            env_sh,
+            irradiance_sh,
             coarsest_mip: (mip_count - 1) as f32,
             albedo_map: upload_albedo(gpu, albedo),
             albedo_sampler,
@@ -63,18 +66,18 @@ impl SceneResources {
     }
 }
 
-/// Uploads every environment (resampled to one size, full mip chain) as one texture array, and
-/// their irradiance SH as one storage buffer. Returns the view, the buffer and the mip count.
+/// Uploads every environment (resampled to one size, full mip chain) as one texture array.
+/// Returns the view, each environment's irradiance SH and the mip count.
 fn upload_environments(
     gpu: &Gpu,
     environments: &EnvironmentLibrary,
-) -> (wgpu::TextureView, wgpu::Buffer, u32) {
+) -> (wgpu::TextureView, Vec<[[f32; 4]; 9]>, u32) {
     let (width, height) = ENVIRONMENT_SIZE;
-    let mut sh = Vec::with_capacity(9 * environments.len());
+    let mut sh = Vec::with_capacity(environments.len());
     let mut layers = Vec::with_capacity(environments.len());
     for environment in environments.iter() {
         let map = environment.map.resampled(width, height);
-        sh.extend(map.irradiance_sh().map(|c| [c[0], c[1], c[2], 0.0]));
+        sh.push(map.irradiance_sh().map(|c| [c[0], c[1], c[2], 0.0]));
         layers.push(map.mip_chain());
     }
     let mip_count = layers[0].len() as u32;
@@ -130,14 +133,7 @@ fn upload_environments(
         dimension: Some(wgpu::TextureViewDimension::D2Array),
         ..Default::default()
     });
-    let sh_buffer = gpu
-        .device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("environment irradiance SH"),
-            contents: bytemuck::cast_slice(&sh),
-            usage: wgpu::BufferUsages::STORAGE,
-        });
-    (view, sh_buffer, mip_count)
+    (view, sh, mip_count)
 }
 
 fn upload_albedo(gpu: &Gpu, (width, height, rgba): (u32, u32, &[u8])) -> wgpu::TextureView {
