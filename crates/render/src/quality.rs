@@ -134,7 +134,7 @@ pub fn edge_error(
 /// The RGB8 sRGB image of `width` pixels per row reduced by `factor` each way: each output pixel
 /// the mean of its factor x factor block in linear light, encoded to sRGB and rounded.
 fn box_downsample_srgb(rgb: &[u8], width: usize, factor: usize) -> Vec<u8> {
-    let to_linear: Vec<f64> = (0..=255u8).map(|v| srgb_to_linear(v)).collect();
+    let to_linear: Vec<f64> = (0..=255u8).map(srgb_to_linear).collect();
     let height = rgb.len() / (3 * width);
     let (out_width, out_height) = (width / factor, height / factor);
     let block = (factor * factor) as f64;
