@@ -3,7 +3,10 @@
 // for this renderer. Compiled into pdhuman-render with include_str! (src/renderer/fxaa.rs). The
 // labels never pass through it.
 //
-// The source is the geometry pass's sRGB image, read through an sRGB view: texels come back in
+// The source is a copy of the geometry pass's sRGB image, read through an sRGB view, and the
+// pass writes the image itself, inside the body's bounding box only (a scissor, see
+// renderer/fxaa.rs): a pixel left alone is discarded, so it keeps its drawn bytes exactly. Texels
+// come back in
 // linear light, so the final bilinear fetch blends a pixel with its neighbour the way partial
 // coverage does (and the 16x reference averages). Edges are found on perceptual luma instead,
 // sqrt of linear luma (gamma 2, within a few 1/255 of the sRGB curve), so dark and bright
@@ -72,10 +75,10 @@ fn at_geometry_edge(pixel: vec2<i32>) -> bool {
 @fragment
 fn fxaa_fs(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     let pixel = vec2<i32>(position.xy);
-    let centre = texel(pixel, vec2<i32>(0, 0));
     if (!at_geometry_edge(pixel)) {
-        return vec4<f32>(centre, 1.0);
+        discard;
     }
+    let centre = texel(pixel, vec2<i32>(0, 0));
     let m = luma(centre);
     let n = luma(texel(pixel, vec2<i32>(0, -1)));
     let s = luma(texel(pixel, vec2<i32>(0, 1)));
@@ -85,7 +88,7 @@ fn fxaa_fs(@builtin(position) position: vec4<f32>) -> @location(0) vec4<f32> {
     let range = brightest - min(min(min(n, s), min(w, e)), m);
     // Low contrast across the edge: nothing visible to smooth.
     if (range < max(EDGE_THRESHOLD_MIN, brightest * EDGE_THRESHOLD)) {
-        return vec4<f32>(centre, 1.0);
+        discard;
     }
     let nw = luma(texel(pixel, vec2<i32>(-1, -1)));
     let ne = luma(texel(pixel, vec2<i32>(1, -1)));

@@ -58,11 +58,11 @@ impl Renderer {
         queue.write_buffer(&self.bind_groups.uniforms, 0, bytemuck::bytes_of(uniforms));
     }
 
-    /// Records both passes (and FXAA's filter after them), the background from the backplate or the environment, and, with a
-    /// staging slot, the copies of every readable target.
+    /// Records the frame's passes (the background from the backplate or the environment, and
+    /// FXAA's filter last), and, with a staging slot, the copies of every readable target.
     pub(super) fn encode(
         &self,
-        backplate: bool,
+        frame: &FrameInput,
         readback_slot: Option<usize>,
     ) -> wgpu::CommandEncoder {
         let mut encoder = self
@@ -143,15 +143,11 @@ impl Renderer {
                     multiview_mask: None,
                 })
             }
-            PassLayout::SinglePass { fxaa } => {
+            PassLayout::SinglePass { .. } => {
                 encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("rgb and labels"),
                     color_attachments: &[
-                        rgb_attachment(
-                            fxaa.as_ref().map_or(&rgb.view, |f| &f.unfiltered),
-                            None,
-                            wgpu::StoreOp::Store,
-                        ),
+                        rgb_attachment(&rgb.view, None, wgpu::StoreOp::Store),
                         clear(&part.view),
                         clear(&uv.view),
                         clear(&z.view),
@@ -172,7 +168,7 @@ impl Renderer {
         pass.set_vertex_buffer(2, mesh.garment_corners.slice(..));
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..mesh.index_count, 0, 0..1);
-        pass.set_pipeline(if backplate {
+        pass.set_pipeline(if frame.backplate.is_some() {
             &self.pipelines.backplate
         } else {
             &self.pipelines.environment
@@ -180,7 +176,7 @@ impl Renderer {
         pass.draw(0..3, 0..1);
         drop(pass);
         if let PassLayout::SinglePass { fxaa: Some(fxaa) } = &self.passes {
-            fxaa.record(&mut encoder, &rgb.view);
+            fxaa.record(&mut encoder, rgb, frame);
         }
         if let Some(slot) = readback_slot {
             self.readback

@@ -1,11 +1,14 @@
-//! The FXAA post-process pass of [`crate::Antialiasing::Fxaa`]: the single-pass layout draws the
-//! RGB image into [`FxaaPass::unfiltered`] instead of the readable target, and this fullscreen
-//! pass filters it into the readable target (shaders/fxaa.wgsl). The labels are drawn as without
-//! antialiasing and never pass through it: the filter only reads the part labels, to find the
-//! geometry edges it smooths.
+//! The FXAA post-process pass of [`crate::Antialiasing::Fxaa`]: the frame is drawn as without
+//! antialiasing, its RGB image is copied, and this pass filters the copy back into the readable
+//! target at the geometry edges only (shaders/fxaa.wgsl), within the body's bounding box
+//! ([`edge_region`]): its cost follows the body's size on screen, not the image's. The labels
+//! never pass through it: the filter only reads the part labels, to find the edges it smooths.
 
+use super::NEAR_PLANE_M;
 use super::bindings::{BindGroupTable, Binding};
+use super::readback::Readable;
 use super::targets::RGB_FORMAT;
+use crate::FrameInput;
 
 /// The filter's shader, kept next to the code that binds it.
 pub(super) const SHADER: &str = include_str!("../../shaders/fxaa.wgsl");
@@ -45,11 +48,11 @@ pub(super) const BINDINGS: BindGroupTable<3> = BindGroupTable {
     ],
 };
 
-/// The unfiltered image, the filter's pipeline and the bind group that reads the image.
+/// The copy of the unfiltered image, the filter's pipeline and the bind group that reads it.
 pub(super) struct FxaaPass {
-    /// The geometry pass's RGB attachment: sRGB like the readable target, so the geometry
-    /// pipelines are the same as without antialiasing.
-    pub unfiltered: wgpu::TextureView,
+    /// Each frame's RGB image before filtering, copied from the readable target: the filter
+    /// reads its neighbourhood while it writes the target.
+    unfiltered: wgpu::Texture,
     pipeline: wgpu::RenderPipeline,
     bind_group: wgpu::BindGroup,
 }
@@ -61,23 +64,20 @@ impl FxaaPass {
         (width, height): (u32, u32),
         part: &wgpu::TextureView,
     ) -> Self {
-        let unfiltered = device
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("rgb unfiltered"),
-                size: wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: RGB_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            })
-            .create_view(&Default::default());
+        let unfiltered = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("rgb unfiltered"),
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: RGB_FORMAT,
+            usage: wgpu::TextureUsages::COPY_DST | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
         // Bilinear between texels; clamped so the edge search never wraps across the image.
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("fxaa source"),
@@ -90,7 +90,12 @@ impl FxaaPass {
             device,
             &layout,
             [
-                ("source", wgpu::BindingResource::TextureView(&unfiltered)),
+                (
+                    "source",
+                    wgpu::BindingResource::TextureView(
+                        &unfiltered.create_view(&Default::default()),
+                    ),
+                ),
                 ("source_sampler", wgpu::BindingResource::Sampler(&sampler)),
                 ("part", wgpu::BindingResource::TextureView(part)),
             ],
@@ -136,16 +141,27 @@ impl FxaaPass {
         }
     }
 
-    /// Records the filter from [`FxaaPass::unfiltered`] into `output` (every pixel is written).
-    pub fn record(&self, encoder: &mut wgpu::CommandEncoder, output: &wgpu::TextureView) {
+    /// Records the filter of `rgb`, the frame's drawn image, in place: the image is copied, and
+    /// the pixels at geometry edges inside the body's bounding box are filtered from the copy.
+    /// Every other pixel keeps its drawn value exactly.
+    pub fn record(&self, encoder: &mut wgpu::CommandEncoder, rgb: &Readable, frame: &FrameInput) {
+        let size = self.unfiltered.size();
+        let Some(region) = edge_region(frame, (size.width, size.height)) else {
+            return;
+        };
+        encoder.copy_texture_to_texture(
+            rgb.texture.as_image_copy(),
+            self.unfiltered.as_image_copy(),
+            size,
+        );
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("fxaa"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: output,
+                view: &rgb.view,
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    load: wgpu::LoadOp::Load,
                     store: wgpu::StoreOp::Store,
                 },
             })],
@@ -156,6 +172,61 @@ impl FxaaPass {
         });
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(BINDINGS.group, &self.bind_group, &[]);
+        let PixelRect {
+            x,
+            y,
+            width,
+            height,
+        } = region;
+        pass.set_scissor_rect(x, y, width, height);
         pass.draw(0..3, 0..1);
     }
+}
+
+/// A rectangle of whole pixels: columns `x..x + width`, rows `y..y + height`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct PixelRect {
+    pub x: u32,
+    pub y: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// The pixels whose part label can differ from a 4-neighbour's, for an image of `size`: the
+/// bounding box of the body's projected vertices, one pixel wider on every side, clamped to the
+/// image. A covered pixel's centre lies inside a projected triangle, hence inside that box, as
+/// long as every vertex is in front of the near plane; when one is not, clipping can put the
+/// silhouette anywhere, and the whole image is returned. `None` when no pixel can be at an edge.
+pub(super) fn edge_region(frame: &FrameInput, (width, height): (u32, u32)) -> Option<PixelRect> {
+    let whole = PixelRect {
+        x: 0,
+        y: 0,
+        width,
+        height,
+    };
+    let (mut low, mut high) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for &[x, y, z] in frame.vertices_cam {
+        if !(z > NEAR_PLANE_M) {
+            return Some(whole);
+        }
+        let pixel = [frame.fx * x / z + frame.cx, frame.fy * y / z + frame.cy];
+        for axis in 0..2 {
+            low[axis] = low[axis].min(pixel[axis]);
+            high[axis] = high[axis].max(pixel[axis]);
+        }
+    }
+    // Whole pixels from one left of the box's first to one right of its last (a pixel at the
+    // box's edge can have its neighbour outside), as a half-open range within 0..extent.
+    let span = |axis: usize, extent: u32| {
+        let first = (low[axis].floor() - 1.0).max(0.0);
+        let end = (high[axis].ceil() + 1.0).min(extent as f32);
+        (first < end).then(|| (first as u32, (end - first) as u32))
+    };
+    let ((x, width), (y, height)) = (span(0, width)?, span(1, height)?);
+    Some(PixelRect {
+        x,
+        y,
+        width,
+        height,
+    })
 }

@@ -186,7 +186,7 @@ impl Renderer {
         let uniforms = self.prepare_frame(frame)?;
         let submission = self.gpu.scoped("frame submission", || {
             self.write_frame(&uniforms, frame);
-            let encoder = self.encode(frame.backplate.is_some(), None);
+            let encoder = self.encode(frame, None);
             Ok(self.gpu.queue.submit([encoder.finish()]))
         })?;
         self.gpu.wait(submission, "rendering")
@@ -208,7 +208,7 @@ impl Renderer {
         let uniforms = self.prepare_frame(frame)?;
         let in_flight = self.gpu.scoped("frame submission", || {
             self.write_frame(&uniforms, frame);
-            let encoder = self.encode(frame.backplate.is_some(), Some(slot));
+            let encoder = self.encode(frame, Some(slot));
             let submission = self.gpu.queue.submit([encoder.finish()]);
             Ok(self.readback.request_mapping(slot, tag, submission))
         })?;
