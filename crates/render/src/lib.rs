@@ -38,11 +38,10 @@
 //! about 15 % faster (docs/PERFORMANCE.md).
 //!
 //! With FXAA ([`Antialiasing::Fxaa`], the default) the frame is drawn exactly as without MSAA,
-//! except that the RGB image goes to an intermediate target; a fullscreen pass then filters it
-//! into the readable RGB target (an FXAA 3.11-class filter, `shaders/fxaa.wgsl`): edges found
-//! on perceptual luma, blended in linear light along them. The label targets are the same
-//! textures, written by the same pass, as without antialiasing, and the filter never reads or
-//! writes them. [`quality`] measures how close each mode comes to a 16x supersampled image.
+//! and the read-back RGB image is filtered at its geometry edges (an FXAA 3.11-class filter,
+//! `fxaa.rs`): edges found on perceptual luma, blended in linear light along them. The labels
+//! are the same as without antialiasing; the filter only reads the part labels. [`quality`]
+//! measures how close each mode comes to a 16x supersampled image.
 //!
 //! Readback copies every target into padded (256-byte rows) staging buffers in the same
 //! submission. Two staging sets let a caller keep two frames in flight: [`Renderer::submit`]
@@ -53,8 +52,10 @@ pub mod background;
 pub mod clothing;
 mod device;
 pub mod environment;
+mod fxaa;
 pub mod quality;
 mod renderer;
+mod srgb;
 
 pub use antialiasing::{Antialiasing, ParseAntialiasingError};
 pub use background::{Background, BackgroundError, BackgroundLibrary, Backplate, BackplateView};

@@ -7,6 +7,7 @@
 //! sensor's pixel, and MSAA's resolve of an sRGB target averages in linear light too, so the
 //! reference is what a perfect antialiaser would output.
 
+use crate::srgb::{linear_to_srgb, srgb_to_linear};
 use crate::{FrameInput, RenderedImages};
 
 /// Reference pixels per image pixel along each axis.
@@ -155,24 +156,6 @@ fn box_downsample_srgb(rgb: &[u8], width: usize, factor: usize) -> Vec<u8> {
     out
 }
 
-fn srgb_to_linear(v: u8) -> f64 {
-    let e = f64::from(v) / 255.0;
-    if e <= 0.04045 {
-        e / 12.92
-    } else {
-        ((e + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-fn linear_to_srgb(l: f64) -> u8 {
-    let e = if l <= 0.0031308 {
-        12.92 * l
-    } else {
-        1.055 * l.powf(1.0 / 2.4) - 0.055
-    };
-    (255.0 * e.clamp(0.0, 1.0)).round() as u8
-}
-
 /// Whether each pixel of the part image (`width` per row) has both body (part > 0) and
 /// background within `radius` pixels each way: the pixels a silhouette's antialiasing changes.
 fn silhouette_band(part: &[u8], width: usize, radius: usize) -> Vec<bool> {
@@ -196,13 +179,6 @@ fn silhouette_band(part: &[u8], width: usize, radius: usize) -> Vec<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_srgb_curve_round_trips_every_byte() {
-        for v in 0..=255u8 {
-            assert_eq!(linear_to_srgb(srgb_to_linear(v)), v);
-        }
-    }
 
     #[test]
     fn downsampling_averages_blocks_in_linear_light() {

@@ -317,12 +317,4 @@ mod tests {
         found.sort();
         assert_eq!(found, expected);
     }
-
-    #[test]
-    fn the_fxaa_table_declares_exactly_the_filters_bindings() {
-        let fxaa = super::super::fxaa::BINDINGS;
-        let mut found = wgsl_bindings(super::super::fxaa::SHADER);
-        found.sort();
-        assert_eq!(found, table_rows(&fxaa));
-    }
 }

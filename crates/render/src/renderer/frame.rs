@@ -58,11 +58,11 @@ impl Renderer {
         queue.write_buffer(&self.bind_groups.uniforms, 0, bytemuck::bytes_of(uniforms));
     }
 
-    /// Records the frame's passes (the background from the backplate or the environment, and
-    /// FXAA's filter last), and, with a staging slot, the copies of every readable target.
+    /// Records both passes, the background from the backplate or the environment, and, with a
+    /// staging slot, the copies of every readable target.
     pub(super) fn encode(
         &self,
-        frame: &FrameInput,
+        backplate: bool,
         readback_slot: Option<usize>,
     ) -> wgpu::CommandEncoder {
         let mut encoder = self
@@ -143,21 +143,19 @@ impl Renderer {
                     multiview_mask: None,
                 })
             }
-            PassLayout::SinglePass { .. } => {
-                encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("rgb and labels"),
-                    color_attachments: &[
-                        rgb_attachment(&rgb.view, None, wgpu::StoreOp::Store),
-                        clear(&part.view),
-                        clear(&uv.view),
-                        clear(&z.view),
-                    ],
-                    depth_stencil_attachment: depth(&self.targets.rgb_depth),
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                })
-            }
+            PassLayout::SinglePass => encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("rgb and labels"),
+                color_attachments: &[
+                    rgb_attachment(&rgb.view, None, wgpu::StoreOp::Store),
+                    clear(&part.view),
+                    clear(&uv.view),
+                    clear(&z.view),
+                ],
+                depth_stencil_attachment: depth(&self.targets.rgb_depth),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            }),
         };
         self.bind_groups.set(&mut pass);
         // The body first, then the background behind it: the depth test keeps the background's
@@ -168,16 +166,13 @@ impl Renderer {
         pass.set_vertex_buffer(2, mesh.garment_corners.slice(..));
         pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
         pass.draw_indexed(0..mesh.index_count, 0, 0..1);
-        pass.set_pipeline(if frame.backplate.is_some() {
+        pass.set_pipeline(if backplate {
             &self.pipelines.backplate
         } else {
             &self.pipelines.environment
         });
         pass.draw(0..3, 0..1);
         drop(pass);
-        if let PassLayout::SinglePass { fxaa: Some(fxaa) } = &self.passes {
-            fxaa.record(&mut encoder, rgb, frame);
-        }
         if let Some(slot) = readback_slot {
             self.readback
                 .record_copies(&mut encoder, &self.targets.readables, slot);

@@ -3,12 +3,10 @@
 //! One module per concern: the GPU-side structs ([`gpu_types`]), the binding tables
 //! ([`bindings`]), what is uploaded once ([`scene`], [`mesh`]), the textures each frame repaints
 //! ([`materials`]), pipelines and targets ([`pipelines`], [`targets`]), one frame's preparation
-//! and passes ([`frame`]), the FXAA post-process ([`fxaa`]), readback ([`readback`]) and input
-//! checks ([`validate`]).
+//! and passes ([`frame`]), readback ([`readback`]) and input checks ([`validate`]).
 
 mod bindings;
 mod frame;
-mod fxaa;
 mod gpu_types;
 mod materials;
 mod mesh;
@@ -28,6 +26,7 @@ use targets::Targets;
 use validate::validate_mesh;
 
 use crate::device::Gpu;
+use crate::fxaa;
 use crate::{
     AdapterSummary, Antialiasing, EnvironmentLibrary, FrameInput, MeshTopology, RenderError,
     RenderedImages, Result, SkinAlbedo,
@@ -49,6 +48,7 @@ pub struct Renderer {
     irradiance_sh: Vec<[[f32; 4]; 9]>,
     /// Index of the environment maps' 1x1 mip level.
     coarsest_mip: f32,
+    antialiasing: Antialiasing,
     mesh: MeshBuffers,
     textures: FrameTextures,
     bind_groups: BindGroups,
@@ -100,10 +100,8 @@ impl Renderer {
             let backplates = !environments.backgrounds().is_empty();
             let textures = FrameTextures::new(device, size, backplates);
             let bind_groups = BindGroups::new(device, &scene, &textures);
+            let pipelines = Pipelines::new(device, bind_groups.layouts(), size, samples);
             let targets = Targets::new(device, size, samples);
-            let part_labels = &targets.readables[1].view;
-            let layouts = bind_groups.layouts();
-            let pipelines = Pipelines::new(device, layouts, size, antialiasing, part_labels);
             let readback = Readback::new(device, &targets.readables);
             Ok((
                 MeshBuffers::new(device, mesh),
@@ -121,6 +119,7 @@ impl Renderer {
             height,
             irradiance_sh,
             coarsest_mip,
+            antialiasing,
             mesh,
             textures,
             bind_groups,
@@ -186,7 +185,7 @@ impl Renderer {
         let uniforms = self.prepare_frame(frame)?;
         let submission = self.gpu.scoped("frame submission", || {
             self.write_frame(&uniforms, frame);
-            let encoder = self.encode(frame, None);
+            let encoder = self.encode(frame.backplate.is_some(), None);
             Ok(self.gpu.queue.submit([encoder.finish()]))
         })?;
         self.gpu.wait(submission, "rendering")
@@ -208,7 +207,7 @@ impl Renderer {
         let uniforms = self.prepare_frame(frame)?;
         let in_flight = self.gpu.scoped("frame submission", || {
             self.write_frame(&uniforms, frame);
-            let encoder = self.encode(frame, Some(slot));
+            let encoder = self.encode(frame.backplate.is_some(), Some(slot));
             let submission = self.gpu.queue.submit([encoder.finish()]);
             Ok(self.readback.request_mapping(slot, tag, submission))
         })?;
@@ -216,8 +215,14 @@ impl Renderer {
         Ok(())
     }
 
+    /// Waits for the oldest frame in flight and reads it back, FXAA's filter applied.
     fn finish_oldest(&mut self) -> Result<(Option<u64>, RenderedImages)> {
-        self.readback
-            .finish_oldest(&self.gpu, &self.targets.readables)
+        let (tag, mut images) = self
+            .readback
+            .finish_oldest(&self.gpu, &self.targets.readables)?;
+        if self.antialiasing == Antialiasing::Fxaa {
+            fxaa::filter_geometry_edges(&mut images);
+        }
+        Ok((tag, images))
     }
 }

@@ -1,9 +1,7 @@
 //! The render pipelines, all from one shader module, and the layout of a frame's passes.
 
-use super::fxaa::FxaaPass;
 use super::gpu_types::{Corner, PosedCorner, ShadingCornerGpu, vertex_layout};
 use super::targets::{DEPTH_FORMAT, PART_FORMAT, RGB_FORMAT, UV_FORMAT, Z_FORMAT, attachment};
-use crate::Antialiasing;
 
 /// The whole shader, kept next to the code that binds it. It holds the rule that no condition
 /// may depend on uniforms alone (see the note above `backplate_fs`).
@@ -28,23 +26,20 @@ pub(super) enum PassLayout {
         msaa: wgpu::TextureView,
     },
     /// No MSAA: one single-sample pass in which the body writes the RGB image and the labels at
-    /// once, so its vertices are shaded and binned once instead of twice. With `fxaa` the RGB
-    /// image is drawn into its unfiltered target and filtered into the readable one.
-    SinglePass { fxaa: Option<FxaaPass> },
+    /// once, so its vertices are shaded and binned once instead of twice (FXAA's too: it filters
+    /// the read-back image).
+    SinglePass,
 }
 
 impl Pipelines {
-    /// The pipelines for `antialiasing`, and the passes they draw in (with the label pass's own
-    /// targets under MSAA, the filter's under FXAA, which reads `part_labels`) for images of
-    /// `size`.
+    /// The pipelines for `samples` per pixel of the RGB target, and the passes they draw in
+    /// (with the label pass's own targets under MSAA) for images of `size`.
     pub fn new(
         device: &wgpu::Device,
         bind_group_layouts: [&wgpu::BindGroupLayout; 2],
         size: (u32, u32),
-        antialiasing: Antialiasing,
-        part_labels: &wgpu::TextureView,
+        samples: u32,
     ) -> (Self, PassLayout) {
-        let samples = antialiasing.samples();
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("render.wgsl"),
             source: wgpu::ShaderSource::Wgsl(SHADER.into()),
@@ -176,10 +171,7 @@ impl Pipelines {
         };
         let attachment = |label, format, samples| attachment(device, size, label, format, samples);
         let passes = if single_pass {
-            PassLayout::SinglePass {
-                fxaa: (antialiasing == Antialiasing::Fxaa)
-                    .then(|| FxaaPass::new(device, size, part_labels)),
-            }
+            PassLayout::SinglePass
         } else {
             PassLayout::Multisampled {
                 label_pipeline: pipeline(

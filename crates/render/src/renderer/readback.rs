@@ -37,10 +37,7 @@ impl Readable {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
-            // Bindable too: the FXAA pass reads the part labels (renderer/fxaa.rs).
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::COPY_SRC
-                | wgpu::TextureUsages::TEXTURE_BINDING,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             view_formats: &[],
         });
         let bytes_per_pixel = format.block_copy_size(None).unwrap_or(4);
