@@ -7,22 +7,22 @@ of training-split records (tau < 5) holds every column: p_k is its subset with t
 
 The fit has three steps (docs/CAMERA_DISTRIBUTION.md explains the choices):
 
-1. propose: one records-only dataset (`pdhuman generate --records-only`, about 300 samples/s)
-   with `framing = "distance"`, the FoV uniform over [10, 140] and the distance uniform over
-   [0.5, 4] m; the fill filter is the one the fit keeps (it cannot be reweighted: records do not
-   carry the fill).
-2. search: importance reweighting of those records. A candidate is a piecewise-linear FoV density
-   and a piecewise-linear distance density on fixed knots; a record's weight p(fov) q(r) / p0 q0
-   is bilinear in the knot weights, so each cell's weighted sums are one tensor contraction, and
-   a Nelder-Mead search with random restarts minimises how far the cells fall outside their
-   tolerances.
-3. confirm: real draws of the fitted recipe, both splits, read from the jsonl records.
+1. propose: one records-only dataset (`pdhuman generate --records-only`, recipe seed 0) with
+   `framing = "distance"`, the FoV uniform over [10, 140], the distance uniform over [0.5, 4] m
+   and the elevation uniform over [-40, 70] degrees; the fill filter is the one the fit keeps (it
+   cannot be reweighted: records do not carry the fill).
+2. search: importance reweighting of those records. A candidate is a piecewise-linear density on
+   fixed knots for each of FoV, distance and elevation; a record's weight p(fov) q(r) e(el) /
+   p0 q0 e0 is a product of three linear forms in the knot weights, and Adam (torch autograd)
+   with random restarts minimises how far the cells fall outside their tolerances.
+3. confirm: real draws of the fitted recipe (recipe seed 1, not the proposal's), both splits,
+   read from the jsonl records.
 
 Usage (from the repository root, after `cargo build --release`):
-    python3 scripts/fit_camera_distribution.py --work /tmp/pdhuman-fit
+    python3 scripts/fit_camera_distribution.py --work /tmp/pdhuman-fit --restarts 2 --confirm 2000
     python3 scripts/fit_camera_distribution.py --work /tmp/pdhuman-fit --confirm-only 4000
 The first prints the proposal's fit and the confirmation table; the second only confirms
-manifests/pdhuman.toml as it is. Needs numpy.
+manifests/pdhuman.toml as it is. Needs numpy and torch.
 """
 
 import argparse
@@ -33,6 +33,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import torch
+
+torch.set_num_threads(1)  # the search's tensors are small; threads only contend
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -53,8 +56,9 @@ SHARE_TOLERANCE = 2.0  # percentage points
 FOV_RANGE = (10.0, 140.0)
 
 
-def recipe_with(camera, train, test, name):
-    """manifests/pdhuman.toml with the given [camera] keys replaced and the split counts set."""
+def recipe_with(camera, train, test, name, seed):
+    """manifests/pdhuman.toml with the given [camera] keys replaced, the split counts and the seed
+    set."""
     text = (ROOT / "manifests" / "pdhuman.toml").read_text()
     for key, value in camera.items():
         text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
@@ -63,6 +67,7 @@ def recipe_with(camera, train, test, name):
         if n != 1:
             sys.exit(f"manifests/pdhuman.toml: expected one `{key} = ` line, found {n}")
     text = re.sub(r'(?m)^name = ".*"$', f'name = "{name}"', text)
+    text = re.sub(r"(?m)^seed = \d+$", f"seed = {seed}", text)
     text = re.sub(r"(?m)^count = 126198$", f"count = {train}", text)
     text = re.sub(r"(?m)^count = 27448$", f"count = {test}", text)
     return text
@@ -82,14 +87,14 @@ def generate(pdhuman, recipe_text, out):
 
 
 def load(dataset, split):
-    """Columns of one split's records: fov, f at 512 px, T_z, tau, camera distance."""
+    """Columns of one split's records: fov, f at 512 px, T_z, tau, camera distance, elevation."""
     rows = []
     with open(dataset / "samples" / f"{split}.jsonl") as lines:
         for line in lines:
             r = json.loads(line)
             c = r["camera"]
             tau = r["tau"] if r["tau"] is not None else r["tau_vertices"]
-            rows.append((c["fov_deg"], c["focal_px"] * 512 / r["image_size"][0], r["T_z"], tau, c["distance_m"]))
+            rows.append((c["fov_deg"], c["focal_px"] * 512 / r["image_size"][0], r["T_z"], tau, c["distance_m"], c["elevation_deg"]))
     return np.array(rows)
 
 
@@ -118,6 +123,8 @@ def deviations(cells, shares):
 
 
 def print_table(cells, shares, samples):
+    cells = {k: tuple(float(v) for v in c) for k, c in cells.items()}
+    shares = {k: float(v) for k, v in shares.items()}
     print(f"{'':18}" + "".join(f"{k:>16}" for k in PAPER))
     rows = (("mean f, px at 512", 0, 1, "{:.0f}"), ("mean FoV, deg", 1, 2, "{:.1f}"), ("mean T_z, m", 2, 3, "{:.2f}"))
     for name, i, j, fmt in rows:
@@ -129,10 +136,15 @@ def print_table(cells, shares, samples):
 
 
 FOV_KNOTS = np.arange(10.0, 141.0, 10.0)
-DISTANCE_KNOTS = np.array([0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0])
+# Finer where the test protocols live (0.5 to 1.25 m), coarse in the far tail.
+DISTANCE_KNOTS = np.array([0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 3.5, 4.0])
+# The elevation is fitted too: how far the body reaches toward the camera (and so tau at a given
+# T_z) depends on it (docs/CAMERA_DISTRIBUTION.md, "Why the shares and the T_z means conflict").
+ELEVATION_KNOTS = np.arange(-40.0, 71.0, 10.0)
 PROPOSAL_CAMERA = {
     "fov_deg": "[10.0, 140.0]",
     "distance_m": f"[{DISTANCE_KNOTS[0]}, {DISTANCE_KNOTS[-1]}]",
+    "elevation_deg": f"[{ELEVATION_KNOTS[0]}, {ELEVATION_KNOTS[-1]}]",
     "fill": "[0.35, 1.5]",
     "framing": '"distance"',
 }
@@ -144,80 +156,60 @@ def hats(values, knots):
 
 
 class Proposal:
-    """Records drawn with FoV and distance uniform, and the sums reweighting needs of them.
+    """Records drawn with FoV, distance and elevation uniform, and the sums reweighting needs.
 
-    A candidate density is piecewise linear on the knots in both FoV and distance, so a record's
-    weight p(fov) q(r) / p0 q0 is bilinear in the knot weights, and every cell's weighted sums
-    are one contraction of a precomputed (fov knot, distance knot, sum) tensor."""
+    A candidate density is piecewise linear on the knots in each of the three, so a record's
+    weight p(fov) q(r) e(elevation) / p0 q0 e0 is a product of three linear forms in the knot
+    weights, and every cell is a ratio of weighted sums over the records."""
 
-    def __init__(self, records, distances):
-        fov_hats, distance_hats = hats(records[:, 0], FOV_KNOTS), hats(distances, DISTANCE_KNOTS)
+    def __init__(self, records):
+        self.hats = [torch.tensor(hats(records[:, c], k)) for c, k in ((0, FOV_KNOTS), (4, DISTANCE_KNOTS), (5, ELEVATION_KNOTS))]
         sums = []
         for tau_min, *_ in PAPER.values():
             kept = (records[:, 3] >= tau_min).astype(float)
             sums += [kept, kept * records[:, 1], kept * records[:, 0], kept * records[:, 2]]
-        sums = np.stack(sums, 1)
-        self.tensor = np.einsum("ij,ik,is->jks", fov_hats, distance_hats, sums)
+        self.sums = torch.tensor(np.stack(sums, 1))
 
-    def cells(self, fov_weights, distance_weights):
-        totals = np.einsum("j,k,jks->s", fov_weights, distance_weights, self.tensor)
-        cells = {}
-        for i, label in enumerate(PAPER):
-            n, f, fov, t_z = totals[4 * i : 4 * i + 4]
-            cells[label] = (f / n, fov / n, t_z / n, n)
-        return cells, {k: 100.0 * cells[k][3] / cells["p1"][3] for k in PAPER_SHARES}
-
-
-def nelder_mead(f, x, step, iterations):
-    """The downhill simplex: enough for a smooth loss in ~25 dimensions without scipy."""
-    simplex = [x] + [x + step * e for e in np.eye(len(x))]
-    values = [f(v) for v in simplex]
-    for _ in range(iterations):
-        order = np.argsort(values)
-        simplex, values = [simplex[i] for i in order], [values[i] for i in order]
-        centre = np.mean(simplex[:-1], axis=0)
-        reflected = centre + (centre - simplex[-1])
-        value = f(reflected)
-        if value < values[0]:
-            expanded = centre + 2.0 * (centre - simplex[-1])
-            expanded_value = f(expanded)
-            simplex[-1], values[-1] = (expanded, expanded_value) if expanded_value < value else (reflected, value)
-        elif value < values[-2]:
-            simplex[-1], values[-1] = reflected, value
-        else:
-            contracted = centre + 0.5 * (simplex[-1] - centre)
-            contracted_value = f(contracted)
-            if contracted_value < values[-1]:
-                simplex[-1], values[-1] = contracted, contracted_value
-            else:
-                simplex = [simplex[0] + 0.5 * (v - simplex[0]) for v in simplex]
-                values = [f(v) for v in simplex]
-    best = int(np.argmin(values))
-    return simplex[best], values[best]
+    def cells(self, knot_weights):
+        """The table's cells and p2..p5's shares (as `columns`) under the given knot weights."""
+        weights = torch.ones(self.sums.shape[0], dtype=torch.float64)
+        for hat, w in zip(self.hats, knot_weights):
+            weights = weights * (hat @ w)
+        totals = (weights @ self.sums).view(len(PAPER), 4)
+        cells = {label: (*(totals[i, 1:] / totals[i, 0]), totals[i, 0]) for i, label in enumerate(PAPER)}
+        shares = {k: 100.0 * cells[k][3] / cells["p1"][3] for k in PAPER_SHARES}
+        return cells, shares, weights.sum() ** 2 / (weights**2).sum() / len(weights)
 
 
 def search(proposal, restarts, seed):
-    """Knot weights (log-parametrised) minimising how far the cells fall outside 0.9 of their
-    tolerance (a square-root hinge, so that many cells are pulled inside rather than all cells
-    spread evenly), plus a small curvature penalty that keeps the densities smooth."""
-    split = len(FOV_KNOTS)
+    """Knot weights (log-parametrised) minimising a soft count of the cells outside 0.8 of their
+    tolerance (a softplus hinge, so that many cells are pulled inside rather than all cells spread
+    evenly), plus a curvature penalty that keeps the densities smooth and a penalty once the
+    reweighted records' effective sample size falls under a tenth of the proposal: a density that
+    leans on few records fits their noise, and the real draws then miss what the reweighting
+    promised. Adam on autograd gradients, from `restarts` random starts; the best end point wins."""
+    sizes = [len(FOV_KNOTS), len(DISTANCE_KNOTS), len(ELEVATION_KNOTS)]
 
-    def loss(p):
-        cells, shares = proposal.cells(np.exp(p[:split]), np.exp(p[split:]))
-        dev = np.array(list(deviations(cells, shares).values()))
-        curvature = (np.diff(p[:split], 2) ** 2).sum() + (np.diff(p[split:], 2) ** 2).sum()
-        return np.sqrt(np.maximum(dev - 0.9, 0.0)).sum() + 0.02 * curvature
+    def loss(logs):
+        cells, shares, ess_fraction = proposal.cells([torch.exp(x) for x in logs])
+        dev = torch.stack(list(deviations(cells, shares).values()))
+        hinge = torch.nn.functional.softplus(8.0 * (dev - 0.8)).sum() / 8.0 + 0.005 * (dev**2).sum()
+        ess = 50.0 * torch.relu(0.1 - ess_fraction)
+        return hinge + ess + 0.2 * sum((torch.diff(x, 2) ** 2).sum() for x in logs)
 
-    rng = np.random.default_rng(seed)
+    generator = torch.Generator().manual_seed(seed)
     best = None
     for _ in range(restarts):
-        x, value = nelder_mead(loss, rng.normal(0.0, 1.0, split + len(DISTANCE_KNOTS)), 1.0, 6000)
-        x, value = nelder_mead(loss, x, 0.2, 4000)
-        if best is None or value < best[1]:
-            best = (x, value)
-    weights = np.exp(best[0])
-    fov_weights, distance_weights = weights[:split], weights[split:]
-    return np.round(fov_weights / fov_weights.max(), 3), np.round(distance_weights / distance_weights.max(), 3)
+        logs = [(0.3 * torch.randn(n, generator=generator, dtype=torch.float64)).requires_grad_() for n in sizes]
+        optimiser = torch.optim.Adam(logs, lr=0.05)
+        for _ in range(1500):
+            optimiser.zero_grad()
+            value = loss(logs)
+            value.backward()
+            optimiser.step()
+        if best is None or value.item() < best[0]:
+            best = (value.item(), [x.detach() for x in logs])
+    return [np.round(np.exp(x.numpy() - x.numpy().max()), 3) for x in best[1]]
 
 
 def points(knots, weights):
@@ -228,33 +220,36 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--pdhuman", default=str(ROOT / "target" / "release" / "pdhuman"))
     parser.add_argument("--work", type=Path, required=True, help="folder for the generated datasets")
-    parser.add_argument("--proposal", type=int, default=30000, help="proposal records")
+    parser.add_argument("--proposal", type=int, default=40000, help="proposal records")
     parser.add_argument("--restarts", type=int, default=3, help="random restarts of the search")
     parser.add_argument("--seed", type=int, default=0, help="seed of the search's starting points")
     parser.add_argument("--confirm", type=int, default=4000, help="records per split to confirm with")
+    parser.add_argument("--confirm-seed", type=int, default=1, help="recipe seed of the confirmation (the proposal uses 0)")
     parser.add_argument("--confirm-only", type=int, metavar="N", help="only confirm manifests/pdhuman.toml")
     args = parser.parse_args()
 
     if args.confirm_only is None:
         out = args.work / f"proposal-{args.proposal}"
-        generate(args.pdhuman, recipe_with(PROPOSAL_CAMERA, args.proposal, 1, "proposal"), out)
+        generate(args.pdhuman, recipe_with(PROPOSAL_CAMERA, args.proposal, 1, "proposal", 0), out)
         records = load(out, "train")
-        proposal = Proposal(records, records[:, 4])
-        fov_weights, distance_weights = search(proposal, args.restarts, args.seed)
-        cells, shares = proposal.cells(fov_weights, distance_weights)
-        print(f"reweighted proposal ({len(records)} records, FoV and distance uniform):")
+        proposal = Proposal(records)
+        weights = search(proposal, args.restarts, args.seed)
+        with torch.no_grad():
+            cells, shares, ess_fraction = proposal.cells([torch.tensor(w) for w in weights])
+        print(f"reweighted proposal ({len(records)} records, FoV, distance and elevation uniform;")
+        print(f"effective sample size {ess_fraction:.1%} of them):")
         print_table(cells, shares, {k: cells[k][3] / cells["train"][3] * len(records) for k in PAPER})
         camera = dict(PROPOSAL_CAMERA)
-        camera["fov_deg"] = f'{{ density = "piecewise_linear", points = {points(FOV_KNOTS, fov_weights)} }}'
-        camera["distance_m"] = f'{{ density = "piecewise_linear", points = {points(DISTANCE_KNOTS, distance_weights)} }}'
+        for key, knots, w in zip(("fov_deg", "distance_m", "elevation_deg"), (FOV_KNOTS, DISTANCE_KNOTS, ELEVATION_KNOTS), weights):
+            camera[key] = f'{{ density = "piecewise_linear", points = {points(knots, w)} }}'
         print("fitted [camera] lines for manifests/pdhuman.toml:")
         for key, value in camera.items():
             print(f"{key} = {value}")
-        text = recipe_with(camera, args.confirm, args.confirm, "fitted")
-        out = args.work / f"confirm-fitted-{args.confirm}"
+        text = recipe_with(camera, args.confirm, args.confirm, "fitted", args.confirm_seed)
+        out = args.work / f"confirm-fitted-{args.confirm}-seed{args.confirm_seed}"
     else:
-        text = recipe_with({}, args.confirm_only, args.confirm_only, "confirm")
-        out = args.work / f"confirm-manifest-{args.confirm_only}"
+        text = recipe_with({}, args.confirm_only, args.confirm_only, "confirm", args.confirm_seed)
+        out = args.work / f"confirm-manifest-{args.confirm_only}-seed{args.confirm_seed}"
     generate(args.pdhuman, text, out)
     train, test = load(out, "train"), load(out, "test")
     cells, shares = columns(train, test)
