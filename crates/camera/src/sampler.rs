@@ -61,41 +61,63 @@ pub struct CameraRanges {
 /// The FoV density fitted to the paper's statistics table (docs/CAMERA_DISTRIBUTION.md), as
 /// `[degrees, weight]` points over the paper's [10, 140].
 const FITTED_FOV_DEG: [[f64; 2]; 14] = [
-    [10.0, 0.168],
-    [20.0, 0.239],
-    [30.0, 0.192],
-    [40.0, 0.149],
-    [50.0, 0.163],
-    [60.0, 0.213],
-    [70.0, 0.257],
-    [80.0, 0.393],
-    [90.0, 0.843],
-    [100.0, 0.904],
-    [110.0, 1.0],
-    [120.0, 0.724],
-    [130.0, 0.653],
-    [140.0, 0.343],
+    [10.0, 0.15],
+    [20.0, 0.163],
+    [30.0, 0.178],
+    [40.0, 0.191],
+    [50.0, 0.193],
+    [60.0, 0.196],
+    [70.0, 0.213],
+    [80.0, 0.271],
+    [90.0, 0.369],
+    [100.0, 0.537],
+    [110.0, 0.807],
+    [120.0, 1.0],
+    [130.0, 0.638],
+    [140.0, 0.361],
+];
+
+/// The elevation density of the same fit, `[degrees, weight]` points: nearly all of it within 20
+/// degrees of the horizon, where the body reaches least far toward the camera.
+const FITTED_ELEVATION_DEG: [[f64; 2]; 12] = [
+    [-40.0, 0.003],
+    [-30.0, 0.02],
+    [-20.0, 0.13],
+    [-10.0, 0.6],
+    [0.0, 1.0],
+    [10.0, 0.559],
+    [20.0, 0.147],
+    [30.0, 0.028],
+    [40.0, 0.005],
+    [50.0, 0.001],
+    [60.0, 0.0],
+    [70.0, 0.0],
 ];
 
 /// The camera-distance density of the same fit, `[metres, weight]` points.
-const FITTED_DISTANCE_M: [[f64; 2]; 10] = [
+const FITTED_DISTANCE_M: [[f64; 2]; 15] = [
     [0.5, 1.0],
-    [0.75, 0.569],
-    [1.0, 0.113],
-    [1.25, 0.093],
-    [1.5, 0.461],
-    [1.75, 0.538],
-    [2.0, 0.138],
-    [2.5, 0.047],
-    [3.0, 0.033],
-    [4.0, 0.05],
+    [0.6, 0.265],
+    [0.7, 0.097],
+    [0.8, 0.054],
+    [0.9, 0.051],
+    [1.0, 0.089],
+    [1.1, 0.209],
+    [1.25, 0.337],
+    [1.5, 0.34],
+    [1.75, 0.262],
+    [2.0, 0.108],
+    [2.5, 0.028],
+    [3.0, 0.006],
+    [3.5, 0.001],
+    [4.0, 0.0],
 ];
 
 impl Default for CameraRanges {
-    /// PDHuman's camera: FoV and distance drawn independently from the densities fitted to the
-    /// paper's statistics table (`scripts/fit_camera_distribution.py`), the FoV over the paper's
-    /// [10, 140] degrees and the distance inside its [0.5, 10] m radius, the fill filtered to
-    /// [0.35, 1.5], the Zolly prototype's elevation [-20, 40] and all azimuths.
+    /// PDHuman's camera: FoV, distance and elevation drawn independently from the densities
+    /// fitted to the paper's statistics table (`scripts/fit_camera_distribution.py`), the FoV over
+    /// the paper's [10, 140] degrees and the distance inside its [0.5, 10] m radius, the fill
+    /// filtered to [0.35, 1.5], and all azimuths.
     fn default() -> Self {
         Self {
             fov_deg: Density::Shaped(Shape::PiecewiseLinear {
@@ -107,7 +129,9 @@ impl Default for CameraRanges {
             fill: Density::Uniform([0.35, 1.5]),
             framing: Framing::Distance,
             azimuth_deg: Density::Uniform([-180.0, 180.0]),
-            elevation_deg: Density::Uniform([-20.0, 40.0]),
+            elevation_deg: Density::Shaped(Shape::PiecewiseLinear {
+                points: FITTED_ELEVATION_DEG.to_vec(),
+            }),
             roll_deg: 10.0,
             look_at_offset_m: 0.1,
         }
@@ -398,6 +422,7 @@ mod tests {
             distance_m: Density::Uniform([0.5, 10.0]),
             fill: Density::Uniform([0.3, 1.2]),
             framing: Framing::Fill,
+            elevation_deg: Density::Uniform([-20.0, 40.0]),
             ..CameraRanges::default()
         }
     }
