@@ -127,7 +127,8 @@ pub fn run(inputs: &Inputs, scratch: &Path, standing: &FrameInput, frames: u32) 
         for ((_, renderer, _), time) in probe.modes.iter_mut().zip(&mut times) {
             let started = Instant::now();
             for _ in 0..per_round {
-                renderer.draw(standing)?;
+                // Read back too: FXAA filters the read-back image.
+                renderer.render(standing)?;
             }
             *time += started.elapsed();
         }
@@ -139,10 +140,10 @@ pub fn run(inputs: &Inputs, scratch: &Path, standing: &FrameInput, frames: u32) 
         probe.frames,
         probe.frames - 1
     );
-    println!("  mode    band PSNR (dB)  image PSNR (dB)  render only (frames/s)");
+    println!("  mode    band PSNR (dB)  image PSNR (dB)  render + readback (frames/s)");
     for ((antialiasing, _, error), time) in probe.modes.iter().zip(&times) {
         println!(
-            "  {:<6}  {:>14.2}  {:>15.2}  {:>22.1}",
+            "  {:<6}  {:>14.2}  {:>15.2}  {:>27.1}",
             antialiasing.name(),
             error.band.psnr_db(),
             error.image.psnr_db(),
