@@ -126,7 +126,7 @@ def format_table(figures):
     end, loop, cpu = figures["end_to_end"], figures["loop"], figures["cpu_s_per_sample"]
     cycles, cycles_cpu = figures.get("cycles_s_per_frame"), figures.get("cycles_cpu_s_per_frame")
     lines = [f"{'samples/s':<34}{'end to end':>12}{'loop only':>12}{'CPU s/sample':>14}"]
-    for key, label in (("pdhuman_default", "pdhuman default (msaa4)"), ("pdhuman_none", "pdhuman no AA"), ("peer", "pyrender peer (OSMesa)")):
+    for key, label in (("pdhuman_default", "pdhuman default recipe"), ("pdhuman_none", "pdhuman no AA"), ("peer", "pyrender peer (OSMesa)")):
         lines.append(f"{label:<34}{end[key]:>12.2f}{loop[key]:>12.2f}{cpu[key]:>14.3f}")
     if cycles is not None:
         lines.append(f"{'Blender Cycles, s/frame':<34}{'':>12}{cycles:>12.2f}{cycles_cpu:>14.3f}")
