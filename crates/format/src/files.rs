@@ -9,7 +9,6 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use image::ImageEncoder;
-use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use sha2::{Digest, Sha256};
 
 /// Errors from encoding or writing a dataset file.
@@ -25,7 +24,13 @@ pub enum FileError {
         expected: usize,
         found: usize,
     },
-    /// The PNG or JPEG encoder failed.
+    /// The PNG encoder failed.
+    #[error("encoding {what}: {source}")]
+    Png {
+        what: &'static str,
+        source: png::EncodingError,
+    },
+    /// The JPEG encoder failed.
     #[error("encoding {what}: {source}")]
     Image {
         what: &'static str,
@@ -66,25 +71,38 @@ fn check_len(
     }
 }
 
-/// PNG settings chosen by measurement on rendered 512x512 frames (`docs/PERFORMANCE.md`): the
-/// fast deflate with the Paeth filter gives the same size as adaptive filtering (161 KiB RGB,
-/// 122 KiB IUV) in 13% less time, and 2.5x smaller files than no filter; zlib's default level
-/// saves a further 20% of bytes but costs 15-35x the time.
-fn png_encoder(out: &mut Vec<u8>) -> PngEncoder<&mut Vec<u8>> {
-    PngEncoder::new_with_quality(out, CompressionType::Fast, FilterType::Paeth)
+/// An 8- or 16-bit RGB PNG of `samples` (16-bit samples big-endian, as the file stores them).
+///
+/// Settings chosen by measurement on rendered 512x512 frames (`docs/PERFORMANCE.md`, "CPU
+/// stages"): fdeflate's fast deflate with the Paeth filter gives the smallest files of the fast
+/// path (as small as adaptive filtering, in less time); zlib's levels save 10-20% of the bytes
+/// for 4 to 30 times the time. The png crate is called directly, without `image`'s encoder, so
+/// 16-bit samples are written big-endian once instead of being built native-endian and then
+/// copied byte-swapped; the bytes are the same.
+fn encode_png(
+    what: &'static str,
+    samples: &[u8],
+    width: u32,
+    height: u32,
+    depth: png::BitDepth,
+) -> Result<Vec<u8>, FileError> {
+    let png_err = |source| FileError::Png { what, source };
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, width, height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(depth);
+    encoder.set_compression(png::Compression::Fast);
+    encoder.set_filter(png::Filter::Paeth);
+    let mut writer = encoder.write_header().map_err(png_err)?;
+    writer.write_image_data(samples).map_err(png_err)?;
+    writer.finish().map_err(png_err)?;
+    Ok(out)
 }
 
 /// 8-bit sRGB RGB PNG from `width * height * 3` bytes.
 pub fn encode_rgb_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, FileError> {
     check_len("rgb", width, height, 3, rgb.len())?;
-    let mut out = Vec::new();
-    png_encoder(&mut out)
-        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
-        .map_err(|source| FileError::Image {
-            what: "rgb png",
-            source,
-        })?;
-    Ok(out)
+    encode_png("rgb png", rgb, width, height, png::BitDepth::Eight)
 }
 
 /// Baseline JPEG RGB, for recipes that ask for smaller RGB files.
@@ -115,30 +133,27 @@ pub fn encode_iuv_png(
 ) -> Result<Vec<u8>, FileError> {
     check_len("iuv part", width, height, 1, part.len())?;
     check_len("iuv uv", width, height, 1, uv.len())?;
-    let mut samples = Vec::with_capacity(part.len() * 6);
-    for (&p, &[u, v]) in part.iter().zip(uv) {
-        let (g, b) = if p == 0 {
-            (0, 0)
-        } else {
-            (quantize_unit(u), quantize_unit(v))
-        };
-        for value in [u16::from(p), g, b] {
-            samples.extend_from_slice(&value.to_ne_bytes());
+    let mut samples = vec![0u8; part.len() * 6];
+    for ((pixel, &p), &[u, v]) in samples.chunks_exact_mut(6).zip(part).zip(uv) {
+        // Background stays all zero even where its UV slot holds values.
+        if p != 0 {
+            pixel[0..2].copy_from_slice(&u16::from(p).to_be_bytes());
+            pixel[2..4].copy_from_slice(&quantize_unit(u).to_be_bytes());
+            pixel[4..6].copy_from_slice(&quantize_unit(v).to_be_bytes());
         }
     }
-    let mut out = Vec::new();
-    png_encoder(&mut out)
-        .write_image(&samples, width, height, image::ExtendedColorType::Rgb16)
-        .map_err(|source| FileError::Image {
-            what: "iuv png",
-            source,
-        })?;
-    Ok(out)
+    encode_png("iuv png", &samples, width, height, png::BitDepth::Sixteen)
 }
 
-/// `round(x * 65535)` for x in [0, 1]; values outside are clamped (UVs can overshoot by round-off).
+/// `round(x * 65535)` for x in [0, 1], halves away from zero; values outside are clamped (UVs can
+/// overshoot by round-off) and NaN gives 0.
+///
+/// The f32 product is rounded by adding 0.5 in f64, where the sum is exact, and truncating: the
+/// same value as `f32::round`, which x86-64's baseline has no instruction for (it calls libm's
+/// `roundf`, a third of the IUV image's quantising time).
 pub fn quantize_unit(x: f32) -> u16 {
-    (x.clamp(0.0, 1.0) * 65535.0).round() as u16
+    let scaled = x.clamp(0.0, 1.0) * 65535.0;
+    (f64::from(scaled) + 0.5) as u16
 }
 
 /// Single-channel float32 EXR (`channel` is "Z" for depth, "Y" for distortion).
@@ -339,6 +354,96 @@ mod tests {
         assert_eq!(&px[3..6], &[3, 0, 65535]);
         assert_eq!(&px[6..9], &[24, 32768, 16384]); // round(0.5*65535) = 32768, round(0.25*65535) = 16384
         assert_eq!(&px[9..12], &[1, 65535, 0]);
+    }
+
+    /// The PNG encoder before the png crate was called directly: `image`'s, fed native-endian
+    /// samples, which it byte-swaps. The files must not change.
+    fn png_via_image(samples: &[u8], w: u32, h: u32, color: image::ExtendedColorType) -> Vec<u8> {
+        use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+        let mut out = Vec::new();
+        PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Paeth)
+            .write_image(samples, w, h, color)
+            .unwrap();
+        out
+    }
+
+    /// A 64x48 frame with a body-like blob of parts and smooth UVs around a background, and
+    /// UVs that overshoot [0, 1] by round-off.
+    fn iuv_frame() -> (u32, u32, Vec<u8>, Vec<[f32; 2]>) {
+        let (w, h) = (64u32, 48u32);
+        let mut part = Vec::new();
+        let mut uv = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let inside = (x as i32 - 30).pow(2) + (y as i32 - 22).pow(2) < 400;
+                part.push(if inside {
+                    (1 + (x / 5 + y / 7) % 24) as u8
+                } else {
+                    0
+                });
+                let u = x as f32 / (w - 1) as f32 * 1.0000002 - 1e-7;
+                uv.push([u, (y * 37 % 101) as f32 / 100.0]);
+            }
+        }
+        (w, h, part, uv)
+    }
+
+    #[test]
+    fn png_bytes_are_those_of_the_image_crates_encoder() {
+        let (w, h, part, uv) = iuv_frame();
+        let native: Vec<u8> = part
+            .iter()
+            .zip(&uv)
+            .flat_map(|(&p, &[u, v])| {
+                let (g, b) = if p == 0 {
+                    (0, 0)
+                } else {
+                    (quantize_unit(u), quantize_unit(v))
+                };
+                [u16::from(p), g, b].into_iter().flat_map(u16::to_ne_bytes)
+            })
+            .collect();
+        assert_eq!(
+            encode_iuv_png(&part, &uv, w, h).unwrap(),
+            png_via_image(&native, w, h, image::ExtendedColorType::Rgb16)
+        );
+        let rgb: Vec<u8> = (0..w * h * 3)
+            .map(|i| (i / 3 % 61 + i % 3 * 40) as u8)
+            .collect();
+        assert_eq!(
+            encode_rgb_png(&rgb, w, h).unwrap(),
+            png_via_image(&rgb, w, h, image::ExtendedColorType::Rgb8)
+        );
+    }
+
+    #[test]
+    fn quantize_unit_rounds_exactly_as_f32_round() {
+        let reference = |x: f32| (x.clamp(0.0, 1.0) * 65535.0).round() as u16;
+        // Every f32 within 64 ulps of each rounding boundary (k + 0.5) / 65535, where adding
+        // 0.5 in f32 would go wrong, then a sweep of [0, 1] and the values outside it.
+        for k in 0..65535u32 {
+            let boundary = ((f64::from(k) + 0.5) / 65535.0) as f32;
+            for offset in -64i32..=64 {
+                let x = f32::from_bits(boundary.to_bits().wrapping_add_signed(offset));
+                assert_eq!(quantize_unit(x), reference(x), "{x:e}");
+            }
+        }
+        for bits in (0..=1.0f32.to_bits()).step_by(97) {
+            let x = f32::from_bits(bits);
+            assert_eq!(quantize_unit(x), reference(x), "{x:e}");
+        }
+        for x in [
+            -0.0,
+            -1e-9,
+            -3.0,
+            1.0000001,
+            7.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ] {
+            assert_eq!(quantize_unit(x), reference(x), "{x:e}");
+        }
+        assert_eq!(quantize_unit(f32::NAN), 0);
     }
 
     #[test]
