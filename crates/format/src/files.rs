@@ -150,7 +150,7 @@ pub fn encode_iuv_png(
 ///
 /// The f32 product is rounded by adding 0.5 in f64, where the sum is exact, and truncating: the
 /// same value as `f32::round`, which x86-64's baseline has no instruction for (it calls libm's
-/// `roundf`, a third of the IUV image's quantising time).
+/// `roundf`: a sixth of the quantising loop's samples in `perf`).
 pub fn quantize_unit(x: f32) -> u16 {
     let scaled = x.clamp(0.0, 1.0) * 65535.0;
     (f64::from(scaled) + 0.5) as u16
