@@ -92,22 +92,20 @@ fn main() -> std::result::Result<(), Box<dyn Error>> {
     }
 
     println!("the encoders in files.rs, from the generator's buffers:");
-    let shipped: [(&str, Box<dyn Fn(&Frames) -> Vec<u8>>); 3] = [
-        (
-            "RGB PNG",
-            Box::new(|f| encode_rgb_png(&f.rgb, f.width, f.height).unwrap()),
-        ),
-        (
-            "IUV PNG (incl. quantising)",
-            Box::new(|f| encode_iuv_png(&f.part, &f.uv, f.width, f.height).unwrap()),
-        ),
-        (
-            "depth EXR",
-            Box::new(|f| encode_exr_channel(&f.depth, f.width, f.height, "Z").unwrap()),
-        ),
+    type Encoder = fn(&Frames) -> Vec<u8>;
+    let shipped: [(&str, Encoder); 3] = [
+        ("RGB PNG", |f| {
+            encode_rgb_png(&f.rgb, f.width, f.height).unwrap()
+        }),
+        ("IUV PNG (incl. quantising)", |f| {
+            encode_iuv_png(&f.part, &f.uv, f.width, f.height).unwrap()
+        }),
+        ("depth EXR", |f| {
+            encode_exr_channel(&f.depth, f.width, f.height, "Z").unwrap()
+        }),
     ];
-    for (name, encode) in &shipped {
-        let (ms, kib) = measure(&frames, encode.as_ref());
+    for (name, encode) in shipped {
+        let (ms, kib) = measure(&frames, encode);
         println!("{name:<28} {ms:>7.2} ms {kib:>7.0} KiB");
     }
     let files: Vec<Vec<u8>> = frames
