@@ -24,7 +24,9 @@ def test_no_aa_recipe_changes_only_the_antialiasing_line():
     text = (REPO / "manifests" / "pdhuman.toml").read_text()
     derived = bench.derive_no_aa_recipe(text)
     changed = [(a, b) for a, b in zip(text.splitlines(), derived.splitlines()) if a != b]
-    assert changed == [('antialiasing = "msaa4"', 'antialiasing = "none"')]
+    (default_line,) = [line for line in text.splitlines() if line.startswith("antialiasing = ")]
+    assert default_line != 'antialiasing = "none"'
+    assert changed == [(default_line, 'antialiasing = "none"')]
     assert len(derived.splitlines()) == len(text.splitlines())
 
 
