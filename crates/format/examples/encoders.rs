@@ -9,7 +9,9 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use exr::prelude::*;
-use pdhuman_format::files::{encode_exr_channel, encode_iuv_png, encode_rgb_png, sha256_hex};
+use pdhuman_format::files::{
+    encode_exr_channel, encode_exr_channel_with, encode_iuv_png, encode_rgb_png, sha256_hex,
+};
 use png::{DeflateCompression, Filter};
 
 /// One sample's decoded images.
@@ -167,28 +169,7 @@ fn exr_file(
     compression: Compression,
     channel: &'static str,
 ) -> Vec<u8> {
-    let encoding = Encoding {
-        compression,
-        blocks: Blocks::ScanLines,
-        line_order: LineOrder::Increasing,
-    };
-    let channels = AnyChannels::sort(SmallVec::from_vec(vec![AnyChannel::new(
-        channel,
-        FlatSamples::F32(values.to_vec()),
-    )]));
-    let layer = Layer::new(
-        (f.width as usize, f.height as usize),
-        LayerAttributes::default(),
-        encoding,
-        channels,
-    );
-    let mut out = std::io::Cursor::new(Vec::new());
-    Image::from_layer(layer)
-        .write()
-        .non_parallel()
-        .to_buffered(&mut out)
-        .unwrap();
-    out.into_inner()
+    encode_exr_channel_with(values, f.width, f.height, channel, compression).unwrap()
 }
 
 fn iuv_buffers(iuv_be: &[u8]) -> (Vec<u8>, Vec<[f32; 2]>) {

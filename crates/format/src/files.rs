@@ -169,10 +169,28 @@ pub fn encode_exr_channel(
     height: u32,
     channel: &'static str,
 ) -> Result<Vec<u8>, FileError> {
+    encode_exr_channel_with(
+        values,
+        width,
+        height,
+        channel,
+        exr::compression::Compression::RLE,
+    )
+}
+
+/// [`encode_exr_channel`] with another lossless compression, for measuring the alternatives
+/// (`examples/encoders.rs`).
+pub fn encode_exr_channel_with(
+    values: &[f32],
+    width: u32,
+    height: u32,
+    channel: &'static str,
+    compression: exr::compression::Compression,
+) -> Result<Vec<u8>, FileError> {
     use exr::prelude::*;
     check_len(channel, width, height, 1, values.len())?;
     let encoding = Encoding {
-        compression: Compression::RLE,
+        compression,
         blocks: Blocks::ScanLines,
         line_order: LineOrder::Increasing,
     };
