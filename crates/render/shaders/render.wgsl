@@ -46,6 +46,11 @@ struct Garment {
 // The frame-sized background photograph, drawn by backplate_fs.
 @group(0) @binding(6) var backplate: texture_2d<f32>;
 @group(1) @binding(0) var<uniform> frame: Frame;
+// Group 2, without MSAA only: the surface pass's per-pixel results, which the shading pass reads
+// (see body_surface_fs). Bound only in the shading pass, where nothing renders into them.
+@group(2) @binding(0) var surface_normal: texture_2d<f32>;
+@group(2) @binding(1) var surface_albedo: texture_2d<f32>;
+@group(2) @binding(2) var surface_z: texture_2d<f32>;
 
 const PI: f32 = 3.14159265358979;
 // Normal-incidence Fresnel reflectance of skin (refractive index about 1.4).
@@ -193,7 +198,7 @@ struct ShadeVarying {
     @location(3) pattern: vec2<f32>,
     @location(4) region: vec3<f32>,
     @location(5) from_neck: vec3<f32>,
-    // For the single-pass variant (body_labels_fs) only.
+    // For the surface pass (body_surface_fs) only.
     @location(6) @interpolate(flat) part: u32,
     @location(7) occlusion: f32,
 }
@@ -245,53 +250,84 @@ fn garment_slot(region: vec3<f32>, from_neck: vec3<f32>) -> u32 {
     return BARE_SKIN;
 }
 
-@fragment
-fn body_fs(v: ShadeVarying) -> @location(0) vec4<f32> {
-    return shade_body(v);
+// What the textures say of a surface point: its albedo (linear RGB) and garment slot.
+struct Material {
+    albedo: vec3<f32>,
+    slot: u32,
 }
 
-struct BodyTargets {
-    @location(0) rgb: vec4<f32>,
-    @location(1) part: u32,
-    @location(2) uv: vec2<f32>,
-    @location(3) z: f32,
-}
-
-// Without MSAA the labels and the RGB image share one single-sample pass: the body is drawn once
-// and writes both. The part, UV and z interpolate exactly as in label_fs (position_cam.z is the
-// corner's z, like LabelVarying.z).
-@fragment
-fn body_labels_fs(v: ShadeVarying) -> BodyTargets {
-    return BodyTargets(shade_body(v), v.part, v.uv, v.position_cam.z);
-}
-
-fn shade_body(v: ShadeVarying) -> vec4<f32> {
-    let to_eye = to_world(normalize(-v.position_cam));
-    var n = to_world(normalize(v.normal_cam));
-    // Two-sided: winding is not trusted, so the normal faces the viewer.
-    if (dot(n, to_eye) < 0.0) {
-        n = -n;
-    }
+fn body_material(v: ShadeVarying) -> Material {
     // OBJ convention: v = 0 at the bottom of the texture image, whose row 0 is the top.
     let skin = textureSample(albedo_map, albedo_sampler, vec2<f32>(v.uv.x, 1.0 - v.uv.y)).rgb * frame.skin_tone.rgb;
     // Sampled before branching: implicit derivatives need uniform control flow.
     let slot = garment_slot(v.region, v.from_neck);
     let layer = min(slot, 3u);
     let cloth = textureSample(pattern_tiles, pattern_sampler, v.pattern * frame.garments[layer].fabric.y, layer).rgb;
-    let dressed = slot < BARE_SKIN;
-    let albedo = select(skin, cloth, dressed);
+    return Material(select(skin, cloth, slot < BARE_SKIN), slot);
+}
+
+// With MSAA the body is shaded as it is drawn, per pixel it covers.
+@fragment
+fn body_fs(v: ShadeVarying) -> @location(0) vec4<f32> {
+    return shade_surface(v.position_cam, v.normal_cam, body_material(v), v.occlusion);
+}
+
+// Without MSAA shading is deferred. The body's triangles are a few pixels each, and lavapipe
+// runs a fragment shader on whole 2x2 quads (in blocks of 4x4 pixels), so a lit shader drawn
+// with them ran several times per covered pixel. The surface pass stores the labels and what
+// shading needs (the textures are sampled here, with the triangle's derivatives); the shading
+// pass then runs once per covered pixel, over the whole frame at once.
+struct SurfaceTargets {
+    @location(0) part: u32,
+    @location(1) uv: vec2<f32>,
+    @location(2) z: f32,
+    @location(3) normal: vec4<f32>,   // camera-frame normal (as interpolated), ambient occlusion
+    @location(4) albedo: vec4<f32>,   // linear albedo, garment slot
+}
+
+// The part, UV and z interpolate exactly as in label_fs (position_cam.z is the corner's z, like
+// LabelVarying.z).
+@fragment
+fn body_surface_fs(v: ShadeVarying) -> SurfaceTargets {
+    let material = body_material(v);
+    return SurfaceTargets(v.part, v.uv, v.position_cam.z, vec4<f32>(v.normal_cam, v.occlusion), vec4<f32>(material.albedo, f32(material.slot)));
+}
+
+// Drawn over the whole frame at depth 0 with the depth test Less: it runs only where the surface
+// pass left the body's depth. The camera-frame point is the pixel's ray at the stored z.
+@fragment
+fn body_shading_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
+    let texel = vec2<i32>(pixel.xy);
+    let z = textureLoad(surface_z, texel, 0).r;
+    let normal = textureLoad(surface_normal, texel, 0);
+    let albedo = textureLoad(surface_albedo, texel, 0);
+    let k = frame.intrinsics;
+    let position = vec3<f32>((pixel.x - k.z) / k.x * z, (pixel.y - k.w) / k.y * z, z);
+    return shade_surface(position, normal.xyz, Material(albedo.rgb, u32(albedo.w)), normal.w);
+}
+
+// Image-based lighting of a body point seen from the camera (camera frame in, both unnormalised).
+fn shade_surface(position_cam: vec3<f32>, normal_cam: vec3<f32>, material: Material, occlusion: f32) -> vec4<f32> {
+    let to_eye = to_world(normalize(-position_cam));
+    var n = to_world(normalize(normal_cam));
+    // Two-sided: winding is not trusted, so the normal faces the viewer.
+    if (dot(n, to_eye) < 0.0) {
+        n = -n;
+    }
+    let dressed = material.slot < BARE_SKIN;
+    let layer = min(material.slot, 3u);
     let roughness = select(frame.env.w, frame.garments[layer].fabric.z, dressed);
     let f0 = select(SKIN_F0, CLOTH_F0, dressed);
     let n_dot_v = clamp(dot(n, to_eye), 0.0, 1.0);
     let light = frame.light.rgb;
-    var diffuse = albedo * irradiance(n) * light / PI;
+    var diffuse = material.albedo * irradiance(n) * light / PI;
     // Fibres scatter light forward at grazing angles: a soft rim on cloth (Ashikhmin-style sheen).
     diffuse *= select(1.0, 1.0 + 0.35 * pow(1.0 - n_dot_v, 3.0), dressed);
     let specular = sample_environment(reflect(-to_eye, n), reflection_lod(roughness)) * light;
     let f = environment_brdf(f0, roughness, n_dot_v);
     // The body's own folds and creases hide part of the environment from both terms.
-    diffuse *= v.occlusion;
-    let occluded_specular = specular * v.occlusion;
+    diffuse *= occlusion;
+    let occluded_specular = specular * occlusion;
     return vec4<f32>(tone_map(diffuse * (1.0 - f) + occluded_specular * f), 1.0);
 }
 

@@ -30,12 +30,14 @@
 //! Labels must be the surface seen through the pixel's centre (dataset contract, section 2), so
 //! they come from their own single-sample pass; only RGB is antialiased.
 //!
-//! Without MSAA ([`Antialiasing::None`]) that reason is gone, so one single-sample pass draws
-//! the background into the RGB target only (write masks keep the label targets at their clear
-//! values) and then the body once into all four targets, its fragment shader writing the shaded
-//! colour and the labels together. The labels are interpolated exactly as in the label pass;
-//! the body is transformed and binned once instead of twice, which on lavapipe makes the frame
-//! about 15 % faster (docs/PERFORMANCE.md).
+//! Without MSAA ([`Antialiasing::None`]) that reason is gone, and the body is drawn once: a
+//! surface pass writes the labels (interpolated exactly as in the label pass) together with
+//! what shading needs per pixel (normal, occlusion, the textures' albedo, the garment slot), and
+//! a shading pass then lights every pixel the body covers in one draw over the frame and draws
+//! the background behind it. Shading is deferred because the body's triangles are a few pixels
+//! each: lavapipe shades whole 2x2 quads, so a lit shader drawn with the triangles ran several
+//! times per covered pixel. Inside the silhouette the result is MSAA's forward shading up to
+//! half-float rounding (a test holds both to 2 levels of 255).
 //!
 //! With FXAA ([`Antialiasing::Fxaa`], the default) the frame is drawn exactly as without MSAA,
 //! and the read-back RGB image is filtered at its geometry edges (an FXAA 3.11-class filter,

@@ -284,6 +284,56 @@ fn without_antialiasing_the_rgb_silhouette_is_the_label_silhouette() {
     assert!(blended > 20, "{blended} blended edge pixels");
 }
 
+/// Without MSAA the body is shaded deferred (a surface pass, then one shading draw over the
+/// frame); with MSAA it is shaded as it is drawn. Inside a part, where all four samples of a
+/// pixel see the same surface, MSAA's image is the forward shading at the pixel centre, so the
+/// two must agree there up to the surface targets' half-float rounding. (Where two parts meet,
+/// here also the top's hem, MSAA blends the two.)
+#[test]
+fn deferred_shading_matches_forward_shading_inside_the_silhouette() {
+    let (mesh, vertices) = two_band_quad();
+    let tilted = tilted(&vertices);
+    let clothing = Clothing {
+        top: Some(top([0.7, 0.05, 0.05])),
+        ..Default::default()
+    };
+    let library = EnvironmentLibrary::procedural();
+    let render = |antialiasing| {
+        let mut renderer = open_renderer(&mesh, &library, antialiasing)?;
+        Some(renderer.render(&frame(&tilted, Some(&clothing))).unwrap())
+    };
+    let (Some(deferred), Some(forward)) = (render(Antialiasing::None), render(Antialiasing::Msaa4))
+    else {
+        return;
+    };
+    let (w, h) = (deferred.width as usize, deferred.height as usize);
+    let part = |i: usize, j: usize| deferred.part[j * w + i];
+    let (mut compared, mut worst) = (0, 0);
+    for j in 1..h - 1 {
+        for i in 1..w - 1 {
+            let inside = part(i, j) != 0
+                && (j - 1..=j + 1).all(|y| (i - 1..=i + 1).all(|x| part(x, y) == part(i, j)));
+            if !inside {
+                continue;
+            }
+            let p = 3 * (j * w + i);
+            for k in 0..3 {
+                let d = deferred.rgb[p + k].abs_diff(forward.rgb[p + k]);
+                worst = worst.max(d);
+            }
+            compared += 1;
+        }
+    }
+    assert!(compared > 500, "{compared} interior pixels");
+    assert!(
+        worst <= 2,
+        "deferred and forward shading differ by {worst} levels inside"
+    );
+    // And the labels are the same surface either way.
+    assert_eq!(deferred.part, forward.part);
+    assert_eq!(bits(&deferred.depth), bits(&forward.depth));
+}
+
 // ---- FXAA against no antialiasing and the 16x supersampled reference ------------------------
 
 /// The tilted square in front of the overcast sky, `size` x `size`

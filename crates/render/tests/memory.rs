@@ -1,5 +1,6 @@
 //! Resident memory stays flat over many frames of every kind (environment background, backplate,
-//! dressed body). Guards against shaders that lavapipe recompiles, and never frees, on every draw:
+//! dressed body), in both pass layouts (MSAA's forward shading, and the deferred shading of
+//! `fxaa` and `none`). Guards against shaders that lavapipe recompiles, and never frees, on every draw:
 //! a branch on uniforms alone (see the note in crates/render/shaders/render.wgsl) cost about 1 MiB per frame.
 //! Alone in its own test binary so no other test allocates while it measures.
 
@@ -23,10 +24,16 @@ fn resident_mib() -> f64 {
 
 #[test]
 fn memory_stays_flat_over_hundreds_of_frames() {
+    for antialiasing in [Antialiasing::Msaa4, Antialiasing::Fxaa] {
+        memory_stays_flat_with(antialiasing);
+    }
+}
+
+fn memory_stays_flat_with(antialiasing: Antialiasing) {
     let dir = tempfile::tempdir().unwrap();
     let library = library_with_green_photograph(dir.path());
     let (mesh, vertices) = two_band_quad();
-    let Some(mut renderer) = open_renderer(&mesh, &library, Antialiasing::Msaa4) else {
+    let Some(mut renderer) = open_renderer(&mesh, &library, antialiasing) else {
         return;
     };
     let plate = backplate(&library, SIZE);
@@ -60,6 +67,7 @@ fn memory_stays_flat_over_hundreds_of_frames() {
     // The leak this guards against grew ~300 MiB over these frames; allocator noise is a few MiB.
     assert!(
         grown < 40.0,
-        "resident memory grew {grown:.1} MiB over {MEASURED} frames (from {before:.1} MiB)"
+        "{antialiasing:?}: resident memory grew {grown:.1} MiB over {MEASURED} frames (from \
+         {before:.1} MiB)"
     );
 }

@@ -4,9 +4,10 @@
 //! from it. A unit test parses the WGSL and checks it against the tables, so neither side can
 //! drift.
 //!
-//! Two groups: [`SCENE`] holds what stays bound for the renderer's life (environments, albedo,
+//! Three groups: [`SCENE`] holds what stays bound for the renderer's life (environments, albedo,
 //! pattern tiles, backplate, samplers; the textures' contents may change per frame, the bindings
-//! never do), [`FRAME`] the per-frame uniform block.
+//! never do), [`FRAME`] the per-frame uniform block, and [`SURFACE`], without MSAA only, the
+//! surface pass's targets that the shading pass reads.
 
 use super::gpu_types::FrameUniforms;
 use super::materials::FrameTextures;
@@ -40,6 +41,13 @@ const fn float_texture(view_dimension: wgpu::TextureViewDimension) -> wgpu::Bind
         multisampled: false,
     }
 }
+
+/// A float texture read with `textureLoad` only (z, an f32 target, is not filterable).
+const UNFILTERED_TEXTURE: wgpu::BindingType = wgpu::BindingType::Texture {
+    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+    view_dimension: wgpu::TextureViewDimension::D2,
+    multisampled: false,
+};
 
 const fn binding(binding: u32, name: &'static str, ty: wgpu::BindingType) -> Binding {
     Binding {
@@ -94,6 +102,18 @@ pub(super) const FRAME: BindGroupTable<1> = BindGroupTable {
             min_binding_size: None,
         },
     )],
+};
+
+/// Group 2: the surface pass's normal, albedo and z, set in the shading pass only (a pass that
+/// renders into a texture cannot also bind it).
+pub(super) const SURFACE: BindGroupTable<3> = BindGroupTable {
+    group: 2,
+    label: "surface bindings",
+    bindings: [
+        binding(0, "surface_normal", UNFILTERED_TEXTURE),
+        binding(1, "surface_albedo", UNFILTERED_TEXTURE),
+        binding(2, "surface_z", UNFILTERED_TEXTURE),
+    ],
 };
 
 impl<const N: usize> BindGroupTable<N> {
@@ -312,6 +332,7 @@ mod tests {
     fn the_tables_declare_exactly_the_shaders_bindings() {
         let mut expected = table_rows(&SCENE);
         expected.extend(table_rows(&FRAME));
+        expected.extend(table_rows(&SURFACE));
         expected.sort();
         let mut found = wgsl_bindings(super::super::pipelines::SHADER);
         found.sort();

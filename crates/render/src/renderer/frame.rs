@@ -1,6 +1,7 @@
 //! One frame: its inputs checked and turned into uniforms and posed corners, uploaded, and its
 //! passes recorded.
 
+use super::bindings::SURFACE;
 use super::gpu_types::FrameUniforms;
 use super::pipelines::PassLayout;
 use super::validate::{validate_frame, validate_materials};
@@ -58,8 +59,9 @@ impl Renderer {
         queue.write_buffer(&self.bind_groups.uniforms, 0, bytemuck::bytes_of(uniforms));
     }
 
-    /// Records both passes, the background from the backplate or the environment, and, with a
-    /// staging slot, the copies of every readable target.
+    /// Records the frame's two passes (labels then RGB with MSAA, surface then shading
+    /// without), the background from the backplate or the environment, and, with a staging slot,
+    /// the copies of every readable target.
     pub(super) fn encode(
         &self,
         backplate: bool,
@@ -73,110 +75,138 @@ impl Renderer {
             });
         let mesh = &self.mesh;
         let [rgb, part, uv, z] = &self.targets.readables;
-        let clear = |view| {
+        let color = |view, load, store| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
                 depth_slice: None,
                 resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
+                ops: wgpu::Operations { load, store },
             })
         };
-        let depth = |view| {
+        let clear = |view| {
+            color(
+                view,
+                wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                wgpu::StoreOp::Store,
+            )
+        };
+        // Reversed-Z: 0 is infinitely far.
+        let depth = |view, load, store| {
             Some(wgpu::RenderPassDepthStencilAttachment {
                 view,
-                // Reversed-Z: 0 is infinitely far.
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(0.0),
-                    store: wgpu::StoreOp::Discard,
-                }),
+                depth_ops: Some(wgpu::Operations { load, store }),
                 stencil_ops: None,
             })
         };
+        let cleared_depth = |view| depth(view, wgpu::LoadOp::Clear(0.0), wgpu::StoreOp::Discard);
         let rgb_attachment = |view, resolve_target, store| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
                 depth_slice: None,
                 resolve_target,
                 ops: wgpu::Operations {
-                    // The background covers every pixel, so nothing needs clearing to a value.
+                    // The body and the background cover every pixel, so nothing needs clearing
+                    // to a value.
                     load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
                     store,
                 },
             })
         };
-        let mut pass = match &self.passes {
+        let draw_body = |pass: &mut wgpu::RenderPass, pipeline, dressed: bool| {
+            pass.set_pipeline(pipeline);
+            pass.set_vertex_buffer(0, mesh.corners.slice(..));
+            pass.set_vertex_buffer(1, mesh.posed_corners.slice(..));
+            if dressed {
+                pass.set_vertex_buffer(2, mesh.garment_corners.slice(..));
+            }
+            pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+        };
+        let background = if backplate {
+            &self.pipelines.backplate
+        } else {
+            &self.pipelines.environment
+        };
+        // In both layouts the body is drawn first and the background behind it: the depth test
+        // keeps the background's shader off every pixel (or sample) the body covers.
+        match &self.passes {
             PassLayout::Multisampled {
                 label_pipeline,
                 label_depth,
                 msaa,
             } => {
-                {
-                    let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                        label: Some("labels"),
-                        color_attachments: &[clear(&part.view), clear(&uv.view), clear(&z.view)],
-                        depth_stencil_attachment: depth(label_depth),
-                        timestamp_writes: None,
-                        occlusion_query_set: None,
-                        multiview_mask: None,
-                    });
-                    pass.set_pipeline(label_pipeline);
-                    self.bind_groups.set(&mut pass);
-                    pass.set_vertex_buffer(0, mesh.corners.slice(..));
-                    pass.set_vertex_buffer(1, mesh.posed_corners.slice(..));
-                    pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                    pass.draw_indexed(0..mesh.index_count, 0, 0..1);
-                }
+                let labels = [clear(&part.view), clear(&uv.view), clear(&z.view)];
+                let mut labels =
+                    self.begin_pass(&mut encoder, "labels", &labels, cleared_depth(label_depth));
+                draw_body(&mut labels, label_pipeline, false);
+                drop(labels);
                 // Only the resolved image is kept.
-                encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("rgb"),
-                    color_attachments: &[rgb_attachment(
-                        msaa,
-                        Some(&rgb.view),
-                        wgpu::StoreOp::Discard,
-                    )],
-                    depth_stencil_attachment: depth(&self.targets.rgb_depth),
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                })
+                let shaded = [rgb_attachment(
+                    msaa,
+                    Some(&rgb.view),
+                    wgpu::StoreOp::Discard,
+                )];
+                let depth = cleared_depth(&self.targets.rgb_depth);
+                let mut shaded = self.begin_pass(&mut encoder, "rgb", &shaded, depth);
+                draw_body(&mut shaded, &self.pipelines.body, true);
+                shaded.set_pipeline(background);
+                shaded.draw(0..3, 0..1);
             }
-            PassLayout::SinglePass => encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("rgb and labels"),
-                color_attachments: &[
-                    rgb_attachment(&rgb.view, None, wgpu::StoreOp::Store),
+            PassLayout::Deferred {
+                shading_pipeline,
+                surface_normal,
+                surface_albedo,
+                surface_group,
+            } => {
+                // The surface targets are read only where the body was drawn this frame, so
+                // they keep the last frame's values elsewhere instead of being cleared.
+                let kept = |view| color(view, wgpu::LoadOp::Load, wgpu::StoreOp::Store);
+                let surface = [
                     clear(&part.view),
                     clear(&uv.view),
                     clear(&z.view),
-                ],
-                depth_stencil_attachment: depth(&self.targets.rgb_depth),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            }),
-        };
-        self.bind_groups.set(&mut pass);
-        // The body first, then the background behind it: the depth test keeps the background's
-        // shader off every pixel (or sample) the body covers, the same image for less shading.
-        pass.set_pipeline(&self.pipelines.body);
-        pass.set_vertex_buffer(0, mesh.corners.slice(..));
-        pass.set_vertex_buffer(1, mesh.posed_corners.slice(..));
-        pass.set_vertex_buffer(2, mesh.garment_corners.slice(..));
-        pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..mesh.index_count, 0, 0..1);
-        pass.set_pipeline(if backplate {
-            &self.pipelines.backplate
-        } else {
-            &self.pipelines.environment
-        });
-        pass.draw(0..3, 0..1);
-        drop(pass);
+                    kept(surface_normal),
+                    kept(surface_albedo),
+                ];
+                let body_depth = &self.targets.rgb_depth;
+                let depth_kept = depth(body_depth, wgpu::LoadOp::Clear(0.0), wgpu::StoreOp::Store);
+                let mut surface = self.begin_pass(&mut encoder, "surface", &surface, depth_kept);
+                draw_body(&mut surface, &self.pipelines.body, true);
+                drop(surface);
+                let shaded = [rgb_attachment(&rgb.view, None, wgpu::StoreOp::Store)];
+                let depth_read = depth(body_depth, wgpu::LoadOp::Load, wgpu::StoreOp::Discard);
+                let mut shaded = self.begin_pass(&mut encoder, "shading", &shaded, depth_read);
+                shaded.set_pipeline(shading_pipeline);
+                shaded.set_bind_group(SURFACE.group, surface_group, &[]);
+                shaded.draw(0..3, 0..1);
+                shaded.set_pipeline(background);
+                shaded.draw(0..3, 0..1);
+            }
+        }
         if let Some(slot) = readback_slot {
             self.readback
                 .record_copies(&mut encoder, &self.targets.readables, slot);
         }
         encoder
+    }
+
+    /// A render pass with the scene and frame groups set.
+    fn begin_pass<'e>(
+        &self,
+        encoder: &'e mut wgpu::CommandEncoder,
+        label: &str,
+        color_attachments: &[Option<wgpu::RenderPassColorAttachment>],
+        depth_stencil_attachment: Option<wgpu::RenderPassDepthStencilAttachment>,
+    ) -> wgpu::RenderPass<'e> {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(label),
+            color_attachments,
+            depth_stencil_attachment,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        self.bind_groups.set(&mut pass);
+        pass
     }
 }

@@ -100,8 +100,9 @@ impl Renderer {
             let backplates = !environments.backgrounds().is_empty();
             let textures = FrameTextures::new(device, size, backplates);
             let bind_groups = BindGroups::new(device, &scene, &textures);
-            let pipelines = Pipelines::new(device, bind_groups.layouts(), size, samples);
             let targets = Targets::new(device, size, samples);
+            let z = &targets.readables[3].view;
+            let pipelines = Pipelines::new(device, bind_groups.layouts(), size, samples, z);
             let readback = Readback::new(device, &targets.readables);
             Ok((
                 MeshBuffers::new(device, mesh),

@@ -1,7 +1,11 @@
 //! The render pipelines, all from one shader module, and the layout of a frame's passes.
 
+use super::bindings::SURFACE;
 use super::gpu_types::{Corner, PosedCorner, ShadingCornerGpu, vertex_layout};
-use super::targets::{DEPTH_FORMAT, PART_FORMAT, RGB_FORMAT, UV_FORMAT, Z_FORMAT, attachment};
+use super::targets::{
+    DEPTH_FORMAT, PART_FORMAT, RGB_FORMAT, SURFACE_FORMAT, UV_FORMAT, Z_FORMAT, attachment,
+    sampled_attachment,
+};
 
 /// The whole shader, kept next to the code that binds it. It holds the rule that no condition
 /// may depend on uniforms alone (see the note above `backplate_fs`).
@@ -13,6 +17,7 @@ pub(super) struct Pipelines {
     /// note above `backplate_fs` in render.wgsl.
     pub environment: wgpu::RenderPipeline,
     pub backplate: wgpu::RenderPipeline,
+    /// The body as the passes draw it: shaded (MSAA), or into the surface targets (deferred).
     pub body: wgpu::RenderPipeline,
 }
 
@@ -25,20 +30,30 @@ pub(super) enum PassLayout {
         label_depth: wgpu::TextureView,
         msaa: wgpu::TextureView,
     },
-    /// No MSAA: one single-sample pass in which the body writes the RGB image and the labels at
-    /// once, so its vertices are shaded and binned once instead of twice (FXAA's too: it filters
-    /// the read-back image).
-    SinglePass,
+    /// No MSAA (FXAA's too: it filters the read-back image): deferred shading. The surface pass
+    /// draws the body once into the labels and the surface targets; the shading pass lights
+    /// every pixel the body covers in one full-frame draw, then draws the background behind it.
+    /// See `body_surface_fs` in render.wgsl for why.
+    Deferred {
+        shading_pipeline: wgpu::RenderPipeline,
+        /// The surface pass's normal-and-occlusion and albedo-and-slot targets.
+        surface_normal: wgpu::TextureView,
+        surface_albedo: wgpu::TextureView,
+        /// [`SURFACE`]: those two and the z readable, for the shading pass.
+        surface_group: wgpu::BindGroup,
+    },
 }
 
 impl Pipelines {
     /// The pipelines for `samples` per pixel of the RGB target, and the passes they draw in
-    /// (with the label pass's own targets under MSAA) for images of `size`.
+    /// (with the label pass's own targets under MSAA, the surface targets without) for images of
+    /// `size`; `z` is the z readable, which the deferred shading pass reads.
     pub fn new(
         device: &wgpu::Device,
         bind_group_layouts: [&wgpu::BindGroupLayout; 2],
         size: (u32, u32),
         samples: u32,
+        z: &wgpu::TextureView,
     ) -> (Self, PassLayout) {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("render.wgsl"),
@@ -66,16 +81,17 @@ impl Pipelines {
                 write_mask: wgpu::ColorWrites::ALL,
             })
         };
-        let pipeline = |label,
-                        vs,
-                        fs,
-                        buffers: &[Option<wgpu::VertexBufferLayout>],
-                        targets: &[Option<wgpu::ColorTargetState>],
-                        depth,
-                        samples| {
+        let pipeline_in = |layout: &wgpu::PipelineLayout,
+                           label: &str,
+                           vs: &str,
+                           fs: &str,
+                           buffers: &[Option<wgpu::VertexBufferLayout>],
+                           targets: &[Option<wgpu::ColorTargetState>],
+                           depth,
+                           samples| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
-                layout: Some(&pipeline_layout),
+                layout: Some(layout),
                 vertex: wgpu::VertexState {
                     module: &module,
                     entry_point: Some(vs),
@@ -102,38 +118,37 @@ impl Pipelines {
                 cache: None,
             })
         };
+        let pipeline = |label: &str,
+                        vs: &str,
+                        fs: &str,
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        targets: &[Option<wgpu::ColorTargetState>],
+                        depth,
+                        samples| {
+            pipeline_in(
+                &pipeline_layout,
+                label,
+                vs,
+                fs,
+                buffers,
+                targets,
+                depth,
+                samples,
+            )
+        };
         let corners = [Some(corner_layout.clone()), Some(posed_layout.clone())];
         let dressed_corners = [
             Some(corner_layout),
             Some(posed_layout),
             Some(garment_layout),
         ];
-        let single_pass = samples == 1;
-        // In the single pass the background leaves the label targets at their clear values.
-        let untouched = |format| {
-            Some(wgpu::ColorTargetState {
-                format,
-                blend: None,
-                write_mask: wgpu::ColorWrites::empty(),
-            })
-        };
-        let background_targets: &[_] = if single_pass {
-            &[
-                target(RGB_FORMAT),
-                untouched(PART_FORMAT),
-                untouched(UV_FORMAT),
-                untouched(Z_FORMAT),
-            ]
-        } else {
-            &[target(RGB_FORMAT)]
-        };
         let background = |label, fs| {
             pipeline(
                 label,
                 "background_vs",
                 fs,
                 &[],
-                background_targets,
+                &[target(RGB_FORMAT)],
                 // Drawn after the body at depth 0 (infinitely far, the clear value): it passes
                 // only where nothing nearer was drawn, and writes no depth.
                 depth_state(false, wgpu::CompareFunction::GreaterEqual),
@@ -143,23 +158,66 @@ impl Pipelines {
         let environment_pipeline = background("environment background", "environment_fs");
         let backplate_pipeline = background("backplate background", "backplate_fs");
         let label_targets = [target(PART_FORMAT), target(UV_FORMAT), target(Z_FORMAT)];
-        let body_pipeline = if single_pass {
-            pipeline(
-                "body and labels",
-                "body_vs",
-                "body_labels_fs",
-                &dressed_corners,
-                &[
-                    target(RGB_FORMAT),
-                    label_targets[0].clone(),
-                    label_targets[1].clone(),
-                    label_targets[2].clone(),
+        let (body_pipeline, passes) = if samples == 1 {
+            let surface_normal = sampled_attachment(device, size, "surface normal", SURFACE_FORMAT);
+            let surface_albedo = sampled_attachment(device, size, "surface albedo", SURFACE_FORMAT);
+            let surface_layout = SURFACE.layout(device);
+            let surface_group = SURFACE.bind_group(
+                device,
+                &surface_layout,
+                [
+                    (
+                        "surface_normal",
+                        wgpu::BindingResource::TextureView(&surface_normal),
+                    ),
+                    (
+                        "surface_albedo",
+                        wgpu::BindingResource::TextureView(&surface_albedo),
+                    ),
+                    ("surface_z", wgpu::BindingResource::TextureView(z)),
                 ],
+            );
+            let [scene_layout, frame_layout] = bind_group_layouts;
+            let shading_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("deferred shading"),
+                bind_group_layouts: &[
+                    Some(scene_layout),
+                    Some(frame_layout),
+                    Some(&surface_layout),
+                ],
+                immediate_size: 0,
+            });
+            let [part, uv, z] = label_targets;
+            let body = pipeline(
+                "body surface",
+                "body_vs",
+                "body_surface_fs",
+                &dressed_corners,
+                &[part, uv, z, target(SURFACE_FORMAT), target(SURFACE_FORMAT)],
                 depth_state(true, wgpu::CompareFunction::Greater),
                 1,
-            )
+            );
+            let shading_pipeline = pipeline_in(
+                &shading_layout,
+                "body shading",
+                "background_vs",
+                "body_shading_fs",
+                &[],
+                &[target(RGB_FORMAT)],
+                // One triangle over the frame at depth 0, which passes only where the surface
+                // pass left a depth above it: the pixels the body covers.
+                depth_state(false, wgpu::CompareFunction::Less),
+                1,
+            );
+            let passes = PassLayout::Deferred {
+                shading_pipeline,
+                surface_normal,
+                surface_albedo,
+                surface_group,
+            };
+            (body, passes)
         } else {
-            pipeline(
+            let body = pipeline(
                 "body",
                 "body_vs",
                 "body_fs",
@@ -167,13 +225,8 @@ impl Pipelines {
                 &[target(RGB_FORMAT)],
                 depth_state(true, wgpu::CompareFunction::Greater),
                 samples,
-            )
-        };
-        let attachment = |label, format, samples| attachment(device, size, label, format, samples);
-        let passes = if single_pass {
-            PassLayout::SinglePass
-        } else {
-            PassLayout::Multisampled {
+            );
+            let passes = PassLayout::Multisampled {
                 label_pipeline: pipeline(
                     "labels",
                     "label_vs",
@@ -183,9 +236,10 @@ impl Pipelines {
                     depth_state(true, wgpu::CompareFunction::Greater),
                     1,
                 ),
-                label_depth: attachment("label depth", DEPTH_FORMAT, 1),
-                msaa: attachment("rgb msaa", RGB_FORMAT, samples),
-            }
+                label_depth: attachment(device, size, "label depth", DEPTH_FORMAT, 1),
+                msaa: attachment(device, size, "rgb msaa", RGB_FORMAT, samples),
+            };
+            (body, passes)
         };
         let pipelines = Pipelines {
             environment: environment_pipeline,

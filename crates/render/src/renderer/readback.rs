@@ -19,11 +19,13 @@ pub(super) struct Readable {
 }
 
 impl Readable {
+    /// `extra_usage` on top of rendering into it and copying it out (a later pass may read it).
     pub fn new(
         device: &wgpu::Device,
         label: &str,
         format: wgpu::TextureFormat,
         size: (u32, u32),
+        extra_usage: wgpu::TextureUsages,
     ) -> Self {
         let (width, height) = size;
         let texture = device.create_texture(&wgpu::TextureDescriptor {
@@ -37,7 +39,9 @@ impl Readable {
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | extra_usage,
             view_formats: &[],
         });
         let bytes_per_pixel = format.block_copy_size(None).unwrap_or(4);
