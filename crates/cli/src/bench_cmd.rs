@@ -21,6 +21,7 @@ use pdhuman_render::{Antialiasing, FrameInput};
 
 use crate::CacheArgs;
 use crate::bench_quality;
+use crate::cpu_time::CpuTimes;
 use crate::inputs::{load_body, load_environments};
 
 #[derive(Args, Debug)]
@@ -135,8 +136,10 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         progress: ProgressMode::Quiet,
     };
     let started = Instant::now();
+    let cpu_before = CpuTimes::now();
     let generated = generate(&inputs, &options, Some(&mut renderer));
     let wall = started.elapsed();
+    let cpu = cpu_used_since(cpu_before);
     let removed = std::fs::remove_dir_all(&scratch);
     let stages = generated?.stage_times;
     removed.with_context(|| format!("removing the scratch dataset {}", scratch.display()))?;
@@ -148,6 +151,17 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         args.count,
         wall.as_secs_f64()
     );
+    if let Some(cpu) = cpu {
+        let ms = |d: Duration| d.as_secs_f64() * 1e3 / args.count as f64;
+        println!(
+            "CPU per sample (user + system): {:.1} ms, of which lavapipe's {} raster threads \
+             {:.1} ms and everything else {:.1} ms",
+            ms(cpu.process),
+            cpu.raster_threads,
+            ms(cpu.raster),
+            ms(cpu.process.saturating_sub(cpu.raster))
+        );
+    }
     println!("per sample (draw, encode and write are summed over threads; stages overlap):");
     println!(
         "  sample/draw (incl. skinning)  {}",
@@ -187,32 +201,42 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     let frame = standing;
     renderer.render(&frame)?; // shader variants are compiled on first use
     let started = Instant::now();
+    let cpu_before = CpuTimes::now();
     for _ in 0..args.frames {
         renderer.draw(&frame)?;
     }
-    let render_only = started.elapsed();
+    let render_only = (started.elapsed(), cpu_used_since(cpu_before));
     let started = Instant::now();
+    let cpu_before = CpuTimes::now();
     for tag in 0..u64::from(args.frames) {
         renderer.submit(&frame, tag)?;
     }
     while renderer.collect()?.is_some() {}
-    let with_readback = started.elapsed();
-    let fps = |d: Duration| f64::from(args.frames) / d.as_secs_f64();
+    let with_readback = (started.elapsed(), cpu_used_since(cpu_before));
+    let rate = |(wall, cpu): (Duration, Option<CpuTimes>)| {
+        let frames = f64::from(args.frames);
+        let cpu = cpu.map_or(String::new(), |cpu| {
+            format!(
+                ", {:.1} ms CPU per frame",
+                cpu.process.as_secs_f64() * 1e3 / frames
+            )
+        });
+        format!("{:8.1} frames/s{cpu}", frames / wall.as_secs_f64())
+    };
     println!(
         "renderer alone ({} frames of a standing body filling ~80% of the height):",
         args.frames
     );
-    println!(
-        "  render only                   {:8.1} frames/s",
-        fps(render_only)
-    );
-    println!(
-        "  render + readback, pipelined  {:8.1} frames/s",
-        fps(with_readback)
-    );
+    println!("  render only                   {}", rate(render_only));
+    println!("  render + readback, pipelined  {}", rate(with_readback));
     println!("peak memory (VmHWM): {}", peak_memory());
     println!("load average after: {}", load_average());
     Ok(ExitCode::SUCCESS)
+}
+
+/// The CPU time used since `before` (`None` where /proc cannot be read).
+fn cpu_used_since(before: Option<CpuTimes>) -> Option<CpuTimes> {
+    Some(CpuTimes::now()?.since(before?))
 }
 
 /// Mean wall time of one forward pass (shape and pose blend shapes, joints, skinning) with a

@@ -8,6 +8,7 @@ mod bench_cmd;
 mod bench_quality;
 mod body_cmd;
 mod check_cmd;
+mod cpu_time;
 mod dataset_cmd;
 mod export_cmd;
 mod generate_cmd;
