@@ -141,12 +141,17 @@ fn help_teaches_each_command() {
         &["stats"],
         &["check"],
         &["dollyzoom"],
+        &["body"],
         &["body", "build-open"],
         &["body", "info"],
         &["preview"],
+        &["export"],
         &["export", "webdataset"],
         &["export", "coco"],
         &["export", "gltf"],
+        &["assets"],
+        &["assets", "fetch"],
+        &["assets", "list"],
     ] {
         let args: Vec<&str> = cmd.iter().copied().chain(["--help"]).collect();
         let help = String::from_utf8(run_ok(&args).stdout).unwrap();

@@ -19,8 +19,16 @@ every body with them once installed. For PolyHaven's full library, see docs/SCEN
 pub enum AssetsCommand {
     /// Download PolyHaven's CC0 HDRIs (`apt-get download blender-data`, no root needed), check
     /// every file's sha256 and install them into the cache.
+    #[command(after_long_help = "\
+Examples:
+  pdhuman assets fetch                                # into ~/.cache/pdhuman (or $PDHUMAN_CACHE_DIR)
+  pdhuman assets fetch --cache-dir /data/pdhuman-cache")]
     Fetch(AssetsArgs),
     /// Print each set's files with their sha256 and whether the cache holds them.
+    #[command(after_long_help = "\
+Examples:
+  pdhuman assets list
+  pdhuman assets list --cache-dir /data/pdhuman-cache")]
     List(AssetsArgs),
 }
 

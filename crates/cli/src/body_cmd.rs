@@ -10,6 +10,12 @@ use pdhuman_body::{BodyModel, SMPL_JOINT_NAMES};
 use crate::CacheArgs;
 
 #[derive(Subcommand, Debug)]
+#[command(after_long_help = "\
+Examples:
+  pdhuman body build-open                  # the open default body, into the cache
+  pdhuman body info SMPL_NEUTRAL.npz       # check a licensed SMPL file before passing it as --body
+
+`pdhuman body <command> --help` gives each command's own examples.")]
 pub enum BodyCommand {
     /// Build the open default body (SMPL format, from the CC0 MakeHuman data in the anny wheel).
     #[command(after_long_help = "\

@@ -12,6 +12,13 @@ use pdhuman_export::{coco, glb, webdataset};
 use crate::CacheArgs;
 
 #[derive(Subcommand, Debug)]
+#[command(after_long_help = "\
+Examples:
+  pdhuman export webdataset out/ci-tiny --out shards          # tar shards for streaming training
+  pdhuman export coco out/ci-tiny --out ci-tiny-coco.json     # COCO person keypoints
+  pdhuman export gltf out/ci-tiny 00000002 --split test --out sample.glb
+
+`pdhuman export <format> --help` gives each format's options and examples.")]
 pub enum ExportCommand {
     /// Tar shards for streaming training: {id}.rgb.png, .iuv.png, .depth.exr, .distortion.exr, .json.
     Webdataset(WebdatasetArgs),
