@@ -4,8 +4,9 @@
 The bare loop decodes the same four files per sample with the fastest decoders found, without checks,
 conversions or annotations: the floor the reader is measured against. Variants run in turns within
 each round (A, B, C, A, B, C, ...) so that load from other processes falls on all of them alike; the
-table gives the median over rounds, with the page faults per sample (fresh memory the process took
-from the kernel: glibc hands a sample's freed arrays back, so the next sample's arrays fault in again).
+table gives the median over rounds of the wall time and of the CPU time (user plus system, less
+swayed by other processes' load than wall time) per sample, with the page faults per sample (fresh
+memory the process took from the kernel, which it faults in page by page).
 `--steps` also times each step of the reader beside its bare counterpart, `--candidates` the
 decoders the reader did not choose.
 
@@ -84,13 +85,15 @@ def candidate_decoders():
 
 
 def time_per_sample(run, n):
-    """(Seconds, page faults) per sample."""
-    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    """(Wall seconds, CPU seconds, page faults) per sample."""
+    before = resource.getrusage(resource.RUSAGE_SELF)
     start = time.perf_counter()
     for i in range(n):
         run(i)
     seconds = time.perf_counter() - start
-    return seconds / n, (resource.getrusage(resource.RUSAGE_SELF).ru_minflt - faults) / n
+    after = resource.getrusage(resource.RUSAGE_SELF)
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+    return seconds / n, cpu / n, (after.ru_minflt - before.ru_minflt) / n
 
 
 def main():
@@ -121,14 +124,16 @@ def main():
             variants[f"candidate: {name}"] = lambda i, decode=decode: decode(paths[i])
 
     times = {name: [] for name in variants}
+    cpus = {name: [] for name in variants}
     faults = {name: [] for name in variants}
     loads = [os.getloadavg()[0]]
     for _ in range(args.rounds):
         for name, run in variants.items():
             count = min(n, 3) if "pypng" in name else n
             run(0)
-            seconds, page_faults = time_per_sample(run, count)
+            seconds, cpu, page_faults = time_per_sample(run, count)
             times[name].append(seconds)
+            cpus[name].append(cpu)
             faults[name].append(page_faults)
         loads.append(os.getloadavg()[0])
 
@@ -136,13 +141,15 @@ def main():
     full = times["reader, full sample"]
     print(f"{n} samples of {args.dataset} ({args.split}), {records[0]['image_size'][0]}x{records[0]['image_size'][1]}, median of {args.rounds} rounds")
     print(f"1-minute load average during the run: {min(loads):.2f} to {max(loads):.2f}\n")
-    print("| variant | ms per sample | samples/s | page faults per sample |")
-    print("|---|---:|---:|---:|")
+    print("| variant | ms per sample | samples/s | CPU ms per sample | page faults per sample |")
+    print("|---|---:|---:|---:|---:|")
     for name, ts in times.items():
         t = statistics.median(ts)
-        print(f"| {name} | {t * 1e3:.2f} | {1 / t:.0f} | {statistics.median(faults[name]):.0f} |")
+        print(f"| {name} | {t * 1e3:.2f} | {1 / t:.0f} | {statistics.median(cpus[name]) * 1e3:.2f} | {statistics.median(faults[name]):.0f} |")
     ratio = statistics.median(f / b for f, b in zip(full, bare))
-    print(f"\nreader full sample / bare loop, median of the per-round ratios: {ratio:.3f}")
+    bare_cpu, full_cpu = cpus["bare loop (OpenCV PNGs, OpenEXR)"], cpus["reader, full sample"]
+    cpu_ratio = statistics.median(f / b for f, b in zip(full_cpu, bare_cpu))
+    print(f"\nreader full sample / bare loop, median of the per-round ratios: {ratio:.3f} wall, {cpu_ratio:.3f} CPU")
 
 
 if __name__ == "__main__":
