@@ -5,7 +5,7 @@ import os
 
 from .annotations import annotations
 from .decode import read_bytes
-from .fields import IMAGE_FIELDS, add_image, check_fields, decode_field
+from .fields import IMAGE_FIELDS, add_image, check_fields, decode_field, sample_arrays
 
 SPLITS = ("train", "test")
 
@@ -14,8 +14,9 @@ class PDHumanDataset:
     """Samples of one split, optionally restricted to a protocol (the ids in protocols/{split}_p{k}.txt).
 
     ``dataset[i]`` returns a dict of numpy arrays: the annotations, and the image fields named in
-    ``fields`` (of IMAGE_FIELDS; only those files are read). ``dataset.records`` holds the raw JSON
-    records, parsed once here.
+    ``fields`` (of IMAGE_FIELDS; only those files are read), each checked to be of the record's
+    image_size; a sample's image arrays are views of one allocation (see :func:`sample_arrays`).
+    ``dataset.records`` holds the raw JSON records, parsed once here.
     """
 
     def __init__(self, root, split="train", protocol=None, fields=IMAGE_FIELDS):
@@ -49,10 +50,12 @@ class PDHumanDataset:
         record = self.records[i]
         sample = annotations(record)
         files = record["files"]  # None in a records-only dataset
+        # The sample's arrays, views of one allocation (see sample_arrays), sized by the record.
+        out = sample_arrays(record["image_size"], self.fields) if files is not None and self.fields else None
         for field in self.fields:
             image = None
             if files is not None:
                 path = os.path.join(self.root, files[field]["path"])
-                image = decode_field(field, read_bytes(path), path)
-            add_image(sample, field, image)
+                image = decode_field(field, read_bytes(path), path, out)
+            add_image(sample, field, image, out)
         return sample

@@ -36,9 +36,30 @@ def _imdecode(data, name, flags=cv2.IMREAD_UNCHANGED):
     return image
 
 
-def _bgr_to_rgb(image):
-    """A new RGB array: cvtColor into the source itself would copy the source first."""
-    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+def _bgr_to_rgb(image, out=None):
+    """The image in RGB order, in a new array or in ``out`` (of the image's shape and dtype):
+    cvtColor into the source itself would copy the source first."""
+    if out is None:
+        return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    cv2.cvtColor(image, cv2.COLOR_BGR2RGB, dst=out)
+    return out
+
+
+def _check_size(image, out, name):
+    """ValueError unless the decoded image has the height and width of ``out``, the array it goes
+    into (sized by the record's image_size)."""
+    if image.shape[:2] != out.shape[:2]:
+        (h, w), (out_h, out_w) = image.shape[:2], out.shape[:2]
+        raise ValueError(f"{name}: expected a {out_w}x{out_h} image (the sample's image_size), found {w}x{h}")
+
+
+def _into(image, out, name):
+    """The decoded image itself, or copied into ``out`` after its size is checked."""
+    if out is None:
+        return image
+    _check_size(image, out, name)
+    np.copyto(out, image)
+    return out
 
 
 def png_header(data, name):
@@ -49,16 +70,20 @@ def png_header(data, name):
     return bit_depth, PNG_COLOUR_TYPES.get(colour_type, f"unknown ({colour_type})")
 
 
-def decode_rgb(data, name="<rgb>"):
-    """The 8-bit RGB image (PNG or JPEG bytes) as an (H, W, 3) uint8 array."""
+def decode_rgb(data, name="<rgb>", out=None):
+    """The 8-bit RGB image (PNG or JPEG bytes) as an (H, W, 3) uint8 array, new or written into
+    ``out`` (an (H, W, 3) uint8 array of the image's size, checked) and returned. The same goes for
+    ``out`` in each decoder below."""
     image = _imdecode(data, name)
     channels = image.shape[2] if image.ndim == 3 else 1
     if image.dtype != np.uint8 or channels != 3:
         raise ValueError(f"{name}: expected an 8-bit RGB image, found {8 * image.dtype.itemsize}-bit samples with {channels} channel(s)")
-    return _bgr_to_rgb(image)
+    if out is not None:
+        _check_size(image, out, name)
+    return _bgr_to_rgb(image, out)
 
 
-def decode_iuv_png(data, name="<iuv>"):
+def decode_iuv_png(data, name="<iuv>", out=None):
     """The 16-bit IUV PNG bytes as an (H, W, 3) uint16 array: part index, round(U*65535), round(V*65535)."""
     bit_depth, colour = png_header(data, name)
     if (bit_depth, colour) != (16, "RGB"):
@@ -66,11 +91,14 @@ def decode_iuv_png(data, name="<iuv>"):
     # The header is checked, so colour at the file's depth, orientation as stored (as IMREAD_UNCHANGED
     # reads it), changes nothing but the channel order.
     if _IMREAD_COLOR_RGB is not None:
-        return _imdecode(data, name, _IMREAD_COLOR_RGB | cv2.IMREAD_ANYDEPTH | cv2.IMREAD_IGNORE_ORIENTATION)
-    return _bgr_to_rgb(_imdecode(data, name))
+        return _into(_imdecode(data, name, _IMREAD_COLOR_RGB | cv2.IMREAD_ANYDEPTH | cv2.IMREAD_IGNORE_ORIENTATION), out, name)
+    image = _imdecode(data, name)
+    if out is not None:
+        _check_size(image, out, name)
+    return _bgr_to_rgb(image, out)
 
 
-def decode_exr_channel(data, channel, name="<exr>"):
+def decode_exr_channel(data, channel, name="<exr>", out=None):
     """The bytes of a single-channel float32 EXR (channel "Z" for depth, "Y" for distortion) as an
     (H, W) float32 array."""
     try:
@@ -84,17 +112,21 @@ def decode_exr_channel(data, channel, name="<exr>"):
         pixels = channels[channel].pixels
     if pixels.dtype != np.float32:
         raise ValueError(f"{name}: expected float32 samples in {channel!r}, found {pixels.dtype}")
-    return np.ascontiguousarray(pixels)
+    return np.ascontiguousarray(pixels) if out is None else _into(pixels, out, name)
 
 
-def part_and_uv(iuv):
-    """The IUV array split into the part index (H, W) uint8 and UV (H, W, 2) float32 in [0, 1]."""
-    uv16 = np.empty(iuv.shape[:2] + (2,), dtype=np.uint16)
+def part_and_uv(iuv, part=None, uv=None):
+    """The IUV array split into the part index (H, W) uint8 and UV (H, W, 2) float32 in [0, 1]
+    (U / 65535 and V / 65535, divided in float32), new arrays or written into ``part`` and ``uv``."""
+    shape = iuv.shape[:2]
+    part = np.empty(shape, dtype=np.uint8) if part is None else part
+    uv = np.empty(shape + (2,), dtype=np.float32) if uv is None else uv
+    np.copyto(part, iuv[..., 0], casting="unsafe")  # part indices are 0..24
     # OpenCV gathers U and V out of the three channels in one pass; numpy's cast and divide of the
-    # strided view iuv[..., 1:] took three times as long. The division is numpy's, as before.
-    uv = cv2.mixChannels([iuv], [uv16], [1, 0, 2, 1])[0].astype(np.float32)
-    uv /= np.float32(65535.0)
-    return iuv[..., 0].astype(np.uint8), uv
+    # strided view iuv[..., 1:] took three times as long. Then one numpy pass casts and divides.
+    uv16 = cv2.mixChannels([iuv], [np.empty(shape + (2,), dtype=np.uint16)], [1, 0, 2, 1])[0]
+    np.divide(uv16, np.float32(65535.0), out=uv, dtype=np.float32)
+    return part, uv
 
 
 def read_rgb(path):

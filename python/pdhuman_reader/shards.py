@@ -11,7 +11,7 @@ and let :func:`shard_sample` decode only the fields asked for.
 import json
 
 from .annotations import annotations
-from .fields import IMAGE_FIELDS, add_image, check_fields, decode_field
+from .fields import IMAGE_FIELDS, add_image, check_fields, decode_field, sample_arrays
 
 # Member kind (the name after the sample key) -> image field.
 MEMBER_FIELDS = {"rgb.png": "rgb", "rgb.jpg": "rgb", "iuv.png": "iuv", "depth.exr": "depth", "distortion.exr": "distortion"}
@@ -38,14 +38,23 @@ def shard_sample(sample, fields=IMAGE_FIELDS):
     record = sample.get("json")
     if record is None:
         raise ValueError(f"shard sample {key}: no .json member (the record), found {sorted(sample)}")
-    out = annotations(json.loads(record) if isinstance(record, (bytes, str)) else record)
+    record = json.loads(record) if isinstance(record, (bytes, str)) else record
+    out = annotations(record)
     members = {member_kind(k): v for k, v in sample.items() if not k.startswith("__")}
+    chosen = {}
     for field in check_fields(fields):
         kinds = [k for k in members if MEMBER_FIELDS.get(k) == field]
         if not kinds:
             raise ValueError(f"shard sample {key}: no member for the field {field!r}, found {sorted(members)}")
-        value = members[kinds[0]]
+        chosen[field] = kinds[0]
+    # The members still in bytes are decoded into one allocation, as the directory reader does.
+    to_decode = [f for f, kind in chosen.items() if isinstance(members[kind], bytes)]
+    arrays = sample_arrays(record["image_size"], to_decode) if to_decode else None
+    for field, kind in chosen.items():
+        value = members[kind]
         if isinstance(value, bytes):
-            value = decode_field(field, value, f"shard sample {key} member .{kinds[0]}")
-        add_image(out, field, value)
+            value = decode_field(field, value, f"shard sample {key} member .{kind}", arrays)
+            add_image(out, field, value, arrays)
+        else:
+            add_image(out, field, value)
     return out

@@ -98,9 +98,15 @@ def test_both_iuv_decode_paths_equal_the_file(dataset_dir, records, monkeypatch,
         np.testing.assert_array_equal(iuv, decode_png16_rgb(path))
 
 
-def test_part_and_uv_over_every_16_bit_value():
+@pytest.mark.parametrize("into", [False, True], ids=["new arrays", "into given arrays"])
+def test_part_and_uv_over_every_16_bit_value(into):
     iuv = np.stack([np.arange(65536) % 25, np.arange(65536), np.arange(65536)[::-1]], axis=-1).astype(np.uint16).reshape(256, 256, 3)
-    part, uv = part_and_uv(iuv)
+    if into:
+        given = np.full((256, 256), 99, np.uint8), np.full((256, 256, 2), -1, np.float32)
+        part, uv = part_and_uv(iuv, *given)
+        assert part is given[0] and uv is given[1]
+    else:
+        part, uv = part_and_uv(iuv)
     assert part.dtype == np.uint8 and uv.dtype == np.float32 and uv.shape == (256, 256, 2) and uv.flags.c_contiguous
     np.testing.assert_array_equal(part, iuv[..., 0])
     np.testing.assert_array_equal(uv, iuv[..., 1:].astype(np.float32) / np.float32(65535))
