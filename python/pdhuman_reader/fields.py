@@ -40,7 +40,8 @@ def sample_arrays(image_size, fields):
     One allocation instead of six: glibc's malloc hands a freed block of this size back to the
     kernel the first time only (freeing it raises its own adaptive thresholds above the block's
     size), so the next samples reuse the same memory instead of faulting fresh pages in; six
-    separate arrays freed together made it trim the heap after every sample. A view keeps its
+    separate arrays freed together made it trim the heap after every sample. (Samples held and
+    dropped several at a time still exceed that threshold: docs/EXPORTS.md, Speed.) A view keeps its
     whole block alive: copy an array that is to outlive the rest of its sample by long."""
     w, h = (int(v) for v in image_size)
     layout, total = [], 0

@@ -93,7 +93,7 @@ def test_image_of_another_size_than_the_record_is_refused(dataset_dir, tmp_path,
     elif field == "iuv":
         cv2.imwrite(str(path), np.zeros((h // 2, w, 3), np.uint16))
     else:
-        write_exr(path, "Z" if field == "depth" else "Y", np.zeros((h + 1, w, ), np.float32))
+        write_exr(path, "Z" if field == "depth" else "Y", np.zeros((h + 1, w), np.float32))
     found = {"rgb": f"{w // 2}x{h}", "iuv": f"{w}x{h // 2}"}.get(field, f"{w}x{h + 1}")
     with pytest.raises(ValueError, match=rf"{path}: expected a {w}x{h} image \(the sample's image_size\), found {found}"):
         ds[0]
