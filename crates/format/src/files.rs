@@ -163,23 +163,28 @@ pub fn quantize_unit(x: f32) -> u16 {
 /// reader) was chosen by measurement on rendered 512x512 depth and distortion images
 /// (`docs/PERFORMANCE.md`): 2.0 ms and 156 KiB per image against ZIP16's 6.7 ms and 133 KiB, so
 /// the two EXRs of a sample cost 9 ms less CPU for 17% more bytes.
+///
+/// The file is written by this crate's own writer for the layout (`exr_writer.rs`), whose
+/// bytes are those of the `exr` crate's writer ([`encode_exr_channel_with`] with RLE) in less
+/// time.
 pub fn encode_exr_channel(
     values: &[f32],
     width: u32,
     height: u32,
     channel: &'static str,
 ) -> Result<Vec<u8>, FileError> {
-    encode_exr_channel_with(
-        values,
-        width,
-        height,
-        channel,
-        exr::compression::Compression::RLE,
-    )
+    check_len(channel, width, height, 1, values.len())?;
+    crate::exr_writer::encode_rle_f32_channel(values, width, height, channel).map_err(|source| {
+        FileError::Exr {
+            what: channel,
+            source,
+        }
+    })
 }
 
-/// [`encode_exr_channel`] with another lossless compression, for measuring the alternatives
-/// (`examples/encoders.rs`).
+/// [`encode_exr_channel`]'s file written by the `exr` crate, with any lossless compression: for
+/// measuring the alternatives (`examples/encoders.rs`), and with RLE the reference the shipped
+/// writer's bytes are tested against.
 pub fn encode_exr_channel_with(
     values: &[f32],
     width: u32,

@@ -12,6 +12,7 @@
 //! interrupted run never leaves a half-written file under its final name.
 
 pub mod against_paper;
+mod exr_writer;
 pub mod files;
 pub mod finish;
 pub mod humandata;
