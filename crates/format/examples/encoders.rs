@@ -2,6 +2,8 @@
 //! each on one thread and reporting the mean file size, so the settings in `files.rs` can be
 //! chosen on real frames: `cargo run --release -p pdhuman-format --example encoders -- DATASET [N]`
 //! (the first N samples of the training split, default 16). Results in `docs/PERFORMANCE.md`.
+//! The shipped EXR writer (`encode_exr_channel`, this crate's own) is timed beside the `exr`
+//! crate's RLE writer, whose bytes it reproduces.
 
 use std::error::Error;
 use std::hint::black_box;
@@ -91,6 +93,34 @@ fn main() -> std::result::Result<(), Box<dyn Error>> {
             "{name:<22} {:>9.2} {:>9.0} {:>9.2} {:>9.0}",
             depth.0, depth.1, dist.0, dist.1
         );
+    }
+
+    // The shipped writer against the exr crate's RLE writer (same bytes), alternated so that
+    // load from other jobs on the machine falls on both alike.
+    println!(
+        "{:<22} {:>9} {:>9} {:>9} {:>9}",
+        "RLE writers", "depth ms", "depth KiB", "dist ms", "dist KiB"
+    );
+    for round in 1..=3 {
+        for (name, shipped) in [("exr crate", false), ("files.rs", true)] {
+            let encode = |values: &[f32], f: &Frames, channel| {
+                if shipped {
+                    encode_exr_channel(values, f.width, f.height, channel).unwrap()
+                } else {
+                    exr_file(values, f, Compression::RLE, channel)
+                }
+            };
+            let depth = measure(&frames, |f| encode(&f.depth, f, "Z"));
+            let dist = measure(&frames, |f| encode(&f.distortion, f, "Y"));
+            println!(
+                "{:<22} {:>9.2} {:>9.0} {:>9.2} {:>9.0}",
+                format!("{name}, round {round}"),
+                depth.0,
+                depth.1,
+                dist.0,
+                dist.1
+            );
+        }
     }
 
     println!("the encoders in files.rs, from the generator's buffers:");
