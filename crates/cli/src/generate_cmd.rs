@@ -96,13 +96,21 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
         }
     }
     let shard = parse_shard(args.shard.as_deref())?;
-    let body = load_body(&recipe, args.body.as_deref(), &args.cache)?;
+    // The body and the environment maps share nothing and each takes about a quarter of a second
+    // to load (a sixth of the start-up), so they load side by side.
+    let (body, environments) = std::thread::scope(|scope| {
+        let environments = scope.spawn(|| load_environments(&recipe, &args.cache, args.quiet));
+        let body = load_body(&recipe, args.body.as_deref(), &args.cache);
+        let environments = environments.join().expect("loading environments does not panic");
+        (body, environments)
+    });
+    let body = body?;
     if let Some(warning) = non_smpl_body_warning(&body.info.file_name, body.info.vertices)
         && !args.quiet
     {
         eprintln!("{warning}");
     }
-    let environments = load_environments(&recipe, &args.cache, args.quiet)?;
+    let environments = environments?;
     let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
         .context("loading the recipe's pose sources")?;
     let mut renderer = if args.records_only {
