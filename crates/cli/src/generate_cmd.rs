@@ -101,7 +101,9 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
     let (body, environments) = std::thread::scope(|scope| {
         let environments = scope.spawn(|| load_environments(&recipe, &args.cache, args.quiet));
         let body = load_body(&recipe, args.body.as_deref(), &args.cache);
-        let environments = environments.join().expect("loading environments does not panic");
+        let environments = environments
+            .join()
+            .expect("loading environments does not panic");
         (body, environments)
     });
     let body = body?;
