@@ -9,6 +9,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use pdhuman_format::record::{FabricRecord, Garment, Outfit};
+use pdhuman_render::srgb::srgb_to_linear;
 use pdhuman_render::{
     Backplate, BackplateView, Bottom, Clothing, Fabric, Hair, Pattern, Shoes, Top,
 };
@@ -351,15 +352,6 @@ fn jittered(rng: &mut ChaCha8Rng, srgb: [u8; 3]) -> [f64; 3] {
     let brightness = rng.random_range(0.85..1.15);
     let tint: [f64; 3] = std::array::from_fn(|_| rng.random_range(0.94..1.06));
     std::array::from_fn(|k| (srgb_to_linear(srgb[k]) * brightness * tint[k]).clamp(0.0, 1.0))
-}
-
-fn srgb_to_linear(code: u8) -> f64 {
-    let c = f64::from(code) / 255.0;
-    if c <= 0.040_45 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
 }
 
 /// A recorded fabric as the renderer paints it.

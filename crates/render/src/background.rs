@@ -15,6 +15,8 @@ use std::path::{Path, PathBuf};
 use image::imageops::FilterType;
 use sha2::{Digest, Sha256};
 
+use crate::srgb::srgb_to_linear;
+
 /// One background photograph.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Background {
@@ -225,7 +227,7 @@ impl Background {
         let mut sum = [0.0f64; 3];
         for p in plate.pixels() {
             for k in 0..3 {
-                sum[k] += f64::from(decode_srgb(p.0[k]));
+                sum[k] += srgb_to_linear(p.0[k]);
             }
         }
         let count = f64::from(width) * f64::from(height);
@@ -260,15 +262,6 @@ fn crop_rect(
     let x = (f64::from(view.centre[0]) * (pw - crop_w)).round();
     let y = (f64::from(view.centre[1]) * (ph - crop_h)).round();
     (x as u32, y as u32, crop_w as u32, crop_h as u32)
-}
-
-fn decode_srgb(code: u8) -> f32 {
-    let c = f32::from(code) / 255.0;
-    if c <= 0.040_45 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, BackgroundError> {

@@ -5,6 +5,8 @@
 //! Clothing changes only the RGB image: the label pass never reads any of this, so part, UV and
 //! depth stay the body surface.
 
+use crate::srgb::linear_to_srgb;
+
 /// Side of one pattern tile in texels. A tile holds exactly one period of its pattern in both
 /// directions, so it repeats seamlessly.
 pub const TILE_SIZE: usize = 64;
@@ -234,7 +236,7 @@ pub(crate) fn tile_mips(tile: &[[f32; 3]]) -> Vec<Vec<u8>> {
             level
                 .iter()
                 .flat_map(|t| {
-                    let [r, g, b] = t.map(encode_srgb);
+                    let [r, g, b] = t.map(|c| linear_to_srgb(f64::from(c)));
                     [r, g, b, 255]
                 })
                 .collect(),
@@ -258,16 +260,6 @@ pub(crate) fn tile_mips(tile: &[[f32; 3]]) -> Vec<Vec<u8>> {
             .collect();
         side = half;
     }
-}
-
-fn encode_srgb(linear: f32) -> u8 {
-    let c = linear.clamp(0.0, 1.0);
-    let encoded = if c <= 0.003_130_8 {
-        12.92 * c
-    } else {
-        1.055 * c.powf(1.0 / 2.4) - 0.055
-    };
-    (encoded * 255.0).round() as u8
 }
 
 fn smoothstep(lo: f32, hi: f32, x: f32) -> f32 {
@@ -412,7 +404,8 @@ mod tests {
         assert_eq!(mips[0].len(), TILE_SIZE * TILE_SIZE * 4);
         assert_eq!(mips.last().unwrap().len(), 4);
         // Half base, half accent, averaged in linear light (not in sRGB codes), grain ~0.
-        let expected = [0, 1, 2].map(|k| encode_srgb((f.base[k] + f.accent[k]) / 2.0));
+        let expected =
+            [0, 1, 2].map(|k| linear_to_srgb(f64::from((f.base[k] + f.accent[k]) / 2.0)));
         for k in 0..3 {
             let got = mips.last().unwrap()[k];
             assert!(
@@ -421,15 +414,6 @@ mod tests {
                 expected[k]
             );
         }
-    }
-
-    #[test]
-    fn srgb_encoding_matches_the_standard_curve() {
-        assert_eq!(encode_srgb(0.0), 0);
-        assert_eq!(encode_srgb(1.0), 255);
-        // sRGB 0.5 linear = 0.7354 encoded = 188.
-        assert_eq!(encode_srgb(0.5), 188);
-        assert_eq!(encode_srgb(0.002), 7);
     }
 
     #[test]

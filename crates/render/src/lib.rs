@@ -57,7 +57,7 @@ pub mod environment;
 mod fxaa;
 pub mod quality;
 mod renderer;
-mod srgb;
+pub mod srgb;
 
 pub use antialiasing::{Antialiasing, ParseAntialiasingError};
 pub use background::{Background, BackgroundError, BackgroundLibrary, Backplate, BackplateView};
