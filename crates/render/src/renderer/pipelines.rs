@@ -81,14 +81,14 @@ impl Pipelines {
                 write_mask: wgpu::ColorWrites::ALL,
             })
         };
-        let pipeline_in = |layout: &wgpu::PipelineLayout,
-                           label: &str,
-                           vs: &str,
-                           fs: &str,
-                           buffers: &[Option<wgpu::VertexBufferLayout>],
-                           targets: &[Option<wgpu::ColorTargetState>],
-                           depth,
-                           samples| {
+        let pipeline = |layout: &wgpu::PipelineLayout,
+                        label: &str,
+                        vs: &str,
+                        fs: &str,
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        targets: &[Option<wgpu::ColorTargetState>],
+                        depth,
+                        samples| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
@@ -118,24 +118,6 @@ impl Pipelines {
                 cache: None,
             })
         };
-        let pipeline = |label: &str,
-                        vs: &str,
-                        fs: &str,
-                        buffers: &[Option<wgpu::VertexBufferLayout>],
-                        targets: &[Option<wgpu::ColorTargetState>],
-                        depth,
-                        samples| {
-            pipeline_in(
-                &pipeline_layout,
-                label,
-                vs,
-                fs,
-                buffers,
-                targets,
-                depth,
-                samples,
-            )
-        };
         let corners = [Some(corner_layout.clone()), Some(posed_layout.clone())];
         let dressed_corners = [
             Some(corner_layout),
@@ -144,6 +126,7 @@ impl Pipelines {
         ];
         let background = |label, fs| {
             pipeline(
+                &pipeline_layout,
                 label,
                 "background_vs",
                 fs,
@@ -189,6 +172,7 @@ impl Pipelines {
             });
             let [part, uv, z] = label_targets;
             let body = pipeline(
+                &pipeline_layout,
                 "body surface",
                 "body_vs",
                 "body_surface_fs",
@@ -197,7 +181,7 @@ impl Pipelines {
                 depth_state(true, wgpu::CompareFunction::Greater),
                 1,
             );
-            let shading_pipeline = pipeline_in(
+            let shading_pipeline = pipeline(
                 &shading_layout,
                 "body shading",
                 "background_vs",
@@ -218,6 +202,7 @@ impl Pipelines {
             (body, passes)
         } else {
             let body = pipeline(
+                &pipeline_layout,
                 "body",
                 "body_vs",
                 "body_fs",
@@ -228,6 +213,7 @@ impl Pipelines {
             );
             let passes = PassLayout::Multisampled {
                 label_pipeline: pipeline(
+                    &pipeline_layout,
                     "labels",
                     "label_vs",
                     "label_fs",
