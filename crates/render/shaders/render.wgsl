@@ -1,6 +1,8 @@
-// PDHuman renderer: the label pass (part, U, V, camera z at pixel centres) and the RGB pass
-// (environment background + image-based-lit body). Compiled into pdhuman-render with include_str!
-// (src/renderer/pipelines.rs).
+// PDHuman renderer. With MSAA: the label pass (part, U, V, camera z at pixel centres) and the RGB
+// pass (image-based-lit body, then the environment background or a photograph behind it).
+// Without: the surface pass (the labels and the body's shading inputs) and the shading pass (the
+// covered pixels lit, then the background), see body_surface_fs. Compiled into pdhuman-render
+// with include_str! (src/renderer/pipelines.rs).
 //
 // Camera frame: OpenCV (x right, y down, z forward). A camera-space point (X, Y, Z) lands at pixel
 // coordinates (fx X/Z + cx, fy Y/Z + cy), pixel (i, j) centred at (i + 0.5, j + 0.5).
