@@ -16,7 +16,8 @@ use pdhuman_render::quality::{
     EdgeError, QualityError, REFERENCE_FACTOR, edge_error, supersampled,
 };
 use pdhuman_render::{
-    Antialiasing, EnvironmentLibrary, FrameInput, RenderError, RenderedImages, Renderer,
+    Antialiasing, EnvironmentLibrary, FrameInput, ImageFilter, RenderError, RenderedImages,
+    Renderer,
 };
 
 /// Every mode's renderer, and the none-antialiased one at [`REFERENCE_FACTOR`] times the size.
@@ -94,6 +95,11 @@ impl FrameRenderer for QualityProbe {
 
     fn take_finished(&mut self) -> Option<(u64, RenderedImages)> {
         self.finished.pop_front()
+    }
+
+    /// The images it returns are the `none` renderer's: nothing to filter.
+    fn hand_over_filtering(&mut self) -> ImageFilter {
+        ImageFilter::NONE
     }
 
     fn collect(&mut self) -> Result<Option<(u64, RenderedImages)>, RenderError> {

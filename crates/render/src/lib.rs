@@ -64,7 +64,7 @@ pub use background::{Background, BackgroundError, BackgroundLibrary, Backplate, 
 pub use clothing::{Bottom, Clothing, Fabric, GarmentCorner, Hair, Pattern, Shoes, Top};
 pub use device::AdapterSummary;
 pub use environment::{Environment, EnvironmentError, EnvironmentLibrary, EnvironmentMap};
-pub use renderer::{FRAMES_IN_FLIGHT, NEAR_PLANE_M, Renderer};
+pub use renderer::{FRAMES_IN_FLIGHT, ImageFilter, NEAR_PLANE_M, Renderer};
 
 /// The body's static mesh: what stays fixed while poses change.
 #[derive(Clone, Debug, PartialEq)]

@@ -373,6 +373,32 @@ fn fxaa_leaves_the_labels_byte_identical() {
     assert!(fxaa.part.iter().filter(|&&p| p != 0).count() > 500);
 }
 
+/// A caller that takes the filter over gets the frame unfiltered, and applying the filter gives
+/// exactly the frame the renderer would have returned (the generator runs it on its encode
+/// workers).
+#[test]
+fn a_handed_over_filter_gives_the_renderers_own_image() {
+    let library = EnvironmentLibrary::procedural();
+    let (mesh, vertices) = two_band_quad();
+    let tilted = tilted(&vertices);
+    let Some(mut renderer) = open_renderer(&mesh, &library, Antialiasing::Fxaa) else {
+        return;
+    };
+    let filtered = renderer.render(&frame(&tilted, None)).unwrap();
+    let filter = renderer.hand_over_filtering();
+    let mut images = renderer.render(&frame(&tilted, None)).unwrap();
+    assert_ne!(images.rgb, filtered.rgb, "the image comes back unfiltered");
+    filter.apply(&mut images);
+    assert_eq!(images.rgb, filtered.rgb);
+    assert_eq!(images.part, filtered.part);
+    assert_eq!(bits(&images.depth), bits(&filtered.depth));
+    // Taken over once: the renderer has nothing left to hand over.
+    assert_eq!(
+        renderer.hand_over_filtering(),
+        pdhuman_render::ImageFilter::NONE
+    );
+}
+
 /// The bit patterns of floats, so equal means byte-identical (NaN and -0.0 included).
 fn bits(values: &[f32]) -> Vec<u32> {
     values.iter().map(|v| v.to_bits()).collect()

@@ -42,7 +42,7 @@ use pdhuman_format::manifest::{
 };
 use pdhuman_format::{Split, finish};
 use pdhuman_recipe::{Recipe, SplitSpec};
-use pdhuman_render::EnvironmentLibrary;
+use pdhuman_render::{EnvironmentLibrary, ImageFilter};
 
 use crate::progress::ProgressMode;
 use crate::sample::{DrawError, PoseProvider};
@@ -198,8 +198,20 @@ pub fn generate(
     let cameras =
         CameraSampler::new(&inputs.recipe.camera.ranges).map_err(GenerateError::CameraRanges)?;
     let clock = StageClock::default();
+    let image_filter = renderer
+        .as_deref_mut()
+        .map_or(ImageFilter::NONE, |r| r.hand_over_filtering());
     for &split in &options.splits {
-        let run = SplitRun::new(inputs, &cameras, split, renderer.is_none(), dir, &clock);
+        let records_only = renderer.is_none();
+        let run = SplitRun::new(
+            inputs,
+            &cameras,
+            split,
+            records_only,
+            dir,
+            &clock,
+            image_filter,
+        );
         let summary = run_split(&run, options, renderer.as_deref_mut())?;
         manifest.splits.insert(split, summary);
         write_manifest(dir, &manifest)?;

@@ -11,6 +11,7 @@ use pdhuman_format::journal::{self, Journal};
 use pdhuman_format::layout;
 use pdhuman_format::manifest::SplitSummary;
 use pdhuman_format::record::SampleRecord;
+use pdhuman_render::ImageFilter;
 
 use crate::progress::Progress;
 use crate::sample::DrawSettings;
@@ -32,6 +33,9 @@ pub(super) struct SplitRun<'a> {
     pub records_only: bool,
     pub out_dir: &'a Path,
     pub clock: &'a StageClock,
+    /// What each rendered image still needs before it is encoded (FXAA, or nothing), applied by
+    /// the writer on the encode workers.
+    pub image_filter: ImageFilter,
 }
 
 impl<'a> SplitRun<'a> {
@@ -42,6 +46,7 @@ impl<'a> SplitRun<'a> {
         records_only: bool,
         out_dir: &'a Path,
         clock: &'a StageClock,
+        image_filter: ImageFilter,
     ) -> Self {
         let recipe = inputs.recipe;
         let spec = super::split_spec(recipe, split);
@@ -63,6 +68,7 @@ impl<'a> SplitRun<'a> {
             records_only,
             out_dir,
             clock,
+            image_filter,
         }
     }
 }

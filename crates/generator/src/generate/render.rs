@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use pdhuman_render::{Clothing, FrameInput, RenderError, RenderedImages, Renderer};
+use pdhuman_render::{Clothing, FrameInput, ImageFilter, RenderError, RenderedImages, Renderer};
 
 use crate::appearance::light_tint;
 
@@ -26,6 +26,9 @@ pub trait FrameRenderer {
     fn take_finished(&mut self) -> Option<(u64, RenderedImages)>;
     /// The oldest queued frame's images, waiting for them; `None` when nothing is queued.
     fn collect(&mut self) -> Result<Option<(u64, RenderedImages)>, RenderError>;
+    /// Takes over the filter its images still need (see [`Renderer::hand_over_filtering`]):
+    /// the writer applies it on the encode workers.
+    fn hand_over_filtering(&mut self) -> ImageFilter;
 }
 
 impl FrameRenderer for Renderer {
@@ -43,6 +46,10 @@ impl FrameRenderer for Renderer {
 
     fn collect(&mut self) -> Result<Option<(u64, RenderedImages)>, RenderError> {
         Renderer::collect(self)
+    }
+
+    fn hand_over_filtering(&mut self) -> ImageFilter {
+        Renderer::hand_over_filtering(self)
     }
 }
 

@@ -11,7 +11,7 @@ use pdhuman_format::finish::read_records;
 use pdhuman_format::manifest::BodyInfo;
 use pdhuman_format::record::{CameraRecord, SampleRecord};
 use pdhuman_recipe::Recipe;
-use pdhuman_render::{EnvironmentLibrary, FrameInput, RenderError, RenderedImages};
+use pdhuman_render::{EnvironmentLibrary, FrameInput, ImageFilter, RenderError, RenderedImages};
 use rand_chacha::ChaCha8Rng;
 
 use super::{FrameRenderer, Inputs, RunOptions, Shard, generate};
@@ -82,6 +82,10 @@ impl FrameRenderer for FakeRenderer {
 
     fn collect(&mut self) -> Result<Option<(u64, RenderedImages)>, RenderError> {
         Ok(self.in_flight.pop_front())
+    }
+
+    fn hand_over_filtering(&mut self) -> ImageFilter {
+        ImageFilter::NONE
     }
 }
 

@@ -58,7 +58,7 @@ fn finish_sample(
 ) -> Result<(SampleRecord, Vec<StagedFile>), GenerateError> {
     let Accepted {
         pending,
-        images,
+        mut images,
         distortion,
         tau,
         bbox,
@@ -89,7 +89,7 @@ fn finish_sample(
             .map(|&j| labels::in_frame(intrinsics, j).is_some())
             .collect(),
     };
-    let (files, staged) = match &images {
+    let (files, staged) = match &mut images {
         Some(images) => {
             let id = sample_id(pending.index);
             let (files, staged) = write_images(run, &id, images, &distortion)?;
@@ -108,17 +108,19 @@ fn finish_sample(
     Ok((sample_record(run, &pending, labels, files), staged))
 }
 
-/// Encodes the four images, stages them (see [`files::stage`]) and returns their references and
-/// the staged files, which the caller commits.
+/// Finishes the RGB image (the run's image filter, FXAA or nothing), encodes the four images,
+/// stages them (see [`files::stage`]) and returns their references and the staged files, which
+/// the caller commits.
 fn write_images(
     run: &SplitRun,
     id: &str,
-    images: &RenderedImages,
+    images: &mut RenderedImages,
     distortion: &[f32],
 ) -> Result<(SampleFiles, Vec<StagedFile>), GenerateError> {
     let image = &run.inputs.recipe.image;
     let (w, h) = (images.width, images.height);
     let encoding = Instant::now();
+    run.image_filter.apply(images);
     let (rgb_bytes, rgb_ext) = match image.rgb_format {
         RgbFormat::Png => (files::encode_rgb_png(&images.rgb, w, h)?, "png"),
         RgbFormat::Jpeg => (

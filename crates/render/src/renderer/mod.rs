@@ -48,7 +48,9 @@ pub struct Renderer {
     irradiance_sh: Vec<[[f32; 4]; 9]>,
     /// Index of the environment maps' 1x1 mip level.
     coarsest_mip: f32,
-    antialiasing: Antialiasing,
+    /// The filter applied to each frame as it is read back: FXAA under [`Antialiasing::Fxaa`],
+    /// until a caller takes it over ([`Renderer::hand_over_filtering`]).
+    readback_filter: ImageFilter,
     mesh: MeshBuffers,
     textures: FrameTextures,
     bind_groups: BindGroups,
@@ -120,7 +122,9 @@ impl Renderer {
             height,
             irradiance_sh,
             coarsest_mip,
-            antialiasing,
+            readback_filter: ImageFilter {
+                fxaa: antialiasing == Antialiasing::Fxaa,
+            },
             mesh,
             textures,
             bind_groups,
@@ -216,14 +220,39 @@ impl Renderer {
         Ok(())
     }
 
-    /// Waits for the oldest frame in flight and reads it back, FXAA's filter applied.
+    /// From now on this renderer returns its images unfiltered, and the caller applies the
+    /// returned filter to each one (FXAA under [`Antialiasing::Fxaa`], else nothing) on threads
+    /// of its own. The generator does, on its encode workers: on the render thread the filter
+    /// ran serially between submissions, about 1 ms a frame that a fast device waits for.
+    pub fn hand_over_filtering(&mut self) -> ImageFilter {
+        std::mem::replace(&mut self.readback_filter, ImageFilter::NONE)
+    }
+
+    /// Waits for the oldest frame in flight and reads it back, filtered unless a caller took the
+    /// filter over.
     fn finish_oldest(&mut self) -> Result<(Option<u64>, RenderedImages)> {
         let (tag, mut images) = self
             .readback
             .finish_oldest(&self.gpu, &self.targets.readables)?;
-        if self.antialiasing == Antialiasing::Fxaa {
-            fxaa::filter_geometry_edges(&mut images);
-        }
+        self.readback_filter.apply(&mut images);
         Ok((tag, images))
+    }
+}
+
+/// What a read-back RGB image still needs before it is final: FXAA's edge filter, or nothing.
+/// It reads the part labels and changes only the RGB image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ImageFilter {
+    fxaa: bool,
+}
+
+impl ImageFilter {
+    /// Leaves images as they are.
+    pub const NONE: ImageFilter = ImageFilter { fxaa: false };
+
+    pub fn apply(self, images: &mut RenderedImages) {
+        if self.fxaa {
+            fxaa::filter_geometry_edges(images);
+        }
     }
 }
