@@ -42,7 +42,9 @@
 //! With FXAA ([`Antialiasing::Fxaa`], the default) the frame is drawn exactly as without MSAA,
 //! and the read-back RGB image is filtered at its geometry edges (an FXAA 3.11-class filter,
 //! `fxaa.rs`): edges found on perceptual luma, blended in linear light along them. The labels
-//! are the same as without antialiasing; the filter only reads the part labels. [`quality`]
+//! are the same as without antialiasing; the filter only reads the part labels. A caller may take
+//! the filter over ([`Renderer::hand_over_filtering`]) and run it on threads of its own, as the
+//! generator does on its encode workers. [`quality`]
 //! measures how close each mode comes to a 16x supersampled image.
 //!
 //! Readback copies every target into padded (256-byte rows) staging buffers in the same
