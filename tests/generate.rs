@@ -14,33 +14,9 @@ fn image_paths(root: &Path, split: &str) -> Vec<[String; 4]> {
         .collect()
 }
 
-fn read_exr_channel(path: &Path) -> (String, usize, usize, Vec<f32>) {
-    use exr::prelude::*;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .all_layers()
-        .all_attributes()
-        .from_file(path)
-        .unwrap();
-    let layer = &image.layer_data[0];
-    assert_eq!(
-        layer.channel_data.list.len(),
-        1,
-        "{} has one channel",
-        path.display()
-    );
-    let channel = &layer.channel_data.list[0];
-    let FlatSamples::F32(values) = &channel.sample_data else {
-        panic!("{} is not f32", path.display())
-    };
-    (
-        channel.name.to_string(),
-        layer.size.0,
-        layer.size.1,
-        values.clone(),
-    )
+fn read_exr_channel(path: &Path) -> pdhuman_format::files::ExrChannel {
+    pdhuman_format::files::decode_exr_channel(&std::fs::read(path).unwrap())
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 #[test]
@@ -66,16 +42,16 @@ fn tiny_dataset_has_the_contract_files_and_exact_labels() {
                 (iuv.width(), iuv.height(), iuv.color()),
                 (128, 128, image::ColorType::Rgb16)
             );
-            let (zname, zw, zh, z) = read_exr_channel(&root.join(&depth));
-            assert_eq!((zname.as_str(), zw, zh), ("Z", 128, 128));
-            let (dname, dw, dh, d) = read_exr_channel(&root.join(&distortion));
-            assert_eq!((dname.as_str(), dw, dh), ("Y", 128, 128));
+            let z = read_exr_channel(&root.join(&depth));
+            assert_eq!((z.name.as_str(), z.width, z.height), ("Z", 128, 128));
+            let d = read_exr_channel(&root.join(&distortion));
+            assert_eq!((d.name.as_str(), d.width, d.height), ("Y", 128, 128));
 
             // distortion = T_z / z on body pixels (correctly rounded), 0 elsewhere; tau is its max.
             let t_z = rec["T_z"].as_f64().unwrap();
             let iuv = iuv.into_rgb16();
             let mut max = 0f32;
-            for (k, (&zk, &dk)) in z.iter().zip(&d).enumerate() {
+            for (k, (&zk, &dk)) in z.values.iter().zip(&d.values).enumerate() {
                 let part = iuv.as_raw()[3 * k];
                 assert_eq!(part > 0, zk > 0.0, "mask and depth agree at pixel {k}");
                 let expected = if zk > 0.0 {

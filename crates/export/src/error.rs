@@ -49,7 +49,7 @@ pub enum ExportError {
     #[error("decoding {path}: {source}")]
     Exr {
         path: PathBuf,
-        source: exr::error::Error,
+        source: pdhuman_format::files::ExrReadError,
     },
     #[error("{path}: expected {expected}, found {found}")]
     Content {

@@ -207,54 +207,30 @@ fn decode_iuv(path: &Path, size: Size) -> Result<(Vec<u8>, Vec<[u16; 2]>), Expor
 
 /// A single-channel float32 EXR whose channel is `channel`.
 fn decode_exr_channel(path: &Path, size: Size, channel: &str) -> Result<Vec<f32>, ExportError> {
-    use exr::prelude::*;
-    let bytes = read_bytes(path)?;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_buffered(std::io::Cursor::new(bytes))
-        .map_err(|source| ExportError::Exr {
+    let read = pdhuman_format::files::decode_exr_channel(&read_bytes(path)?).map_err(|source| {
+        ExportError::Exr {
             path: path.to_path_buf(),
             source,
-        })?;
-    let layer = &image.layer_data;
+        }
+    })?;
     let content = |expected: String, found: String| ExportError::Content {
         path: path.to_path_buf(),
         expected,
         found,
     };
-    if layer.size != Vec2(size.width as usize, size.height as usize) {
+    if (read.width, read.height) != (size.width as usize, size.height as usize) {
         return Err(content(
             format!("a {}x{} image", size.width, size.height),
-            format!("{}x{}", layer.size.0, layer.size.1),
+            format!("{}x{}", read.width, read.height),
         ));
     }
-    let names: Vec<String> = layer
-        .channel_data
-        .list
-        .iter()
-        .map(|c| c.name.to_string())
-        .collect();
-    match layer.channel_data.list.as_slice() {
-        [only] if only.name == *channel => match &only.sample_data {
-            FlatSamples::F32(values) => Ok(values.clone()),
-            FlatSamples::F16(_) => Err(content(
-                format!("float32 samples in channel {channel:?}"),
-                "float16".into(),
-            )),
-            FlatSamples::U32(_) => Err(content(
-                format!("float32 samples in channel {channel:?}"),
-                "uint32".into(),
-            )),
-        },
-        _ => Err(content(
-            format!("one channel {channel:?}"),
-            format!("{names:?}"),
-        )),
+    if read.name != channel {
+        return Err(content(
+            format!("channel {channel:?}"),
+            format!("{:?}", read.name),
+        ));
     }
+    Ok(read.values)
 }
 
 #[cfg(test)]
@@ -303,7 +279,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            err.contains("depth.exr") && err.contains("\"Y\"") && err.contains("[\"Z\"]"),
+            err.contains("depth.exr: expected channel \"Y\", found \"Z\""),
             "{err}"
         );
         let err = decode_exr_channel(

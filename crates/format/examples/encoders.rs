@@ -12,7 +12,8 @@ use std::time::{Duration, Instant};
 
 use exr::prelude::*;
 use pdhuman_format::files::{
-    encode_exr_channel, encode_exr_channel_with, encode_iuv_png, encode_rgb_png, sha256_hex,
+    decode_exr_channel, encode_exr_channel, encode_exr_channel_with, encode_iuv_png,
+    encode_rgb_png, sha256_hex,
 };
 use png::{DeflateCompression, Filter};
 
@@ -235,15 +236,7 @@ fn load(dataset: &Path, index: usize) -> std::result::Result<Frames, Box<dyn Err
 }
 
 fn read_exr(path: &Path) -> std::result::Result<Vec<f32>, Box<dyn Error>> {
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_file(path)?;
-    match &image.layer_data.channel_data.list[0].sample_data {
-        FlatSamples::F32(values) => Ok(values.clone()),
-        _ => Err(format!("{}: not float32", path.display()).into()),
-    }
+    let read = decode_exr_channel(&std::fs::read(path)?)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(read.values)
 }

@@ -201,7 +201,7 @@ fn pack_runs(data: &[u8], out: &mut Vec<u8>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::files::encode_exr_channel_with;
+    use crate::files::{decode_exr_channel, encode_exr_channel_with};
 
     /// `exr`'s own writer, the reference.
     fn reference(values: &[f32], width: u32, height: u32, channel: &'static str) -> Vec<u8> {
@@ -213,30 +213,6 @@ mod tests {
             exr::compression::Compression::RLE,
         )
         .unwrap()
-    }
-
-    fn read_back(bytes: &[u8]) -> (String, usize, usize, Vec<f32>) {
-        use exr::prelude::*;
-        let image = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(std::io::Cursor::new(bytes))
-            .unwrap();
-        let layer = image.layer_data;
-        assert_eq!(layer.channel_data.list.len(), 1);
-        let channel = &layer.channel_data.list[0];
-        let FlatSamples::F32(values) = &channel.sample_data else {
-            panic!("not f32: {:?}", channel.sample_data);
-        };
-        (
-            channel.name.to_string(),
-            layer.size.x(),
-            layer.size.y(),
-            values.clone(),
-        )
     }
 
     /// A small xorshift generator: reproducible images without a dependency.
@@ -353,13 +329,13 @@ mod tests {
         for (width, height) in [(1, 1), (3, 2), (129, 3), (64, 64)] {
             for (name, values) in images(width, height, &mut rng) {
                 let bytes = encode_rle_f32_channel(&values, width, height, "Z").unwrap();
-                let (channel, w, h, read) = read_back(&bytes);
+                let read = decode_exr_channel(&bytes).unwrap();
                 assert_eq!(
-                    (channel.as_str(), w, h),
+                    (read.name.as_str(), read.width, read.height),
                     ("Z", width as usize, height as usize)
                 );
                 let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(&read), bits(&values), "{name} {width}x{height}");
+                assert_eq!(bits(&read.values), bits(&values), "{name} {width}x{height}");
             }
         }
     }

@@ -221,6 +221,66 @@ pub fn encode_exr_channel_with(
     Ok(out.into_inner())
 }
 
+/// The one float32 channel of an EXR in [`encode_exr_channel`]'s layout, as read back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExrChannel {
+    pub name: String,
+    pub width: usize,
+    pub height: usize,
+    /// Row-major, `width * height` values, bit for bit as stored.
+    pub values: Vec<f32>,
+}
+
+/// Why an EXR is not a single float32 channel.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ExrReadError {
+    /// The `exr` crate could not read the file.
+    #[error("undecodable EXR: {0}")]
+    Undecodable(#[from] exr::error::Error),
+    /// The file is an EXR, but not one layer holding one float32 channel.
+    #[error("expected one layer with one float32 channel, found {found}")]
+    Layout { found: String },
+}
+
+/// Reads an EXR in [`encode_exr_channel`]'s layout back through the `exr` crate: every reader
+/// of our depth and distortion files (export, the tests, the encoder measurements) goes through
+/// here, and checks the size and channel name it expects against the result.
+pub fn decode_exr_channel(bytes: &[u8]) -> Result<ExrChannel, ExrReadError> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))?;
+    let layout = |found: String| ExrReadError::Layout { found };
+    let [layer] = image.layer_data.as_slice() else {
+        return Err(layout(format!("{} layers", image.layer_data.len())));
+    };
+    let [channel] = layer.channel_data.list.as_slice() else {
+        let names: Vec<String> = layer
+            .channel_data
+            .list
+            .iter()
+            .map(|c| c.name.to_string())
+            .collect();
+        return Err(layout(format!("channels {names:?}")));
+    };
+    let values = match &channel.sample_data {
+        FlatSamples::F32(values) => values.clone(),
+        FlatSamples::F16(_) => return Err(layout("float16 samples".into())),
+        FlatSamples::U32(_) => return Err(layout("uint32 samples".into())),
+    };
+    Ok(ExrChannel {
+        name: channel.name.to_string(),
+        width: layer.size.x(),
+        height: layer.size.y(),
+        values,
+    })
+}
+
 /// Lower-case hex SHA-256 of `bytes`.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     hex::encode(Sha256::digest(bytes))
@@ -471,7 +531,6 @@ mod tests {
 
     #[test]
     fn exr_round_trips_exact_floats_in_the_named_channel() {
-        use exr::prelude::*;
         let (w, h) = (4, 3);
         let values: Vec<f32> = (0..12)
             .map(|i| {
@@ -483,25 +542,52 @@ mod tests {
             })
             .collect();
         let bytes = encode_exr_channel(&values, w, h, "Z").unwrap();
-        let image = read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .all_channels()
-            .all_layers()
-            .all_attributes()
-            .from_buffered(std::io::Cursor::new(&bytes))
-            .unwrap();
-        let layer = &image.layer_data[0];
-        assert_eq!(layer.size, Vec2(4, 3));
-        assert_eq!(layer.channel_data.list.len(), 1);
-        let channel = &layer.channel_data.list[0];
-        assert_eq!(channel.name, Text::from("Z"));
-        match &channel.sample_data {
-            FlatSamples::F32(read_back) => assert_eq!(read_back, &values),
-            other => panic!("expected f32 samples, found {other:?}"),
-        }
+        let read_back = decode_exr_channel(&bytes).unwrap();
+        assert_eq!(
+            read_back,
+            ExrChannel {
+                name: "Z".into(),
+                width: 4,
+                height: 3,
+                values: values.clone(),
+            }
+        );
         // Deterministic bytes.
         assert_eq!(bytes, encode_exr_channel(&values, w, h, "Z").unwrap());
+    }
+
+    #[test]
+    fn exrs_of_another_layout_are_refused_by_name() {
+        use exr::prelude::*;
+        let write = |image: Image<Layer<AnyChannels<FlatSamples>>>| {
+            let mut out = std::io::Cursor::new(Vec::new());
+            image.write().to_buffered(&mut out).unwrap();
+            out.into_inner()
+        };
+        let layer = |channels: Vec<AnyChannel<FlatSamples>>| {
+            Image::from_layer(Layer::new(
+                (2, 1),
+                LayerAttributes::default(),
+                Encoding::UNCOMPRESSED,
+                AnyChannels::sort(SmallVec::from_vec(channels)),
+            ))
+        };
+        let two = write(layer(vec![
+            AnyChannel::new("Y", FlatSamples::F32(vec![1.0, 2.0])),
+            AnyChannel::new("Z", FlatSamples::F32(vec![1.0, 2.0])),
+        ]));
+        let half = write(layer(vec![AnyChannel::new(
+            "Z",
+            FlatSamples::F16(vec![f16::ONE; 2]),
+        )]));
+        for (bytes, expected) in [
+            (two, r#"channels ["Y", "Z"]"#),
+            (half, "float16 samples"),
+            (b"not an exr".to_vec(), "undecodable EXR"),
+        ] {
+            let message = decode_exr_channel(&bytes).unwrap_err().to_string();
+            assert!(message.contains(expected), "{message}");
+        }
     }
 
     #[test]
