@@ -5,7 +5,7 @@
 //! Clothing changes only the RGB image: the label pass never reads any of this, so part, UV and
 //! depth stay the body surface.
 
-use crate::srgb::linear_to_srgb;
+use crate::srgb::linear_to_srgb_f32;
 
 /// Side of one pattern tile in texels. A tile holds exactly one period of its pattern in both
 /// directions, so it repeats seamlessly.
@@ -236,7 +236,7 @@ pub(crate) fn tile_mips(tile: &[[f32; 3]]) -> Vec<Vec<u8>> {
             level
                 .iter()
                 .flat_map(|t| {
-                    let [r, g, b] = t.map(|c| linear_to_srgb(f64::from(c)));
+                    let [r, g, b] = t.map(linear_to_srgb_f32);
                     [r, g, b, 255]
                 })
                 .collect(),
@@ -404,8 +404,8 @@ mod tests {
         assert_eq!(mips[0].len(), TILE_SIZE * TILE_SIZE * 4);
         assert_eq!(mips.last().unwrap().len(), 4);
         // Half base, half accent, averaged in linear light (not in sRGB codes), grain ~0.
-        let expected =
-            [0, 1, 2].map(|k| linear_to_srgb(f64::from((f.base[k] + f.accent[k]) / 2.0)));
+        let expected = [0, 1, 2]
+            .map(|k| crate::srgb::linear_to_srgb(f64::from((f.base[k] + f.accent[k]) / 2.0)));
         for k in 0..3 {
             let got = mips.last().unwrap()[k];
             assert!(
