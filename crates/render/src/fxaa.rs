@@ -19,7 +19,7 @@
 use std::sync::OnceLock;
 
 use crate::RenderedImages;
-use crate::srgb::{linear_to_srgb, srgb_to_linear};
+use crate::srgb::{linear_to_srgb_f32, srgb_to_linear};
 
 /// A pixel is left alone when the contrast of its cross of neighbours is under the larger of
 /// these: an absolute floor (dark noise) and a fraction of the brightest luma.
@@ -34,12 +34,12 @@ const STEP_LENGTHS: [f32; 8] = [1.0, 1.0, 1.0, 1.5, 2.0, 2.0, 4.0, 8.0];
 /// Filters `images.rgb` in place at its geometry edges, from the unfiltered image.
 pub(crate) fn filter_geometry_edges(images: &mut RenderedImages) {
     let image = Linear::new(images);
-    let filtered: Vec<(usize, [u8; 3])> = (0..image.height)
-        .flat_map(|y| (0..image.width).map(move |x| (x, y)))
-        .filter(|&(x, y)| at_geometry_edge(&images.part, image.width, image.height, x, y))
-        .filter_map(|(x, y)| {
-            let rgb = filter_pixel(&image, x, y)?.map(|c| linear_to_srgb(f64::from(c)));
-            Some((y * image.width + x, rgb))
+    let width = image.width;
+    let filtered: Vec<(usize, [u8; 3])> = geometry_edges(&images.part, width, image.height)
+        .into_iter()
+        .filter_map(|pixel| {
+            let rgb = filter_pixel(&image, pixel % width, pixel / width)?;
+            Some((pixel, rgb.map(linear_to_srgb_f32)))
         })
         .collect();
     for (pixel, rgb) in filtered {
@@ -47,15 +47,40 @@ pub(crate) fn filter_geometry_edges(images: &mut RenderedImages) {
     }
 }
 
-/// Whether a 4-neighbour of pixel (x, y) has another part label: both pixels of every step of a
-/// staircase edge qualify.
-fn at_geometry_edge(part: &[u8], width: usize, height: usize, x: usize, y: usize) -> bool {
-    let own = part[y * width + x];
-    let differs = |x: usize, y: usize| part[y * width + x] != own;
-    (x > 0 && differs(x - 1, y))
-        || (x + 1 < width && differs(x + 1, y))
-        || (y > 0 && differs(x, y - 1))
-        || (y + 1 < height && differs(x, y + 1))
+/// The row-major indices of the pixels with a 4-neighbour of another part label: both pixels of
+/// every step of a staircase edge. Found a row at a time with comparisons of whole rows, which
+/// the compiler vectorises: a per-pixel test of the four neighbours cost about 1 ms a frame, most
+/// of the filter, for the few thousand pixels it finds among 262,144.
+fn geometry_edges(part: &[u8], width: usize, height: usize) -> Vec<usize> {
+    let mut edges = Vec::new();
+    let mut differs = vec![false; width];
+    for (y, row) in part.chunks_exact(width).enumerate() {
+        differs.fill(false);
+        let mut across = |other: &[u8]| {
+            for ((d, a), b) in differs.iter_mut().zip(row).zip(other) {
+                *d |= a != b;
+            }
+        };
+        if y > 0 {
+            across(&part[(y - 1) * width..y * width]);
+        }
+        if y + 1 < height {
+            across(&part[(y + 1) * width..(y + 2) * width]);
+        }
+        for (x, pair) in row.windows(2).enumerate() {
+            let step = pair[0] != pair[1];
+            differs[x] |= step;
+            differs[x + 1] |= step;
+        }
+        edges.extend(
+            differs
+                .iter()
+                .enumerate()
+                .filter(|&(_, &d)| d)
+                .map(|(x, _)| y * width + x),
+        );
+    }
+    edges
 }
 
 /// The read-back image in linear light, fetched like a clamped texture.
@@ -195,6 +220,53 @@ fn filter_pixel(image: &Linear<'_>, x: usize, y: usize) -> Option<[f32; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The definition, pixel by pixel: whether a 4-neighbour of (x, y) has another part label.
+    fn at_geometry_edge(part: &[u8], width: usize, height: usize, x: usize, y: usize) -> bool {
+        let own = part[y * width + x];
+        let differs = |x: usize, y: usize| part[y * width + x] != own;
+        (x > 0 && differs(x - 1, y))
+            || (x + 1 < width && differs(x + 1, y))
+            || (y > 0 && differs(x, y - 1))
+            || (y + 1 < height && differs(x, y + 1))
+    }
+
+    #[test]
+    fn the_row_scan_finds_exactly_the_pixels_beside_another_label() {
+        // Blobs of labels over a background, on frames down to one pixel wide or high.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut random = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for (width, height) in [(1, 1), (1, 7), (7, 1), (2, 2), (33, 17), (64, 64)] {
+            let mut part = vec![0u8; width * height];
+            for _ in 0..4 {
+                let (cx, cy) = (
+                    (random() % width as u64) as usize,
+                    (random() % height as u64) as usize,
+                );
+                let (r, label) = ((random() % 12) as usize, (random() % 25) as u8);
+                for y in cy.saturating_sub(r)..(cy + r + 1).min(height) {
+                    for x in cx.saturating_sub(r)..(cx + r + 1).min(width) {
+                        if random() % 8 != 0 {
+                            part[y * width + x] = label;
+                        }
+                    }
+                }
+            }
+            let expected: Vec<usize> = (0..width * height)
+                .filter(|&p| at_geometry_edge(&part, width, height, p % width, p / width))
+                .collect();
+            assert_eq!(
+                geometry_edges(&part, width, height),
+                expected,
+                "{width}x{height}"
+            );
+        }
+    }
 
     fn image(width: u32, height: u32, rgb: Vec<u8>, part: Vec<u8>) -> RenderedImages {
         let pixels = (width * height) as usize;
