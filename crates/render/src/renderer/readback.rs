@@ -54,14 +54,17 @@ impl Readable {
         }
     }
 
-    /// This target's rows without their padding, from a mapped staging buffer.
-    fn unpadded(&self, mapped: &[u8]) -> Vec<u8> {
+    /// This target's pixels without the rows' padding, from a mapped staging buffer, as `T`s
+    /// (a pixel is `bytes_per_pixel` bytes of them): each row copied once, straight into the
+    /// typed buffer.
+    fn unpadded<T: bytemuck::Pod>(&self, mapped: &[u8]) -> Vec<T> {
         let size = self.texture.size();
         let row = (size.width * self.bytes_per_pixel) as usize;
-        let mut plane = Vec::with_capacity(row * size.height as usize);
-        for y in 0..size.height as usize {
+        let mut plane = vec![T::zeroed(); row * size.height as usize / size_of::<T>()];
+        let bytes: &mut [u8] = bytemuck::cast_slice_mut(&mut plane);
+        for (y, out) in bytes.chunks_exact_mut(row).enumerate() {
             let start = y * self.padded_bytes_per_row as usize;
-            plane.extend_from_slice(&mapped[start..start + row]);
+            out.copy_from_slice(&mapped[start..start + row]);
         }
         plane
     }
@@ -225,43 +228,49 @@ impl Readback {
                 }
             }
         }
-        let mut planes = Vec::with_capacity(buffers.len());
-        for (buffer, readable) in buffers.iter().zip(readables) {
-            let mapped = buffer.get_mapped_range(..).map_err(|e| RenderError::Gpu {
-                stage: "readback",
-                message: e.to_string(),
-            })?;
-            let plane = readable.unpadded(&mapped);
-            drop(mapped);
-            buffer.unmap();
-            planes.push(plane);
-        }
-        let [rgba, part, uv, depth]: [Vec<u8>; 4] =
-            planes.try_into().expect("one plane per readable target");
-        let size = readables[0].texture.size();
+        let views = buffers
+            .iter()
+            .map(|buffer| {
+                buffer.get_mapped_range(..).map_err(|e| RenderError::Gpu {
+                    stage: "readback",
+                    message: e.to_string(),
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let [rgba, part, uv, depth] = readables;
+        let size = rgba.texture.size();
         let images = RenderedImages {
             width: size.width,
             height: size.height,
-            rgb: rgba
-                .chunks_exact(4)
-                .flat_map(|p| [p[0], p[1], p[2]])
-                .collect(),
-            part,
-            uv: uv
-                .chunks_exact(8)
-                .map(|c| [f32_at(c, 0), f32_at(c, 4)])
-                .collect(),
-            depth: depth.chunks_exact(4).map(|c| f32_at(c, 0)).collect(),
+            rgb: drop_alpha(&rgba.unpadded::<u8>(&views[0])),
+            part: part.unpadded(&views[1]),
+            uv: uv.unpadded(&views[2]),
+            depth: depth.unpadded(&views[3]),
         };
+        drop(views);
+        for buffer in buffers {
+            buffer.unmap();
+        }
         Ok((frame.tag, images))
     }
 }
 
-fn f32_at(bytes: &[u8], offset: usize) -> f32 {
-    f32::from_le_bytes([
-        bytes[offset],
-        bytes[offset + 1],
-        bytes[offset + 2],
-        bytes[offset + 3],
-    ])
+/// RGB of RGBA8 pixels.
+fn drop_alpha(rgba: &[u8]) -> Vec<u8> {
+    let mut rgb = vec![0; rgba.len() / 4 * 3];
+    for (out, pixel) in rgb.chunks_exact_mut(3).zip(rgba.chunks_exact(4)) {
+        out.copy_from_slice(&pixel[..3]);
+    }
+    rgb
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dropping_alpha_keeps_each_pixels_rgb_in_order() {
+        assert_eq!(drop_alpha(&[1, 2, 3, 4, 5, 6, 7, 8]), [1, 2, 3, 5, 6, 7]);
+        assert_eq!(drop_alpha(&[]), [] as [u8; 0]);
+    }
 }
