@@ -48,39 +48,45 @@ pub(crate) fn filter_geometry_edges(images: &mut RenderedImages) {
 }
 
 /// The row-major indices of the pixels with a 4-neighbour of another part label: both pixels of
-/// every step of a staircase edge. Found a row at a time with comparisons of whole rows, which
-/// the compiler vectorises: a per-pixel test of the four neighbours cost about 1 ms a frame, most
-/// of the filter, for the few thousand pixels it finds among 262,144.
+/// every step of a staircase edge. Found a row at a time by comparing whole rows with the rows
+/// above and below and with themselves shifted by a pixel, loops the compiler vectorises, then
+/// skipping 8 pixels at a time where none differs: 0.2 ms a 512x512 frame against 0.8 to 1.4 ms
+/// for testing each pixel's four neighbours (docs/PERFORMANCE.md).
 fn geometry_edges(part: &[u8], width: usize, height: usize) -> Vec<usize> {
     let mut edges = Vec::new();
-    let mut differs = vec![false; width];
+    let mut differs = vec![0u8; width];
     for (y, row) in part.chunks_exact(width).enumerate() {
-        differs.fill(false);
-        let mut across = |other: &[u8]| {
-            for ((d, a), b) in differs.iter_mut().zip(row).zip(other) {
-                *d |= a != b;
-            }
-        };
+        differs.fill(0);
         if y > 0 {
-            across(&part[(y - 1) * width..y * width]);
+            mark_differences(&mut differs, row, &part[(y - 1) * width..y * width]);
         }
         if y + 1 < height {
-            across(&part[(y + 1) * width..(y + 2) * width]);
+            mark_differences(&mut differs, row, &part[(y + 1) * width..(y + 2) * width]);
         }
-        for (x, pair) in row.windows(2).enumerate() {
-            let step = pair[0] != pair[1];
-            differs[x] |= step;
-            differs[x + 1] |= step;
+        mark_differences(&mut differs[..width - 1], &row[..width - 1], &row[1..]);
+        mark_differences(&mut differs[1..], &row[1..], &row[..width - 1]);
+        for (chunk_index, chunk) in differs.chunks(8).enumerate() {
+            if chunk.iter().all(|&d| d == 0) {
+                continue;
+            }
+            let start = y * width + 8 * chunk_index;
+            edges.extend(
+                chunk
+                    .iter()
+                    .enumerate()
+                    .filter(|&(_, &d)| d != 0)
+                    .map(|(x, _)| start + x),
+            );
         }
-        edges.extend(
-            differs
-                .iter()
-                .enumerate()
-                .filter(|&(_, &d)| d)
-                .map(|(x, _)| y * width + x),
-        );
     }
     edges
+}
+
+/// `differs[x] |= (a[x] != b[x])`, as 0 or 1.
+fn mark_differences(differs: &mut [u8], a: &[u8], b: &[u8]) {
+    for ((d, a), b) in differs.iter_mut().zip(a).zip(b) {
+        *d |= u8::from(a != b);
+    }
 }
 
 /// The read-back image in linear light, fetched like a clamped texture.
