@@ -239,25 +239,17 @@ mod tests {
 
     #[test]
     fn the_row_scan_finds_exactly_the_pixels_beside_another_label() {
+        use rand::{Rng, SeedableRng};
         // Blobs of labels over a background, on frames down to one pixel wide or high.
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut random = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         for (width, height) in [(1, 1), (1, 7), (7, 1), (2, 2), (33, 17), (64, 64)] {
             let mut part = vec![0u8; width * height];
             for _ in 0..4 {
-                let (cx, cy) = (
-                    (random() % width as u64) as usize,
-                    (random() % height as u64) as usize,
-                );
-                let (r, label) = ((random() % 12) as usize, (random() % 25) as u8);
+                let (cx, cy) = (rng.random_range(0..width), rng.random_range(0..height));
+                let (r, label) = (rng.random_range(0..12), rng.random_range(0..25u8));
                 for y in cy.saturating_sub(r)..(cy + r + 1).min(height) {
                     for x in cx.saturating_sub(r)..(cx + r + 1).min(width) {
-                        if random() % 8 != 0 {
+                        if rng.random_bool(0.875) {
                             part[y * width + x] = label;
                         }
                     }
