@@ -245,7 +245,9 @@ pub enum ExrReadError {
 
 /// Reads an EXR in [`encode_exr_channel`]'s layout back through the `exr` crate: every reader
 /// of our depth and distortion files (export, the tests, the encoder measurements) goes through
-/// here, and checks the size and channel name it expects against the result.
+/// here, and checks the size and channel name it expects against the result. The checker alone
+/// reads them with its own code (`pdhuman_check::files`), so that it depends on nothing of the
+/// writer's side.
 pub fn decode_exr_channel(bytes: &[u8]) -> Result<ExrChannel, ExrReadError> {
     use exr::prelude::*;
     let image = read()
