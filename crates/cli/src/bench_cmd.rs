@@ -210,6 +210,9 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     let cpu_before = CpuTimes::now();
     for tag in 0..u64::from(args.frames) {
         renderer.submit(&frame, tag)?;
+        // Dropped as they come back, as the generator hands them on: kept, --frames 200 held
+        // 650 MB of images and the peak memory below read twice the generator's.
+        while renderer.take_finished().is_some() {}
     }
     while renderer.collect()?.is_some() {}
     let with_readback = (started.elapsed(), cpu_used_since(cpu_before));
