@@ -8,8 +8,9 @@
 //! thousand per frame. Everything else is already filtered where it is drawn (environment and
 //! patterns by mip maps, the photograph is an image) and keeps its drawn bytes exactly. As a
 //! render pass on lavapipe the same filter cost about 10 ms of CPU a frame even when every
-//! fragment was discarded (docs/PERFORMANCE.md), against about 1 ms here; on a GPU either is
-//! small next to PNG encoding.
+//! fragment was discarded (docs/PERFORMANCE.md), against about 2 ms here, on the encode
+//! workers (0.2 ms of it finding the edge pixels, the rest filtering them; 8 frames of the
+//! default recipe, session 7); on a GPU either is small next to PNG encoding.
 //!
 //! Colours are blended in linear light, as partial coverage blends them (and as the 16x
 //! reference of [`crate::quality`] averages); edges are found on perceptual luma, the square root
