@@ -51,8 +51,9 @@ struct Garment {
 // Group 2, without MSAA only: the surface pass's per-pixel results, which the shading pass reads
 // (see body_surface_fs). Bound only in the shading pass, where nothing renders into them.
 @group(2) @binding(0) var surface_normal: texture_2d<f32>;
-@group(2) @binding(1) var surface_albedo: texture_2d<f32>;
+@group(2) @binding(1) var surface_material: texture_2d<f32>;
 @group(2) @binding(2) var surface_z: texture_2d<f32>;
+@group(2) @binding(3) var surface_uv: texture_2d<f32>;
 
 const PI: f32 = 3.14159265358979;
 // Normal-incidence Fresnel reflectance of skin (refractive index about 1.4).
@@ -258,13 +259,22 @@ struct Material {
     slot: u32,
 }
 
+// OBJ convention: v = 0 at the bottom of the texture image, whose row 0 is the top.
+fn albedo_coordinates(uv: vec2<f32>) -> vec2<f32> {
+    return vec2<f32>(uv.x, 1.0 - uv.y);
+}
+
+// Coordinates in the garment's pattern tile (one period per unit; the sampler repeats it).
+fn pattern_coordinates(v: ShadeVarying, layer: u32) -> vec2<f32> {
+    return v.pattern * frame.garments[layer].fabric.y;
+}
+
 fn body_material(v: ShadeVarying) -> Material {
-    // OBJ convention: v = 0 at the bottom of the texture image, whose row 0 is the top.
-    let skin = textureSample(albedo_map, albedo_sampler, vec2<f32>(v.uv.x, 1.0 - v.uv.y)).rgb * frame.skin_tone.rgb;
+    let skin = textureSample(albedo_map, albedo_sampler, albedo_coordinates(v.uv)).rgb * frame.skin_tone.rgb;
     // Sampled before branching: implicit derivatives need uniform control flow.
     let slot = garment_slot(v.region, v.from_neck);
     let layer = min(slot, 3u);
-    let cloth = textureSample(pattern_tiles, pattern_sampler, v.pattern * frame.garments[layer].fabric.y, layer).rgb;
+    let cloth = textureSample(pattern_tiles, pattern_sampler, pattern_coordinates(v, layer), layer).rgb;
     return Material(select(skin, cloth, slot < BARE_SKIN), slot);
 }
 
@@ -277,22 +287,50 @@ fn body_fs(v: ShadeVarying) -> @location(0) vec4<f32> {
 // Without MSAA shading is deferred. The body's triangles are a few pixels each, and lavapipe
 // runs a fragment shader on whole 2x2 quads (in blocks of 4x4 pixels), so a lit shader drawn
 // with them ran several times per covered pixel. The surface pass stores the labels and what
-// shading needs (the textures are sampled here, with the triangle's derivatives); the shading
-// pass then runs once per covered pixel, over the whole frame at once.
+// shading needs; the shading pass then runs once per covered pixel, over the whole frame at once.
+// The textures are sampled there too (sampled here, they were about 14 % of lavapipe's raster
+// time on the default recipe's frames, docs/PERFORMANCE.md): the surface pass keeps only where
+// to sample the garment's tile and at which mip level, from this triangle's derivatives; the
+// skin is sampled at the UV label (its map has one level, so no level is needed).
 struct SurfaceTargets {
     @location(0) part: u32,
     @location(1) uv: vec2<f32>,
     @location(2) z: f32,
     @location(3) normal: vec4<f32>,   // camera-frame normal (as interpolated), ambient occlusion
-    @location(4) albedo: vec4<f32>,   // linear albedo, garment slot
+    // The pattern coordinates within their period, the pattern tile's mip level, garment slot.
+    @location(4) material: vec4<f32>,
+}
+
+// The pattern tile's mip level for the slot's garment: the level `textureSample` takes (log2 of
+// the larger screen derivative, in texels), but from the derivatives of the garment coordinates,
+// which are smooth across a hem, scaled by this pixel's own period; a 2x2 quad that straddles a
+// hem mixes two periods, and the derivatives of the scaled coordinates were meaningless there.
+fn pattern_level(v: ShadeVarying, layer: u32) -> f32 {
+    let per_unit = frame.garments[layer].fabric.y * f32(textureDimensions(pattern_tiles).x);
+    return log2(max(length(dpdx(v.pattern)), length(dpdy(v.pattern))) * per_unit);
 }
 
 // The part, UV and z interpolate exactly as in label_fs (position_cam.z is the corner's z, like
 // LabelVarying.z).
 @fragment
 fn body_surface_fs(v: ShadeVarying) -> SurfaceTargets {
-    let material = body_material(v);
-    return SurfaceTargets(v.part, v.uv, v.position_cam.z, vec4<f32>(v.normal_cam, v.occlusion), vec4<f32>(material.albedo, f32(material.slot)));
+    let slot = garment_slot(v.region, v.from_neck);
+    let layer = min(slot, 3u);
+    let material = vec4<f32>(fract(pattern_coordinates(v, layer)), pattern_level(v, layer), f32(slot));
+    return SurfaceTargets(v.part, v.uv, v.position_cam.z, vec4<f32>(v.normal_cam, v.occlusion), material);
+}
+
+// The albedo of the surface pass's pixel: the garment's tile at the stored coordinates and level,
+// or the skin at the pixel's UV.
+fn deferred_material(texel: vec2<i32>, material: vec4<f32>) -> Material {
+    let slot = u32(material.w);
+    if (slot < BARE_SKIN) {
+        let cloth = textureSampleLevel(pattern_tiles, pattern_sampler, material.xy, slot, material.z).rgb;
+        return Material(cloth, slot);
+    }
+    let uv = textureLoad(surface_uv, texel, 0).xy;
+    let skin = textureSampleLevel(albedo_map, albedo_sampler, albedo_coordinates(uv), 0.0).rgb * frame.skin_tone.rgb;
+    return Material(skin, slot);
 }
 
 // Drawn over the whole frame at depth 0 with the depth test Less: it runs only where the surface
@@ -302,10 +340,10 @@ fn body_shading_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32
     let texel = vec2<i32>(pixel.xy);
     let z = textureLoad(surface_z, texel, 0).r;
     let normal = textureLoad(surface_normal, texel, 0);
-    let albedo = textureLoad(surface_albedo, texel, 0);
+    let material = deferred_material(texel, textureLoad(surface_material, texel, 0));
     let k = frame.intrinsics;
     let position = vec3<f32>((pixel.x - k.z) / k.x * z, (pixel.y - k.w) / k.y * z, z);
-    return shade_surface(position, normal.xyz, Material(albedo.rgb, u32(albedo.w)), normal.w);
+    return shade_surface(position, normal.xyz, material, normal.w);
 }
 
 // Image-based lighting of a body point seen from the camera (camera frame in, both unnormalised).

@@ -32,12 +32,13 @@
 //!
 //! Without MSAA ([`Antialiasing::None`]) that reason is gone, and the body is drawn once: a
 //! surface pass writes the labels (interpolated exactly as in the label pass) together with
-//! what shading needs per pixel (normal, occlusion, the textures' albedo, the garment slot), and
-//! a shading pass then lights every pixel the body covers in one draw over the frame and draws
-//! the background behind it. Shading is deferred because the body's triangles are a few pixels
-//! each: lavapipe shades whole 2x2 quads, so a lit shader drawn with the triangles ran several
-//! times per covered pixel. Inside the silhouette the result is MSAA's forward shading up to
-//! half-float rounding (a test holds both to 2 levels of 255).
+//! what shading needs per pixel (normal, occlusion, the garment slot, where and at which mip
+//! level to sample the garment's pattern), and a shading pass then samples the textures and
+//! lights every pixel the body covers in one draw over the frame, and draws the background
+//! behind it. Shading is deferred because the body's triangles are a few pixels each: lavapipe
+//! shades whole 2x2 quads, so a lit, textured shader drawn with the triangles ran several times
+//! per covered pixel. Inside the silhouette the result is MSAA's forward shading up to
+//! half-float rounding (a test holds both to 2 levels of 255, solid and patterned).
 //!
 //! With FXAA ([`Antialiasing::Fxaa`], the default) the frame is drawn exactly as without MSAA,
 //! and the read-back RGB image is filtered at its geometry edges (an FXAA 3.11-class filter,

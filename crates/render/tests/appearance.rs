@@ -287,25 +287,50 @@ fn without_antialiasing_the_rgb_silhouette_is_the_label_silhouette() {
 /// Without MSAA the body is shaded deferred (a surface pass, then one shading draw over the
 /// frame); with MSAA it is shaded as it is drawn. Inside a part, where all four samples of a
 /// pixel see the same surface, MSAA's image is the forward shading at the pixel centre, so the
-/// two must agree there up to the surface targets' half-float rounding. (Where two parts meet,
-/// here also the top's hem, MSAA blends the two.)
+/// two must agree there up to the surface targets' half-float rounding and the mip level of a
+/// pattern's tile. (Where two parts meet, here also the top's hem, MSAA blends the two.)
 #[test]
 fn deferred_shading_matches_forward_shading_inside_the_silhouette() {
+    // A solid top, and a checked one: deferred shading samples the pattern tile in the shading
+    // pass at the mip level the surface pass derived, forward shading with the triangle's
+    // implicit derivatives.
+    let checks = Fabric {
+        base: [0.8, 0.75, 0.7],
+        accent: [0.05, 0.08, 0.2],
+        pattern: Pattern::Checks,
+        ..solid([0.0; 3])
+    };
+    for fabric in [solid([0.7, 0.05, 0.05]), checks] {
+        let clothing = Clothing {
+            top: Some(Top {
+                fabric: fabric.clone(),
+                ..top([0.0; 3])
+            }),
+            ..Default::default()
+        };
+        let Some(worst) = deferred_against_forward(&clothing) else {
+            return;
+        };
+        assert!(
+            worst <= 2,
+            "{:?}: deferred and forward shading differ by {worst} levels inside",
+            fabric.pattern
+        );
+    }
+}
+
+/// The largest difference between deferred (no antialiasing) and forward (MSAA) shading over the
+/// pixels whose 3x3 neighbourhood is one part, once their labels are shown to be the same;
+/// `None` without a device.
+fn deferred_against_forward(clothing: &Clothing) -> Option<u8> {
     let (mesh, vertices) = two_band_quad();
     let tilted = tilted(&vertices);
-    let clothing = Clothing {
-        top: Some(top([0.7, 0.05, 0.05])),
-        ..Default::default()
-    };
     let library = EnvironmentLibrary::procedural();
     let render = |antialiasing| {
         let mut renderer = open_renderer(&mesh, &library, antialiasing)?;
-        Some(renderer.render(&frame(&tilted, Some(&clothing))).unwrap())
+        Some(renderer.render(&frame(&tilted, Some(clothing))).unwrap())
     };
-    let (Some(deferred), Some(forward)) = (render(Antialiasing::None), render(Antialiasing::Msaa4))
-    else {
-        return;
-    };
+    let (deferred, forward) = (render(Antialiasing::None)?, render(Antialiasing::Msaa4)?);
     let (w, h) = (deferred.width as usize, deferred.height as usize);
     let part = |i: usize, j: usize| deferred.part[j * w + i];
     let (mut compared, mut worst) = (0, 0);
@@ -325,13 +350,10 @@ fn deferred_shading_matches_forward_shading_inside_the_silhouette() {
         }
     }
     assert!(compared > 500, "{compared} interior pixels");
-    assert!(
-        worst <= 2,
-        "deferred and forward shading differ by {worst} levels inside"
-    );
     // And the labels are the same surface either way.
     assert_eq!(deferred.part, forward.part);
     assert_eq!(bits(&deferred.depth), bits(&forward.depth));
+    Some(worst)
 }
 
 // ---- FXAA against no antialiasing and the 16x supersampled reference ------------------------

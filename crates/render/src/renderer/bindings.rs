@@ -42,7 +42,7 @@ const fn float_texture(view_dimension: wgpu::TextureViewDimension) -> wgpu::Bind
     }
 }
 
-/// A float texture read with `textureLoad` only (z, an f32 target, is not filterable).
+/// A float texture read with `textureLoad` only (z and UV, f32 targets, are not filterable).
 const UNFILTERED_TEXTURE: wgpu::BindingType = wgpu::BindingType::Texture {
     sample_type: wgpu::TextureSampleType::Float { filterable: false },
     view_dimension: wgpu::TextureViewDimension::D2,
@@ -104,15 +104,16 @@ pub(super) const FRAME: BindGroupTable<1> = BindGroupTable {
     )],
 };
 
-/// Group 2: the surface pass's normal, albedo and z, set in the shading pass only (a pass that
-/// renders into a texture cannot also bind it).
-pub(super) const SURFACE: BindGroupTable<3> = BindGroupTable {
+/// Group 2: the surface pass's normal, material, z and UV, set in the shading pass only (a pass
+/// that renders into a texture cannot also bind it).
+pub(super) const SURFACE: BindGroupTable<4> = BindGroupTable {
     group: 2,
     label: "surface bindings",
     bindings: [
         binding(0, "surface_normal", UNFILTERED_TEXTURE),
-        binding(1, "surface_albedo", UNFILTERED_TEXTURE),
+        binding(1, "surface_material", UNFILTERED_TEXTURE),
         binding(2, "surface_z", UNFILTERED_TEXTURE),
+        binding(3, "surface_uv", UNFILTERED_TEXTURE),
     ],
 };
 

@@ -155,7 +155,7 @@ impl Renderer {
             PassLayout::Deferred {
                 shading_pipeline,
                 surface_normal,
-                surface_albedo,
+                surface_material,
                 surface_group,
             } => {
                 // The surface targets are read only where the body was drawn this frame, so
@@ -166,7 +166,7 @@ impl Renderer {
                     clear(&uv.view),
                     clear(&z.view),
                     kept(surface_normal),
-                    kept(surface_albedo),
+                    kept(surface_material),
                 ];
                 let body_depth = &self.targets.rgb_depth;
                 let depth_kept = depth(body_depth, wgpu::LoadOp::Clear(0.0), wgpu::StoreOp::Store);

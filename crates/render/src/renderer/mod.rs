@@ -103,8 +103,13 @@ impl Renderer {
             let textures = FrameTextures::new(device, size, backplates);
             let bind_groups = BindGroups::new(device, &scene, &textures);
             let targets = Targets::new(device, size, samples);
-            let z = &targets.readables[3].view;
-            let pipelines = Pipelines::new(device, bind_groups.layouts(), size, samples, z);
+            let pipelines = Pipelines::new(
+                device,
+                bind_groups.layouts(),
+                size,
+                samples,
+                &targets.readables,
+            );
             let readback = Readback::new(device, &targets.readables);
             Ok((
                 MeshBuffers::new(device, mesh),

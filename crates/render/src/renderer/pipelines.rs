@@ -2,6 +2,7 @@
 
 use super::bindings::SURFACE;
 use super::gpu_types::{Corner, PosedCorner, ShadingCornerGpu, vertex_layout};
+use super::readback::Readables;
 use super::targets::{
     DEPTH_FORMAT, PART_FORMAT, RGB_FORMAT, SURFACE_FORMAT, UV_FORMAT, Z_FORMAT, attachment,
     sampled_attachment,
@@ -36,10 +37,10 @@ pub(super) enum PassLayout {
     /// See `body_surface_fs` in render.wgsl for why.
     Deferred {
         shading_pipeline: wgpu::RenderPipeline,
-        /// The surface pass's normal-and-occlusion and albedo-and-slot targets.
+        /// The surface pass's normal-and-occlusion and material targets (see `body_surface_fs`).
         surface_normal: wgpu::TextureView,
-        surface_albedo: wgpu::TextureView,
-        /// [`SURFACE`]: those two and the z readable, for the shading pass.
+        surface_material: wgpu::TextureView,
+        /// [`SURFACE`]: those two and the z and UV readables, for the shading pass.
         surface_group: wgpu::BindGroup,
     },
 }
@@ -47,13 +48,13 @@ pub(super) enum PassLayout {
 impl Pipelines {
     /// The pipelines for `samples` per pixel of the RGB target, and the passes they draw in
     /// (with the label pass's own targets under MSAA, the surface targets without) for images of
-    /// `size`; `z` is the z readable, which the deferred shading pass reads.
+    /// `size`; the deferred shading pass reads the UV and z of `readables`.
     pub fn new(
         device: &wgpu::Device,
         bind_group_layouts: [&wgpu::BindGroupLayout; 2],
         size: (u32, u32),
         samples: u32,
-        z: &wgpu::TextureView,
+        readables: &Readables,
     ) -> (Self, PassLayout) {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("render.wgsl"),
@@ -143,7 +144,9 @@ impl Pipelines {
         let label_targets = [target(PART_FORMAT), target(UV_FORMAT), target(Z_FORMAT)];
         let (body_pipeline, passes) = if samples == 1 {
             let surface_normal = sampled_attachment(device, size, "surface normal", SURFACE_FORMAT);
-            let surface_albedo = sampled_attachment(device, size, "surface albedo", SURFACE_FORMAT);
+            let surface_material =
+                sampled_attachment(device, size, "surface material", SURFACE_FORMAT);
+            let [_, _, uv_readable, z_readable] = readables;
             let surface_layout = SURFACE.layout(device);
             let surface_group = SURFACE.bind_group(
                 device,
@@ -154,10 +157,17 @@ impl Pipelines {
                         wgpu::BindingResource::TextureView(&surface_normal),
                     ),
                     (
-                        "surface_albedo",
-                        wgpu::BindingResource::TextureView(&surface_albedo),
+                        "surface_material",
+                        wgpu::BindingResource::TextureView(&surface_material),
                     ),
-                    ("surface_z", wgpu::BindingResource::TextureView(z)),
+                    (
+                        "surface_z",
+                        wgpu::BindingResource::TextureView(&z_readable.view),
+                    ),
+                    (
+                        "surface_uv",
+                        wgpu::BindingResource::TextureView(&uv_readable.view),
+                    ),
                 ],
             );
             let [scene_layout, frame_layout] = bind_group_layouts;
@@ -196,7 +206,7 @@ impl Pipelines {
             let passes = PassLayout::Deferred {
                 shading_pipeline,
                 surface_normal,
-                surface_albedo,
+                surface_material,
                 surface_group,
             };
             (body, passes)

@@ -7,9 +7,10 @@ pub(super) const UV_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Float
 pub(super) const Z_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 pub(super) const RGB_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 pub(super) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-/// The surface pass's normal and albedo targets (deferred shading, without MSAA). Half floats:
+/// The surface pass's normal and material targets (deferred shading, without MSAA). Half floats:
 /// with the labels they fit the 32 bytes per pixel that every WebGPU device allows for a pass's
-/// colour targets, and their 11-bit precision is finer than the 8-bit image they shade.
+/// colour targets, and their 11-bit precision is finer than the 8-bit image they shade (a
+/// pattern coordinate within its period to 1/32 of a tile texel).
 pub(super) const SURFACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
 
 /// The targets every frame renders into (the label pass's own are in
@@ -40,8 +41,15 @@ impl Targets {
                     size,
                     wgpu::TextureUsages::empty(),
                 ),
-                Readable::new(device, "uv", UV_FORMAT, size, wgpu::TextureUsages::empty()),
-                // The shading pass reads the surface pass's z to place each pixel's point.
+                // The shading pass reads the surface pass's UV to sample the skin, and its z to
+                // place each pixel's point.
+                Readable::new(
+                    device,
+                    "uv",
+                    UV_FORMAT,
+                    size,
+                    wgpu::TextureUsages::TEXTURE_BINDING,
+                ),
                 Readable::new(
                     device,
                     "z",
