@@ -73,7 +73,7 @@ PYTHON_PACKAGES = [
 ]
 HDRI_FOLDERS = [Path("/usr/share/blender/datafiles/studiolights/world")]
 HDRI_NAME = "courtyard.exr"
-# pdhuman's default recipe covers about 11 % of the frame on average, the peer about 14 %.
+# pdhuman's default recipe covers 8.2 % of the frame on average (its first 300 training samples), the peer about 14 %.
 MIN_MEAN_COVERAGE = 0.05
 TARGETS = {"default_over_peer": 3.0, "none_over_peer": 4.0, "cycles_over_default": 700.0}
 
