@@ -303,7 +303,7 @@ fn deferred_shading_matches_forward_shading_inside_the_silhouette() {
     for fabric in [solid([0.7, 0.05, 0.05]), checks] {
         let clothing = Clothing {
             top: Some(Top {
-                fabric: fabric.clone(),
+                fabric,
                 ..top([0.0; 3])
             }),
             ..Default::default()
