@@ -153,13 +153,20 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     );
     if let Some(cpu) = cpu {
         let ms = |d: Duration| d.as_secs_f64() * 1e3 / args.count as f64;
+        // On a GPU there are no lavapipe threads to split off.
+        let split = if cpu.raster_threads > 0 {
+            format!(
+                ", of which lavapipe's {} raster threads {:.1} ms and everything else {:.1} ms",
+                cpu.raster_threads,
+                ms(cpu.raster),
+                ms(cpu.process.saturating_sub(cpu.raster))
+            )
+        } else {
+            String::new()
+        };
         println!(
-            "CPU per sample (user + system): {:.1} ms, of which lavapipe's {} raster threads \
-             {:.1} ms and everything else {:.1} ms",
-            ms(cpu.process),
-            cpu.raster_threads,
-            ms(cpu.raster),
-            ms(cpu.process.saturating_sub(cpu.raster))
+            "CPU per sample (user + system): {:.1} ms{split}",
+            ms(cpu.process)
         );
     }
     println!("per sample (draw, encode and write are summed over threads; stages overlap):");
