@@ -258,20 +258,20 @@ pub fn decode_exr_channel(bytes: &[u8]) -> Result<ExrChannel, ExrReadError> {
         .all_attributes()
         .from_buffered(std::io::Cursor::new(bytes))?;
     let layout = |found: String| ExrReadError::Layout { found };
-    let [layer] = image.layer_data.as_slice() else {
-        return Err(layout(format!("{} layers", image.layer_data.len())));
-    };
-    let [channel] = layer.channel_data.list.as_slice() else {
-        let names: Vec<String> = layer
-            .channel_data
-            .list
-            .iter()
-            .map(|c| c.name.to_string())
-            .collect();
+    let mut layers = image.layer_data;
+    if layers.len() != 1 {
+        return Err(layout(format!("{} layers", layers.len())));
+    }
+    let layer = layers.remove(0);
+    let mut channels = layer.channel_data.list;
+    if channels.len() != 1 {
+        let names: Vec<String> = channels.iter().map(|c| c.name.to_string()).collect();
         return Err(layout(format!("channels {names:?}")));
-    };
-    let values = match &channel.sample_data {
-        FlatSamples::F32(values) => values.clone(),
+    }
+    // Taken, not copied: export reads every depth and distortion file of a dataset.
+    let channel = channels.remove(0);
+    let values = match channel.sample_data {
+        FlatSamples::F32(values) => values,
         FlatSamples::F16(_) => return Err(layout("float16 samples".into())),
         FlatSamples::U32(_) => return Err(layout("uint32 samples".into())),
     };
