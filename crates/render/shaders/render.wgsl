@@ -269,12 +269,13 @@ fn pattern_coordinates(v: ShadeVarying, layer: u32) -> vec2<f32> {
     return v.pattern * frame.garments[layer].fabric.y;
 }
 
+// With MSAA, as the body is drawn. The pattern's level is the deferred path's (pattern_level).
 fn body_material(v: ShadeVarying) -> Material {
     let skin = textureSample(albedo_map, albedo_sampler, albedo_coordinates(v.uv)).rgb * frame.skin_tone.rgb;
-    // Sampled before branching: implicit derivatives need uniform control flow.
+    // Sampled before branching: derivatives need uniform control flow.
     let slot = garment_slot(v.region, v.from_neck);
     let layer = min(slot, 3u);
-    let cloth = textureSample(pattern_tiles, pattern_sampler, pattern_coordinates(v, layer), layer).rgb;
+    let cloth = textureSampleLevel(pattern_tiles, pattern_sampler, pattern_coordinates(v, layer), layer, pattern_level(v, layer)).rgb;
     return Material(select(skin, cloth, slot < BARE_SKIN), slot);
 }
 
