@@ -36,11 +36,12 @@ def _imdecode(data, name, flags=cv2.IMREAD_UNCHANGED):
     return image
 
 
-def _bgr_to_rgb(image, out=None):
-    """The image in RGB order, in a new array or in ``out`` (of the image's shape and dtype):
+def _bgr_to_rgb(image, out, name):
+    """The image in RGB order, in a new array or in ``out`` (of the image's dtype, its size checked):
     cvtColor into the source itself would copy the source first."""
     if out is None:
         return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+    _check_size(image, out, name)
     cv2.cvtColor(image, cv2.COLOR_BGR2RGB, dst=out)
     return out
 
@@ -78,9 +79,7 @@ def decode_rgb(data, name="<rgb>", out=None):
     channels = image.shape[2] if image.ndim == 3 else 1
     if image.dtype != np.uint8 or channels != 3:
         raise ValueError(f"{name}: expected an 8-bit RGB image, found {8 * image.dtype.itemsize}-bit samples with {channels} channel(s)")
-    if out is not None:
-        _check_size(image, out, name)
-    return _bgr_to_rgb(image, out)
+    return _bgr_to_rgb(image, out, name)
 
 
 def decode_iuv_png(data, name="<iuv>", out=None):
@@ -92,10 +91,7 @@ def decode_iuv_png(data, name="<iuv>", out=None):
     # reads it), changes nothing but the channel order.
     if _IMREAD_COLOR_RGB is not None:
         return _into(_imdecode(data, name, _IMREAD_COLOR_RGB | cv2.IMREAD_ANYDEPTH | cv2.IMREAD_IGNORE_ORIENTATION), out, name)
-    image = _imdecode(data, name)
-    if out is not None:
-        _check_size(image, out, name)
-    return _bgr_to_rgb(image, out)
+    return _bgr_to_rgb(_imdecode(data, name), out, name)
 
 
 def decode_exr_channel(data, channel, name="<exr>", out=None):
