@@ -5,16 +5,21 @@
 //!
 //! Peak memory per file: the reduced map as f64 sums (under 2048 x 1024 texels, at most 48 MiB),
 //! plus for EXR one decoded block (at most 256 scanlines) and for Radiance HDR, whose decoder
-//! returns the whole image, 12 bytes per texel (384 MiB for 8192 x 4096). Files load one at a
-//! time.
+//! returns the whole image, 12 bytes per texel (384 MiB for 8192 x 4096). At most
+//! [`FILES_DECODED_AT_ONCE`] files are decoded at a time.
 
 use std::io::BufReader;
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
 use super::Environment;
 use super::reduce::Reducer;
+
+/// How many files decode in parallel: enough for the cores of a generator's start-up, few enough
+/// that large Radiance HDR files (their decoder holds the whole image) stay within memory.
+const FILES_DECODED_AT_ONCE: usize = 4;
 
 /// The widest map read: 16384x8192 texels, a "16k" HDRI. Decoders allocate what a header claims,
 /// so the claim is checked against this before anything is decoded.
@@ -88,12 +93,22 @@ pub(super) fn folder(folder: &Path) -> Result<Vec<Environment>, EnvironmentError
     files(&paths, "file")
 }
 
-/// Each of `paths`, in order, with ids `{id_prefix}/{file name}`.
+/// Each of `paths`, in order, with ids `{id_prefix}/{file name}`. Up to
+/// [`FILES_DECODED_AT_ONCE`] files decode side by side (decoding the maps was the longest step of
+/// a generator's start-up); each map depends on its file alone, and the error reported is the
+/// first in `paths` order.
 pub(super) fn files(
     paths: &[PathBuf],
     id_prefix: &str,
 ) -> Result<Vec<Environment>, EnvironmentError> {
-    paths.iter().map(|p| load_file(p, id_prefix)).collect()
+    let mut environments = Vec::with_capacity(paths.len());
+    for group in paths.chunks(FILES_DECODED_AT_ONCE) {
+        let decoded: Vec<_> = group.par_iter().map(|p| load_file(p, id_prefix)).collect();
+        for environment in decoded {
+            environments.push(environment?);
+        }
+    }
+    Ok(environments)
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -258,6 +273,33 @@ mod tests {
         assert_eq!(sky.map.texels[100], [2.0, 1.0, 0.0]);
         let bytes = std::fs::read(dir.path().join("b_sky.exr")).unwrap();
         assert_eq!(sky.sha256, hex::encode(Sha256::digest(&bytes)));
+    }
+
+    /// Files decode in parallel groups: the maps still come back in file order, each from its
+    /// own file, and of several bad files the first in that order is reported.
+    #[test]
+    fn parallel_decoding_keeps_file_order_and_reports_the_first_bad_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let count = 2 * FILES_DECODED_AT_ONCE + 1;
+        for i in 0..count {
+            write_exr(&dir.path().join(format!("map_{i:02}.exr")), 16, 8, i as f32);
+        }
+        let library = EnvironmentLibrary::from_folder(dir.path()).unwrap();
+        assert_eq!(library.len(), count);
+        for (i, environment) in library.iter().enumerate() {
+            assert_eq!(environment.id, format!("file/map_{i:02}.exr"));
+            assert_eq!(environment.map.texels[0], [i as f32, i as f32 * 0.5, 0.0]);
+        }
+        // One bad file in the second group and one in the third: the second group's is named.
+        let first_bad = FILES_DECODED_AT_ONCE + 1;
+        for i in [first_bad, 2 * FILES_DECODED_AT_ONCE] {
+            std::fs::write(dir.path().join(format!("map_{i:02}.exr")), b"not an exr").unwrap();
+        }
+        let err = EnvironmentLibrary::from_folder(dir.path()).unwrap_err();
+        assert!(
+            err.to_string().contains(&format!("map_{first_bad:02}.exr")),
+            "{err}"
+        );
     }
 
     #[test]

@@ -119,13 +119,29 @@ impl EnvironmentLibrary {
 
 /// World direction seen through the centre of texel (col, row) of a `width` x `height` map.
 pub(crate) fn texel_direction(col: usize, row: usize, width: usize, height: usize) -> [f32; 3] {
+    direction(row_angle(row, height), column_angle(col, width))
+}
+
+/// Sine and cosine of the polar angle (0 at the zenith) through the centre of `row`. With
+/// [`column_angle`] and [`direction`] it lets a loop over a whole map take its trigonometry per
+/// row and per column instead of per texel, with the same result bit for bit.
+pub(crate) fn row_angle(row: usize, height: usize) -> (f32, f32) {
     let theta = PI * (row as f32 + 0.5) / height as f32;
+    theta.sin_cos()
+}
+
+/// Sine and cosine of the longitude through the centre of `col` (0 along -Z).
+pub(crate) fn column_angle(col: usize, width: usize) -> (f32, f32) {
     let phi = TAU * ((col as f32 + 0.5) / width as f32 - 0.5);
-    [
-        theta.sin() * phi.sin(),
-        theta.cos(),
-        -theta.sin() * phi.cos(),
-    ]
+    phi.sin_cos()
+}
+
+/// The unit direction of a row's and a column's angles.
+pub(crate) fn direction(
+    (sin_theta, cos_theta): (f32, f32),
+    (sin_phi, cos_phi): (f32, f32),
+) -> [f32; 3] {
+    [sin_theta * sin_phi, cos_theta, -sin_theta * cos_phi]
 }
 
 impl EnvironmentMap {

@@ -1,7 +1,7 @@
 //! Irradiance from an environment map as 9 spherical-harmonics coefficients, which the shader
 //! evaluates per pixel for the diffuse light on the body.
 
-use super::{EnvironmentMap, texel_direction};
+use super::{EnvironmentMap, column_angle, direction, row_angle};
 
 impl EnvironmentMap {
     /// Irradiance coefficients: radiance projected onto the 9 real spherical harmonics (bands
@@ -11,13 +11,15 @@ impl EnvironmentMap {
     pub(crate) fn irradiance_sh(&self) -> [[f32; 3]; 9] {
         let mut radiance_sh = [[0.0f64; 3]; 9];
         let (w, h) = (self.width, self.height);
+        let columns: Vec<(f32, f32)> = (0..w).map(|col| column_angle(col, w)).collect();
         for row in 0..h {
             let theta0 = std::f64::consts::PI * row as f64 / h as f64;
             let theta1 = std::f64::consts::PI * (row + 1) as f64 / h as f64;
             // Exact solid angle of one texel of this latitude band.
             let solid_angle = (theta0.cos() - theta1.cos()) * std::f64::consts::TAU / w as f64;
-            for col in 0..w {
-                let d = texel_direction(col, row, w, h).map(f64::from);
+            let latitude = row_angle(row, h);
+            for (col, &longitude) in columns.iter().enumerate() {
+                let d = direction(latitude, longitude).map(f64::from);
                 let basis = sh_basis(d);
                 let l = self.texels[row * w + col];
                 for (coefficient, y) in radiance_sh.iter_mut().zip(basis) {

@@ -2,11 +2,12 @@
 //! array with mips), the baked skin albedo, and the samplers; and each map's irradiance SH, which
 //! each frame's uniforms carry.
 
+use rayon::prelude::*;
 use wgpu::util::DeviceExt;
 
 use super::validate::validate_masks;
 use crate::device::Gpu;
-use crate::environment::ENVIRONMENT_SIZE;
+use crate::environment::{ENVIRONMENT_SIZE, EnvironmentMap};
 use crate::{EnvironmentLibrary, Result, SkinAlbedo};
 
 /// The scene's textures, buffers and samplers, for the [`super::bindings::SCENE`] group.
@@ -66,21 +67,52 @@ impl SceneResources {
     }
 }
 
+/// One environment as the GPU takes it: its mip chain at the renderer's size in half floats
+/// (RGBA, alpha 1), and its irradiance SH.
+struct PreparedEnvironment {
+    /// Per level, its width, height and texels.
+    levels: Vec<(usize, usize, Vec<u16>)>,
+    irradiance_sh: [[f32; 4]; 9],
+}
+
+impl PreparedEnvironment {
+    fn of(map: &EnvironmentMap) -> Self {
+        let (width, height) = ENVIRONMENT_SIZE;
+        let map = map.resampled(width, height);
+        let levels = map
+            .mip_chain()
+            .into_iter()
+            .map(|level| {
+                let texels = level
+                    .texels
+                    .iter()
+                    .flat_map(|t| [t[0], t[1], t[2], 1.0])
+                    .map(|c| half::f16::from_f32(c).to_bits())
+                    .collect();
+                (level.width, level.height, texels)
+            })
+            .collect();
+        PreparedEnvironment {
+            levels,
+            irradiance_sh: map.irradiance_sh().map(|c| [c[0], c[1], c[2], 0.0]),
+        }
+    }
+}
+
 /// Uploads every environment (resampled to one size, full mip chain) as one texture array.
-/// Returns the view, each environment's irradiance SH and the mip count.
+/// Returns the view, each environment's irradiance SH and the mip count. The environments are
+/// prepared side by side: one at a time, this was a quarter of a generator's start-up.
 fn upload_environments(
     gpu: &Gpu,
     environments: &EnvironmentLibrary,
 ) -> (wgpu::TextureView, Vec<[[f32; 4]; 9]>, u32) {
     let (width, height) = ENVIRONMENT_SIZE;
-    let mut sh = Vec::with_capacity(environments.len());
-    let mut layers = Vec::with_capacity(environments.len());
-    for environment in environments.iter() {
-        let map = environment.map.resampled(width, height);
-        sh.push(map.irradiance_sh().map(|c| [c[0], c[1], c[2], 0.0]));
-        layers.push(map.mip_chain());
-    }
-    let mip_count = layers[0].len() as u32;
+    let maps: Vec<&EnvironmentMap> = environments.iter().map(|e| &e.map).collect();
+    let layers: Vec<PreparedEnvironment> = maps
+        .par_iter()
+        .map(|map| PreparedEnvironment::of(map))
+        .collect();
+    let mip_count = layers[0].levels.len() as u32;
     let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
         label: Some("environments"),
         size: wgpu::Extent3d {
@@ -96,14 +128,8 @@ fn upload_environments(
         usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
         view_formats: &[],
     });
-    for (layer, chain) in layers.iter().enumerate() {
-        for (level, map) in chain.iter().enumerate() {
-            let texels: Vec<u16> = map
-                .texels
-                .iter()
-                .flat_map(|t| [t[0], t[1], t[2], 1.0])
-                .map(|c| half::f16::from_f32(c).to_bits())
-                .collect();
+    for (layer, prepared) in layers.iter().enumerate() {
+        for (level, (level_width, level_height, texels)) in prepared.levels.iter().enumerate() {
             gpu.queue.write_texture(
                 wgpu::TexelCopyTextureInfo {
                     texture: &texture,
@@ -115,20 +141,21 @@ fn upload_environments(
                     },
                     aspect: wgpu::TextureAspect::All,
                 },
-                bytemuck::cast_slice(&texels),
+                bytemuck::cast_slice(texels),
                 wgpu::TexelCopyBufferLayout {
                     offset: 0,
-                    bytes_per_row: Some(map.width as u32 * 8),
-                    rows_per_image: Some(map.height as u32),
+                    bytes_per_row: Some(*level_width as u32 * 8),
+                    rows_per_image: Some(*level_height as u32),
                 },
                 wgpu::Extent3d {
-                    width: map.width as u32,
-                    height: map.height as u32,
+                    width: *level_width as u32,
+                    height: *level_height as u32,
                     depth_or_array_layers: 1,
                 },
             );
         }
     }
+    let sh = layers.iter().map(|l| l.irradiance_sh).collect();
     let view = texture.create_view(&wgpu::TextureViewDescriptor {
         dimension: Some(wgpu::TextureViewDimension::D2Array),
         ..Default::default()
