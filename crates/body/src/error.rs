@@ -140,6 +140,15 @@ pub enum BodyError {
     },
 
     #[error(
+        "{file}: the rest shape was computed for other betas than the parameters' ({shape:?} against {params:?})"
+    )]
+    RestShapeMismatch {
+        file: String,
+        shape: Vec<f64>,
+        params: Vec<f64>,
+    },
+
+    #[error(
         "{file}: missing; the SMPL body {model} needs it beside the model for the smpl_54 and h36m \
          keypoints. Copy J_regressor_extra.npy and J_regressor_h36m.npy (from SPIN's or Zolly's \
          body_models/smpl/ folder) next to the model file"

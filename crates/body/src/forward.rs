@@ -23,6 +23,23 @@ pub struct SmplParams {
     pub transl: [f64; 3],
 }
 
+/// A body's shape in the rest pose, before any pose (smplx's `v_shaped` and `J`): what posing
+/// starts from. A sampler that needs the rest joints before it poses (to place the root, say)
+/// computes this once per set of betas instead of twice.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RestShape {
+    betas: Vec<f64>,
+    vertices: Vec<[f64; 3]>,
+    joints: [[f64; 3]; NUM_BODY_JOINTS],
+}
+
+impl RestShape {
+    /// The rest-pose joint locations, `J_regressor · v_shaped`.
+    pub fn joints(&self) -> &[[f64; 3]; NUM_BODY_JOINTS] {
+        &self.joints
+    }
+}
+
 /// A posed body in the model's world frame (metres).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PosedBody {
@@ -66,8 +83,34 @@ impl BodyModel {
     /// matters below float32 precision).
     pub fn forward(&self, params: &SmplParams) -> Result<PosedBody, BodyError> {
         params.check_finite()?;
-        let v_shaped = self.shaped_vertices(&params.betas)?;
-        let rest = self.regress_joints(&v_shaped).map(DVec3::from);
+        self.pose_rest_shape(&self.rest_shape(&params.betas)?, params)
+    }
+
+    /// [`Self::forward`] from the rest shape of `params.betas`, already computed: the same
+    /// result. A shape of other betas is an error.
+    pub fn forward_from(
+        &self,
+        shape: &RestShape,
+        params: &SmplParams,
+    ) -> Result<PosedBody, BodyError> {
+        params.check_finite()?;
+        if shape.betas != params.betas {
+            return Err(BodyError::RestShapeMismatch {
+                file: self.origin.clone(),
+                shape: shape.betas.clone(),
+                params: params.betas.clone(),
+            });
+        }
+        self.pose_rest_shape(shape, params)
+    }
+
+    fn pose_rest_shape(
+        &self,
+        shape: &RestShape,
+        params: &SmplParams,
+    ) -> Result<PosedBody, BodyError> {
+        let v_shaped = &shape.vertices;
+        let rest = shape.joints.map(DVec3::from);
 
         let local: [Mat3; NUM_BODY_JOINTS] =
             std::array::from_fn(|joint| rodrigues(params.axis_angle(joint)));
@@ -149,7 +192,17 @@ impl BodyModel {
 
     /// Rest-pose joint locations for a shape: `J_regressor · v_shaped`.
     pub fn rest_joints(&self, betas: &[f64]) -> Result<[[f64; 3]; NUM_BODY_JOINTS], BodyError> {
-        Ok(self.regress_joints(&self.shaped_vertices(betas)?))
+        Ok(self.rest_shape(betas)?.joints)
+    }
+
+    /// The shaped rest vertices and their joints for `betas`.
+    pub fn rest_shape(&self, betas: &[f64]) -> Result<RestShape, BodyError> {
+        let vertices = self.shaped_vertices(betas)?;
+        Ok(RestShape {
+            betas: betas.to_vec(),
+            joints: self.regress_joints(&vertices),
+            vertices,
+        })
     }
 
     fn regress_joints(&self, vertices: &[[f64; 3]]) -> [[f64; 3]; NUM_BODY_JOINTS] {

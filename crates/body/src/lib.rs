@@ -11,7 +11,7 @@ mod model;
 mod parts;
 
 pub use error::BodyError;
-pub use forward::{PosedBody, SmplParams};
+pub use forward::{PosedBody, RestShape, SmplParams};
 pub use joints::{
     Gender, NUM_BODY_JOINTS, NUM_POSE_BASIS, SMPL_JOINT_NAMES, SMPL_PARENTS, UnknownGender,
 };

@@ -204,6 +204,28 @@ fn shape_blend_shapes_offset_vertices_and_joints_follow_the_regressor() {
     assert!(err.to_string().contains("shape"), "{err}");
 }
 
+/// Posing from a rest shape computed beforehand gives forward's body bit for bit, and the shape
+/// carries forward's rest joints; a shape of other betas is refused, not posed.
+#[test]
+fn forward_from_a_rest_shape_is_forward() {
+    let model = busy_model();
+    let mut params = pose(LEFT_ELBOW, [0.4, -0.2, 0.7]);
+    params.global_orient = [0.1, 1.2, -0.3];
+    params.betas = vec![0.7, -1.1, 0.3];
+    params.transl = [0.2, -0.4, 3.0];
+    let shape = model.rest_shape(&params.betas).unwrap();
+    assert_eq!(
+        model.forward_from(&shape, &params).unwrap(),
+        model.forward(&params).unwrap()
+    );
+    assert_eq!(*shape.joints(), model.rest_joints(&params.betas).unwrap());
+
+    let other = model.rest_shape(&[0.7, -1.1]).unwrap();
+    let err = model.forward_from(&other, &params).unwrap_err();
+    assert!(matches!(err, BodyError::RestShapeMismatch { .. }), "{err}");
+    assert!(err.to_string().contains("busy model"), "{err}");
+}
+
 #[test]
 fn pose_blend_shapes_follow_the_rotation_matrix_entries() {
     let mut parts = stick_figure(0, true);

@@ -238,18 +238,22 @@ impl<'a> SampleStream<'a> {
             })
             .collect();
         let pose = self.poses.draw(&mut self.rng);
-        let rest = self.model.rest_joints(&betas)?;
+        let shape = self.model.rest_shape(&betas)?;
+        let rest = shape.joints();
         let j0 = rest[0];
         let transl_world = [-j0[0], -j0[1], -j0[2]];
-        let world = self.model.forward(&SmplParams {
-            betas: betas.clone(),
-            global_orient: pose.global_orient,
-            body_pose: pose.body_pose,
-            transl: transl_world,
-        })?;
+        let world = self.model.forward_from(
+            &shape,
+            &SmplParams {
+                betas: betas.clone(),
+                global_orient: pose.global_orient,
+                body_pose: pose.body_pose,
+                transl: transl_world,
+            },
+        )?;
         if self
             .poses
-            .intersects_itself(&world.joints, height_from_rest_joints(&rest))
+            .intersects_itself(&world.joints, height_from_rest_joints(rest))
         {
             return Ok(Err(Rejection::Pose));
         }
