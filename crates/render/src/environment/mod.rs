@@ -13,6 +13,7 @@ mod procedural;
 mod reduce;
 mod sh;
 
+use std::borrow::Cow;
 use std::f32::consts::{PI, TAU};
 use std::path::{Path, PathBuf};
 
@@ -185,14 +186,15 @@ impl EnvironmentMap {
     }
 
     /// This map at `width` x `height`: box-halved while at least twice as large (so fine detail is
-    /// averaged, not aliased), then bilinear, wrapping in longitude and clamping in latitude.
-    pub(crate) fn resampled(&self, width: usize, height: usize) -> EnvironmentMap {
-        let mut source = std::borrow::Cow::Borrowed(self);
+    /// averaged, not aliased), then bilinear, wrapping in longitude and clamping in latitude. A
+    /// map already that size is borrowed, not copied.
+    pub(crate) fn resampled(&self, width: usize, height: usize) -> Cow<'_, EnvironmentMap> {
+        let mut source = Cow::Borrowed(self);
         while source.width >= 2 * width && source.height >= 2 * height {
-            source = std::borrow::Cow::Owned(source.half_size());
+            source = Cow::Owned(source.half_size());
         }
         if source.width == width && source.height == height {
-            return source.into_owned();
+            return source;
         }
         let (sw, sh) = (source.width, source.height);
         let mut texels = Vec::with_capacity(width * height);
@@ -215,22 +217,26 @@ impl EnvironmentMap {
                 }));
             }
         }
-        EnvironmentMap {
+        Cow::Owned(EnvironmentMap {
             width,
             height,
             texels,
-        }
+        })
     }
 
-    /// The full mip chain, level 0 = this map. Rough reflections sample coarser levels: a 2x2 box
-    /// chain is a cheap stand-in for a GGX-prefiltered chain and is exact for the mean radiance.
-    pub(crate) fn mip_chain(&self) -> Vec<EnvironmentMap> {
-        let mut levels = vec![self.clone()];
-        while let Some(last) = levels.last().filter(|m| m.width > 1 || m.height > 1) {
+    /// The mip levels below this map (level 0), level 1 first, halving down to 1x1. Rough
+    /// reflections sample them: a 2x2 box chain is a cheap stand-in for a GGX-prefiltered chain
+    /// and is exact for the mean radiance.
+    pub(crate) fn coarser_levels(&self) -> Vec<EnvironmentMap> {
+        let mut levels: Vec<EnvironmentMap> = Vec::new();
+        loop {
+            let last = levels.last().unwrap_or(self);
+            if last.width == 1 && last.height == 1 {
+                return levels;
+            }
             let next = last.half_size();
             levels.push(next);
         }
-        levels
     }
 }
 
@@ -265,7 +271,8 @@ mod tests {
     #[test]
     fn mip_chain_preserves_the_mean_and_ends_at_one_texel() {
         let map = EnvironmentLibrary::procedural().get(0).unwrap().map.clone();
-        let chain = map.mip_chain();
+        let mut chain = vec![map.clone()];
+        chain.extend(map.coarser_levels());
         assert_eq!(chain.len(), 11);
         assert_eq!((chain[10].width, chain[10].height), (1, 1));
         let mean = |m: &EnvironmentMap| {
@@ -283,6 +290,7 @@ mod tests {
         assert!(out.texels.iter().all(|t| t == &[0.25, 0.5, 1.0]));
         let fine = EnvironmentMap::from_fn(2048, 1024, |d| [d[1].max(0.0); 3]);
         let coarse = fine.resampled(1024, 512);
-        assert_eq!(coarse, fine.half_size());
+        assert_eq!(*coarse, fine.half_size());
+        assert!(matches!(coarse.resampled(1024, 512), Cow::Borrowed(_)));
     }
 }

@@ -15,8 +15,17 @@ pub(super) struct Reducer {
     factor: usize,
     width: usize,
     height: usize,
-    sums: Vec<[f64; 3]>,
+    sums: Sums,
     clamped_texels: u64,
+}
+
+/// A map no larger than twice the renderer's (factor 1, PolyHaven's 1024x512 maps among them)
+/// has one texel per box: it is kept as f32 texels, the map itself, instead of f64 sums converted
+/// at the end, the same values with a third of the memory touched (page faults were a third of
+/// the maps' loading time).
+enum Sums {
+    Texels(Vec<[f32; 3]>),
+    Boxes(Vec<[f64; 3]>),
 }
 
 impl Reducer {
@@ -35,7 +44,11 @@ impl Reducer {
             factor,
             width,
             height,
-            sums: vec![[0.0; 3]; width * height],
+            sums: if factor == 1 {
+                Sums::Texels(vec![[0.0; 3]; width * height])
+            } else {
+                Sums::Boxes(vec![[0.0; 3]; width * height])
+            },
             clamped_texels: 0,
         }
     }
@@ -49,9 +62,15 @@ impl Reducer {
         }
         let (col, row) = (col / self.factor, row / self.factor);
         if col < self.width && row < self.height {
-            let sum = &mut self.sums[row * self.width + col];
-            for (s, c) in sum.iter_mut().zip(radiance) {
-                *s += if usable { f64::from(c) } else { 0.0 };
+            let radiance = if usable { radiance } else { [0.0; 3] };
+            let at = row * self.width + col;
+            match &mut self.sums {
+                Sums::Texels(texels) => {
+                    (0..3).for_each(|k| texels[at][k] += radiance[k]);
+                }
+                Sums::Boxes(sums) => {
+                    (0..3).for_each(|k| sums[at][k] += f64::from(radiance[k]));
+                }
             }
         }
     }
@@ -64,11 +83,13 @@ impl Reducer {
     /// The box-averaged map and how many source texels were clamped to 0.
     pub fn finish(self) -> (EnvironmentMap, u64) {
         let area = (self.factor * self.factor) as f64;
-        let texels = self
-            .sums
-            .iter()
-            .map(|sum| sum.map(|s| (s / area) as f32))
-            .collect();
+        let texels = match self.sums {
+            Sums::Texels(texels) => texels,
+            Sums::Boxes(sums) => sums
+                .iter()
+                .map(|sum| sum.map(|s| (s / area) as f32))
+                .collect(),
+        };
         let map = EnvironmentMap {
             width: self.width,
             height: self.height,

@@ -79,19 +79,17 @@ impl PreparedEnvironment {
     fn of(map: &EnvironmentMap) -> Self {
         let (width, height) = ENVIRONMENT_SIZE;
         let map = map.resampled(width, height);
-        let levels = map
-            .mip_chain()
-            .into_iter()
-            .map(|level| {
-                let texels = level
-                    .texels
-                    .iter()
-                    .flat_map(|t| [t[0], t[1], t[2], 1.0])
-                    .map(|c| half::f16::from_f32(c).to_bits())
-                    .collect();
-                (level.width, level.height, texels)
-            })
-            .collect();
+        let half_floats = |level: &EnvironmentMap| {
+            let texels = level
+                .texels
+                .iter()
+                .flat_map(|t| [t[0], t[1], t[2], 1.0])
+                .map(|c| half::f16::from_f32(c).to_bits())
+                .collect();
+            (level.width, level.height, texels)
+        };
+        let mut levels = vec![half_floats(&map)];
+        levels.extend(map.coarser_levels().iter().map(half_floats));
         PreparedEnvironment {
             levels,
             irradiance_sh: map.irradiance_sh().map(|c| [c[0], c[1], c[2], 0.0]),
