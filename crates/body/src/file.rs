@@ -6,7 +6,8 @@ use std::io::Cursor;
 use std::path::Path;
 
 use pdhuman_pyio::{
-    Compression, DType, NpyArray, NpzReader, NpzWriter, Origin, PyValue, load_pickle_from_bytes,
+    ArrayData, Compression, DType, NpyArray, NpzReader, NpzWriter, Origin, PyValue,
+    load_pickle_from_bytes,
 };
 use sha2::{Digest, Sha256};
 
@@ -541,6 +542,13 @@ fn vertex_major_posedirs(
 ) -> Result<Option<Vec<f64>>, BodyError> {
     let shape = array.shape();
     let values = || floats(file, "posedirs", array);
+    let known_layout =
+        shape == [vertex_count, 3, NUM_POSE_BASIS] || shape == [NUM_POSE_BASIS, 3 * vertex_count];
+    if known_layout && all_zero_floats(array) {
+        // What BodyModel::from_parts would drop, dropped before it is widened to f64: the open
+        // body's posedirs are 8.5 million zeros (a fifth of its loading time).
+        return Ok(None);
+    }
     if shape == [vertex_count, 3, NUM_POSE_BASIS] {
         return Ok(Some(values()?));
     }
@@ -562,6 +570,15 @@ fn vertex_major_posedirs(
         ),
         found: shape.to_vec(),
     })
+}
+
+/// Whether a float array holds only zeros, read in its own type.
+fn all_zero_floats(array: &NpyArray) -> bool {
+    match array.data() {
+        ArrayData::F32(values) => values.iter().all(|&x| x == 0.0),
+        ArrayData::F64(values) => values.iter().all(|&x| x == 0.0),
+        _ => false,
+    }
 }
 
 /// Row 0 holds the parents; the root's entry is not a joint index (SMPL writes 2^32 - 1, smplx -1).
@@ -641,7 +658,7 @@ fn read_mask(file: &str, key: &str, array: NpyArray) -> Result<Mask, BodyError> 
     check_shape(file, key, &array, &[None, None], "(H, W)")?;
     let (height, width) = (array.shape()[0], array.shape()[1]);
     match array.into_data() {
-        pdhuman_pyio::ArrayData::U8(data) => Ok(Mask {
+        ArrayData::U8(data) => Ok(Mask {
             height,
             width,
             data,
