@@ -103,8 +103,18 @@ impl<R: Read + Seek> NpzReader<R> {
     }
 }
 
-/// Reads member `index` completely. The declared size only caps the read (a lying size is caught by the
-/// zip crate's CRC and length checks); it is never used to pre-allocate.
+/// Deflate's largest compression ratio (a 258-byte match in a 2-bit code, about 1032:1), so no
+/// member inflates to more than this many times its compressed size.
+const MAX_DEFLATE_RATIO: u64 = 1032;
+
+/// The most bytes a member's declared size pre-allocates, however large it claims to be.
+const MAX_PREALLOCATION: u64 = 1 << 30;
+
+/// Reads member `index` completely. The declared size caps the read (a lying size is caught by the
+/// zip crate's CRC and length checks) and pre-allocates the buffer, but only up to what the
+/// member's compressed bytes could inflate to and at most [`MAX_PREALLOCATION`], so a lying header
+/// cannot make a small file allocate much. Growing the buffer instead cost a tenth of loading a
+/// body model (its copies and page faults).
 pub(crate) fn read_zip_member<R: Read + Seek>(
     archive: &mut ZipArchive<R>,
     index: usize,
@@ -116,7 +126,9 @@ pub(crate) fn read_zip_member<R: Read + Seek>(
     };
     let member = archive.by_index(index).map_err(zip_error)?;
     let declared = member.size();
-    let mut bytes = Vec::new();
+    let inflatable = member.compressed_size().saturating_mul(MAX_DEFLATE_RATIO);
+    let preallocation = declared.min(inflatable).min(MAX_PREALLOCATION);
+    let mut bytes = Vec::with_capacity(usize::try_from(preallocation).unwrap_or(0));
     member
         .take(declared.saturating_add(1))
         .read_to_end(&mut bytes)
