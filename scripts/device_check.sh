@@ -19,7 +19,8 @@
 #         bench.txt     `pdhuman bench --count COUNT --frames 600`: end to end, per stage, CPU per
 #                       sample, the renderer alone
 #         check.txt     `pdhuman check` of a dataset of COUNT training and COUNT test samples
-#         summary.txt   the lines to quote: adapter, samples/s end to end, frames/s, check verdict
+#         summary.txt   the lines to quote: adapter, samples/s end to end, the render thread's bound,
+#                       frames/s, check verdict
 #       COUNT is $PDHUMAN_DEVICE_COUNT, default 2000; the run takes about 3 minutes on an H100
 #       with 16 cores if the GPU path holds the rates the CPU-bound stages allow.
 set -euo pipefail
@@ -99,7 +100,7 @@ run() {
     rm -rf "$dataset"
     {
         echo "$adapter"
-        grep -E '^(end to end|CPU per sample)|render only|pipelined' "$out/bench.txt"
+        grep -E '^(end to end|CPU per sample|the render thread)|render only|pipelined' "$out/bench.txt"
         echo "check of $count train and $count test samples: $(tail -n 1 "$out/check.txt") (exit $verdict)"
     } | tee "$out/summary.txt"
     return "$verdict"

@@ -154,19 +154,28 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
     if let Some(cpu) = cpu {
         let ms = |d: Duration| d.as_secs_f64() * 1e3 / args.count as f64;
         // On a GPU there are no lavapipe threads to split off.
-        let split = if cpu.raster_threads > 0 {
+        let raster = if cpu.raster_threads > 0 {
             format!(
-                ", of which lavapipe's {} raster threads {:.1} ms and everything else {:.1} ms",
+                "lavapipe's {} raster threads {:.1} ms, ",
                 cpu.raster_threads,
-                ms(cpu.raster),
-                ms(cpu.process.saturating_sub(cpu.raster))
+                ms(cpu.raster)
             )
         } else {
             String::new()
         };
+        let rest = cpu.process.saturating_sub(cpu.raster + cpu.calling_thread);
         println!(
-            "CPU per sample (user + system): {:.1} ms{split}",
-            ms(cpu.process)
+            "CPU per sample (user + system): {:.1} ms, of which {raster}the render thread {:.1} ms \
+             and everything else {:.1} ms",
+            ms(cpu.process),
+            ms(cpu.calling_thread),
+            ms(rest)
+        );
+        // The render thread submits, reads back and tests one frame at a time: however many
+        // cores encode, and however fast the GPU draws, it cannot go faster than this.
+        println!(
+            "the render thread alone allows at most {:.0} samples/s",
+            1e3 / ms(cpu.calling_thread)
         );
     }
     println!("per sample (draw, encode and write are summed over threads; stages overlap):");

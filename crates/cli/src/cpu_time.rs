@@ -1,6 +1,7 @@
-//! CPU time of this process, and of lavapipe's raster threads within it, from /proc (Linux), for
-//! `pdhuman bench`. Wall-time figures count waiting for a core as work, so on a shared or busy
-//! machine they swing with the load; CPU time says what each part of the run cost.
+//! CPU time of this process, of the calling thread and of lavapipe's raster threads within it,
+//! from /proc (Linux), for `pdhuman bench`. Wall-time figures count waiting for a core as work, so
+//! on a shared or busy machine they swing with the load; CPU time says what each part of the run
+//! cost.
 
 use std::time::Duration;
 
@@ -14,12 +15,16 @@ pub struct CpuTimes {
     pub raster: Duration,
     /// How many raster threads there are.
     pub raster_threads: usize,
+    /// By the thread that asks: in `bench`, the generator's render thread, whose work is serial
+    /// and so bounds the rate however many cores (or however fast a GPU) the rest has.
+    pub calling_thread: Duration,
 }
 
 impl CpuTimes {
     /// The times now, or `None` where /proc cannot be read (off Linux).
     pub fn now() -> Option<Self> {
         let process = ticks(&std::fs::read_to_string("/proc/self/stat").ok()?)?;
+        let calling_thread = ticks(&std::fs::read_to_string("/proc/thread-self/stat").ok()?)?;
         let (mut raster, mut raster_threads) = (0, 0);
         for task in std::fs::read_dir("/proc/self/task").ok()?.flatten() {
             let comm = std::fs::read_to_string(task.path().join("comm")).unwrap_or_default();
@@ -35,6 +40,7 @@ impl CpuTimes {
             process: tick * process as u32,
             raster: tick * raster as u32,
             raster_threads,
+            calling_thread: tick * calling_thread as u32,
         })
     }
 
@@ -44,6 +50,7 @@ impl CpuTimes {
             process: self.process.saturating_sub(earlier.process),
             raster: self.raster.saturating_sub(earlier.raster),
             raster_threads: self.raster_threads,
+            calling_thread: self.calling_thread.saturating_sub(earlier.calling_thread),
         }
     }
 }
@@ -79,18 +86,40 @@ mod tests {
         assert_eq!(ticks("4242 (short) S 1 2"), None);
     }
 
+    fn spin(time: Duration) {
+        let started = std::time::Instant::now();
+        let mut x = 0u64;
+        while started.elapsed() < time {
+            x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+        }
+    }
+
     #[test]
-    fn spinning_shows_as_process_cpu_time() {
+    fn spinning_shows_as_process_and_calling_thread_cpu_time() {
         let Some(before) = CpuTimes::now() else {
             return; // no /proc here
         };
-        let started = std::time::Instant::now();
-        let mut x = 0u64;
-        while started.elapsed() < Duration::from_millis(300) {
-            x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
-        }
+        spin(Duration::from_millis(300));
         let used = CpuTimes::now().unwrap().since(before);
         // At least most of the 300 ms spun (less only if the machine took the core away).
         assert!(used.process >= Duration::from_millis(100), "{used:?}");
+        assert!(
+            used.calling_thread >= Duration::from_millis(100),
+            "{used:?}"
+        );
+    }
+
+    #[test]
+    fn another_threads_spinning_is_not_the_calling_threads() {
+        let Some(before) = CpuTimes::now() else {
+            return; // no /proc here
+        };
+        std::thread::spawn(|| spin(Duration::from_millis(300)))
+            .join()
+            .unwrap();
+        let used = CpuTimes::now().unwrap().since(before);
+        assert!(used.process >= Duration::from_millis(100), "{used:?}");
+        // Joining sleeps: the calling thread itself used at most a few ticks.
+        assert!(used.calling_thread <= Duration::from_millis(50), "{used:?}");
     }
 }
