@@ -34,7 +34,9 @@ Examples:
   LP_NUM_THREADS=1 RAYON_NUM_THREADS=1 pdhuman bench   # compare thread splits
 
 The machine's load average is printed with the figures: on a shared machine, compare runs made
-under the same load, and prefer the CPU-time figures.")]
+under the same load, and prefer the CPU-time figures. The render thread's share of them is
+serial work (submitting, reading back and testing each frame): on a GPU, where nothing else
+waits on it, the rate it alone allows is the ceiling of the run.")]
 pub struct BenchArgs {
     /// The recipe whose camera, body and appearance settings are measured.
     #[arg(long, value_name = "FILE", default_value = "manifests/pdhuman.toml")]
