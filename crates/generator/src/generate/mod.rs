@@ -6,9 +6,9 @@
 //!
 //! Work goes in batches of [`BATCH_SIZE`] samples through three overlapping stages: a drawing
 //! thread draws the next batch (shape, pose, camera, forward pass, in parallel within the batch)
-//! while the main thread renders this one, keeping two frames in flight and testing each
-//! finished frame while the next ones render, and a writing thread encodes and writes the
-//! previous one. At most one batch waits between stages, so memory stays flat however many
+//! while the main thread renders this one, keeping two frames in flight and handing each
+//! finished frame to a test thread (the image tests, and the redraw of a rejected sample) while
+//! the next ones render, and a writing thread encodes and writes the previous one. At most one batch waits between stages, so memory stays flat however many
 //! samples a run makes. A sample's result never depends on its batch: every random number comes from the
 //! sample's own stream.
 //!

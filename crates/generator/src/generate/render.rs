@@ -1,7 +1,8 @@
 //! The rendering stage: every drawn sample of a batch through the renderer, two frames in
 //! flight, each finished frame tested (and its sample redrawn if it fails) while the next render.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
+use std::sync::mpsc;
 use std::time::Instant;
 
 use pdhuman_render::{Clothing, FrameInput, ImageFilter, RenderError, RenderedImages, Renderer};
@@ -11,7 +12,7 @@ use crate::appearance::light_tint;
 use super::GenerateError;
 use super::draw::Pending;
 use super::pipeline::SplitRun;
-use super::test::{Accepted, test_frame};
+use super::test::{Accepted, Verdict, test_frame};
 use super::timing::Stage;
 
 /// What the generator needs of a renderer: frames go in tagged, images come back with their
@@ -54,31 +55,62 @@ impl FrameRenderer for Renderer {
 }
 
 /// Renders every sample of the batch, redrawing those whose images fail a test, until all pass.
-/// Each finished frame is tested while the next ones render. The accepted samples come back in
-/// index order.
+/// The accepted samples come back in index order.
+///
+/// Each finished frame goes to a test thread (the image tests, and the redraw of a rejected
+/// sample) while this thread submits and collects the next ones: this thread's work is serial,
+/// and on a fast GPU it bounds the run (`pdhuman bench` prints the rate it allows). Which thread
+/// tests, and in which order the verdicts come in, changes nothing in a sample: each is drawn
+/// from its own stream.
 pub(super) fn render_batch<'a>(
     renderer: &mut dyn FrameRenderer,
     run: &SplitRun,
-    mut queue: Vec<Pending<'a>>,
+    queue: Vec<Pending<'a>>,
 ) -> Result<Vec<Accepted<'a>>, GenerateError> {
-    let mut accepted = Vec::with_capacity(queue.len());
-    let mut in_flight: BTreeMap<u64, Pending<'a>> = BTreeMap::new();
-    let mut test = |tag, images, queue: &mut Vec<Pending<'a>>, in_flight: &mut BTreeMap<_, _>| {
-        let pending = in_flight
-            .remove(&tag)
-            .expect("the renderer returns the tags it was given");
-        test_frame(run, pending, images, &mut accepted, queue)
+    std::thread::scope(|scope| {
+        let (frames, frames_to_test) = mpsc::channel::<(Pending<'a>, RenderedImages)>();
+        let (verdicts_out, verdicts) = mpsc::channel();
+        scope.spawn(move || {
+            for (pending, images) in frames_to_test {
+                // A closed channel means the render loop stopped on an error: stop testing.
+                if verdicts_out.send(test_frame(run, pending, images)).is_err() {
+                    break;
+                }
+            }
+        });
+        // Returning drops `frames`, which ends the test thread.
+        render_and_test(renderer, run, queue.into(), &frames, &verdicts)
+    })
+}
+
+/// The render loop of [`render_batch`]: submits what is queued, hands each finished frame to the
+/// test thread and takes its verdicts, until every sample is accepted.
+fn render_and_test<'a>(
+    renderer: &mut dyn FrameRenderer,
+    run: &SplitRun,
+    mut queue: VecDeque<Pending<'a>>,
+    frames: &mpsc::Sender<(Pending<'a>, RenderedImages)>,
+    verdicts: &mpsc::Receiver<Result<Verdict<'a>, GenerateError>>,
+) -> Result<Vec<Accepted<'a>>, GenerateError> {
+    let mut tests = Tests {
+        frames,
+        in_flight: BTreeMap::new(),
+        waiting: 0,
+        accepted: Vec::with_capacity(queue.len()),
     };
-    while !queue.is_empty() {
-        for pending in std::mem::take(&mut queue) {
+    loop {
+        while let Ok(verdict) = verdicts.try_recv() {
+            tests.settle(verdict, &mut queue)?;
+        }
+        if let Some(pending) = queue.pop_front() {
             let rendering = Instant::now();
+            let clothing = pending.appearance.clothing();
             let vertices: Vec<[f32; 3]> = pending
                 .draw
                 .vertices_cam
                 .iter()
                 .map(|p| p.map(|c| c as f32))
                 .collect();
-            let clothing = pending.appearance.clothing();
             renderer
                 .submit(
                     &frame_input(&pending, &vertices, clothing.as_ref()),
@@ -90,26 +122,74 @@ pub(super) fn render_batch<'a>(
                     source,
                 })?;
             run.clock.add(Stage::Render, rendering);
-            in_flight.insert(pending.index, pending);
+            tests.in_flight.insert(pending.index, pending);
             while let Some((tag, images)) = renderer.take_finished() {
-                test(tag, images, &mut queue, &mut in_flight)?;
+                tests.hand_over(tag, images);
             }
+            continue;
         }
-        loop {
-            let rendering = Instant::now();
-            let finished = renderer
-                .collect()
-                .map_err(|source| GenerateError::Collect {
-                    split: run.split,
-                    source,
-                })?;
-            run.clock.add(Stage::Render, rendering);
-            let Some((tag, images)) = finished else { break };
-            test(tag, images, &mut queue, &mut in_flight)?;
+        // Nothing to submit: wait for the renderer's oldest frame, or else for a verdict.
+        let rendering = Instant::now();
+        let finished = renderer
+            .collect()
+            .map_err(|source| GenerateError::Collect {
+                split: run.split,
+                source,
+            })?;
+        run.clock.add(Stage::Render, rendering);
+        if let Some((tag, images)) = finished {
+            tests.hand_over(tag, images);
+        } else if tests.waiting > 0 {
+            let verdict = verdicts
+                .recv()
+                .expect("the test thread sends a verdict for every frame");
+            tests.settle(verdict, &mut queue)?;
+        } else {
+            break;
         }
     }
+    let mut accepted = tests.accepted;
     accepted.sort_by_key(|a| a.pending.index);
     Ok(accepted)
+}
+
+/// The render loop's books: the samples being rendered, the frames with the test thread, and
+/// the samples accepted so far.
+struct Tests<'a, 's> {
+    frames: &'s mpsc::Sender<(Pending<'a>, RenderedImages)>,
+    /// By tag (the sample index), the samples submitted and not yet back.
+    in_flight: BTreeMap<u64, Pending<'a>>,
+    /// Frames with the test thread whose verdicts have not been taken.
+    waiting: usize,
+    accepted: Vec<Accepted<'a>>,
+}
+
+impl<'a> Tests<'a, '_> {
+    /// Sends a finished frame, with its sample, to the test thread.
+    fn hand_over(&mut self, tag: u64, images: RenderedImages) {
+        let pending = self
+            .in_flight
+            .remove(&tag)
+            .expect("the renderer returns the tags it was given");
+        self.frames
+            .send((pending, images))
+            .expect("the test thread runs until the frames stop");
+        self.waiting += 1;
+    }
+
+    /// Takes a verdict: an accepted sample is kept, a redrawn one queued to render again.
+    fn settle(
+        &mut self,
+        verdict: Result<Verdict<'a>, GenerateError>,
+        queue: &mut VecDeque<Pending<'a>>,
+    ) -> Result<(), GenerateError> {
+        self.waiting -= 1;
+        match verdict? {
+            Verdict::Accepted(sample) => self.accepted.push(sample),
+            Verdict::Redrawn(pending) => queue.push_back(pending),
+        }
+        Ok(())
+    }
 }
 
 /// The renderer's view of a drawn sample.

@@ -36,15 +36,19 @@ impl<'a> Accepted<'a> {
     }
 }
 
-/// The image tests of one rendered frame: an accepted sample joins `accepted`, a rejected one is
-/// redrawn from its stream and joins `queue` to be rendered again.
+/// What the image tests made of a frame.
+pub(super) enum Verdict<'a> {
+    Accepted(Accepted<'a>),
+    /// Rejected, and already redrawn from its stream: to be rendered again.
+    Redrawn(Pending<'a>),
+}
+
+/// The image tests of one rendered frame; a rejected sample is redrawn here.
 pub(super) fn test_frame<'a>(
     run: &SplitRun,
     mut pending: Pending<'a>,
     images: RenderedImages,
-    accepted: &mut Vec<Accepted<'a>>,
-    queue: &mut Vec<Pending<'a>>,
-) -> Result<(), GenerateError> {
+) -> Result<Verdict<'a>, GenerateError> {
     let testing = Instant::now();
     let distortion = labels::distortion_image(&images.depth, pending.draw.t_z());
     let tau = f64::from(labels::tau(&distortion));
@@ -56,8 +60,8 @@ pub(super) fn test_frame<'a>(
         Some(bbox) => Ok(bbox),
     };
     run.clock.add(Stage::Labels, testing);
-    match verdict {
-        Ok(bbox) => accepted.push(Accepted {
+    Ok(match verdict {
+        Ok(bbox) => Verdict::Accepted(Accepted {
             pending,
             images: Some(images),
             distortion,
@@ -66,8 +70,7 @@ pub(super) fn test_frame<'a>(
         }),
         Err(reason) => {
             redraw(run, &mut pending, reason)?;
-            queue.push(pending);
+            Verdict::Redrawn(pending)
         }
-    }
-    Ok(())
+    })
 }

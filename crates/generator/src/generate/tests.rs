@@ -14,7 +14,7 @@ use pdhuman_recipe::Recipe;
 use pdhuman_render::{EnvironmentLibrary, FrameInput, ImageFilter, RenderError, RenderedImages};
 use rand_chacha::ChaCha8Rng;
 
-use super::{FrameRenderer, Inputs, RunOptions, Shard, generate};
+use super::{FrameRenderer, GenerateError, Inputs, RunOptions, Shard, generate};
 use crate::appearance::{Appearance, AppearanceSettings, draw_appearance};
 use crate::progress::ProgressMode;
 use crate::sample::tests::skeleton_model;
@@ -36,6 +36,64 @@ impl PoseProvider for RestPose {
     fn intersects_itself(&self, _joints: &[[f64; 3]; NUM_BODY_JOINTS], _height_m: f64) -> bool {
         false
     }
+}
+
+/// Fails the submission of one tag the second time it comes (its redraw), after frames of other
+/// samples have gone to the test thread: the run must stop with that sample's error, not hang.
+struct FailingRenderer {
+    inner: FakeRenderer,
+    fails: u64,
+}
+
+impl FrameRenderer for FailingRenderer {
+    fn adapter_json(&self) -> serde_json::Value {
+        self.inner.adapter_json()
+    }
+
+    fn submit(&mut self, frame: &FrameInput, tag: u64) -> Result<(), RenderError> {
+        if tag == self.fails && self.inner.submitted.contains(&tag) {
+            return Err(RenderError::InvalidFrame {
+                field: "vertices_cam",
+                expected: "a frame this renderer can draw".into(),
+                found: "the test's refusal".into(),
+            });
+        }
+        self.inner.submit(frame, tag)
+    }
+
+    fn take_finished(&mut self) -> Option<(u64, RenderedImages)> {
+        self.inner.take_finished()
+    }
+
+    fn collect(&mut self) -> Result<Option<(u64, RenderedImages)>, RenderError> {
+        self.inner.collect()
+    }
+
+    fn hand_over_filtering(&mut self) -> ImageFilter {
+        self.inner.hand_over_filtering()
+    }
+}
+
+#[test]
+fn a_render_error_stops_the_run_with_its_sample_and_records_nothing_of_it() {
+    let fixture = Fixture::new(6);
+    let dir = tempfile::tempdir().unwrap();
+    let mut renderer = FailingRenderer {
+        inner: FakeRenderer::default(),
+        fails: 4,
+    };
+    let err = generate(
+        &fixture.inputs(),
+        &fixture.train_options(dir.path()),
+        Some(&mut renderer),
+    )
+    .expect_err("the refused frame fails the run");
+    assert!(
+        matches!(err, GenerateError::Render { index: 4, .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("train sample 4"), "{err}");
+    assert!(!journal_indices(dir.path()).contains(&4));
 }
 
 /// The first frame of every tag shows no body; later ones show one body pixel at half the
