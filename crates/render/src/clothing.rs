@@ -120,6 +120,35 @@ pub struct Clothing {
     pub hair: Option<Hair>,
 }
 
+/// An outfit with its garments' pattern tiles baked: what a frame is dressed in. Baking the tiles
+/// (about 0.5 ms of CPU a frame) is done by whoever makes the frame, so a caller can do it off its
+/// render thread, whose serial work bounds the rate on a fast GPU: the generator bakes while it
+/// draws, and the renderer only uploads the tiles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BakedClothing {
+    clothing: Clothing,
+    /// Per garment slot in the shader's order, its tile's mip chain as sRGB-encoded RGBA8 (level 0
+    /// first), `None` where nothing is worn.
+    tiles: [Option<Vec<Vec<u8>>>; GARMENT_SLOTS],
+}
+
+impl BakedClothing {
+    pub fn new(clothing: Clothing) -> Self {
+        let tiles = clothing
+            .slots()
+            .map(|slot| slot.map(|(_, fabric)| tile_mips(&pattern_tile(fabric))));
+        BakedClothing { clothing, tiles }
+    }
+
+    pub fn clothing(&self) -> &Clothing {
+        &self.clothing
+    }
+
+    pub(crate) fn tiles(&self) -> &[Option<Vec<Vec<u8>>>; GARMENT_SLOTS] {
+        &self.tiles
+    }
+}
+
 impl Clothing {
     /// The garments in the shader's slot order, and each one's region parameters.
     pub(crate) fn slots(&self) -> [Option<([f32; 4], &Fabric)>; GARMENT_SLOTS] {
@@ -414,6 +443,45 @@ mod tests {
                 expected[k]
             );
         }
+    }
+
+    /// Baking gives each worn slot its fabric's tile chain and the others none, and bakes fabrics
+    /// the renderer will refuse (NaN colours) without failing: the refusal, with the field named,
+    /// is the renderer's, at the frame that wears them.
+    #[test]
+    fn baking_gives_each_worn_slot_its_tile_chain() {
+        let top_fabric = fabric(Pattern::Checks);
+        let hair_fabric = fabric(Pattern::Solid);
+        let baked = BakedClothing::new(Clothing {
+            top: Some(Top {
+                hem: 0.3,
+                sleeve_end: 1.0,
+                neck_radius_m: 0.08,
+                neck_drop_m: 0.02,
+                fabric: top_fabric,
+            }),
+            hair: Some(Hair {
+                hairline_m: 0.1,
+                fabric: hair_fabric,
+            }),
+            ..Default::default()
+        });
+        let tiles = baked.tiles();
+        assert_eq!(tiles[0], Some(tile_mips(&pattern_tile(&top_fabric))));
+        assert_eq!(tiles[3], Some(tile_mips(&pattern_tile(&hair_fabric))));
+        assert_eq!((tiles[1].as_ref(), tiles[2].as_ref()), (None, None));
+        assert_ne!(tiles[0], tiles[3]);
+
+        let mut broken = top_fabric;
+        broken.base = [f32::NAN; 3];
+        let baked = BakedClothing::new(Clothing {
+            hair: Some(Hair {
+                hairline_m: 0.1,
+                fabric: broken,
+            }),
+            ..Default::default()
+        });
+        assert!(validate_fabric(&baked.clothing().hair.unwrap().fabric).is_err());
     }
 
     #[test]

@@ -64,7 +64,9 @@ pub mod srgb;
 
 pub use antialiasing::{Antialiasing, ParseAntialiasingError};
 pub use background::{Background, BackgroundError, BackgroundLibrary, Backplate, BackplateView};
-pub use clothing::{Bottom, Clothing, Fabric, GarmentCorner, Hair, Pattern, Shoes, Top};
+pub use clothing::{
+    BakedClothing, Bottom, Clothing, Fabric, GarmentCorner, Hair, Pattern, Shoes, Top,
+};
 pub use device::AdapterSummary;
 pub use environment::{Environment, EnvironmentError, EnvironmentLibrary, EnvironmentMap};
 pub use renderer::{FRAMES_IN_FLIGHT, ImageFilter, NEAR_PLANE_M, Renderer};
@@ -128,8 +130,8 @@ pub struct FrameInput<'a> {
     pub skin_tone: [f32; 3],
     /// Skin roughness in [0, 1]: 0 mirror-like, 1 fully diffuse-looking reflections.
     pub roughness: f32,
-    /// The outfit painted on the body; `None` shows the skin everywhere.
-    pub clothing: Option<&'a Clothing>,
+    /// The outfit painted on the body, its tiles baked; `None` shows the skin everywhere.
+    pub clothing: Option<&'a BakedClothing>,
     /// A photograph of the frame's size shown behind the body instead of the environment.
     pub backplate: Option<&'a Backplate>,
     /// Linear RGB factor on the environment's light falling on the body (white: none).

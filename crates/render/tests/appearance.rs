@@ -8,8 +8,8 @@ mod quad;
 
 use pdhuman_render::quality::{BAND_RADIUS_PX, REFERENCE_FACTOR, edge_error, supersampled};
 use pdhuman_render::{
-    Antialiasing, Bottom, Clothing, EnvironmentLibrary, Fabric, FrameInput, Pattern, RenderError,
-    RenderedImages, Top,
+    Antialiasing, BakedClothing, Bottom, Clothing, EnvironmentLibrary, Fabric, FrameInput, Pattern,
+    RenderError, RenderedImages, Top,
 };
 use quad::{
     GREEN, SIZE, backplate, frame, library_with_green_photograph, open_renderer,
@@ -51,14 +51,14 @@ fn garments_colour_their_region_only_and_never_the_labels() {
         return;
     };
     let bare = renderer.render(&frame(&vertices, None)).unwrap();
-    let red = Clothing {
+    let red = BakedClothing::new(Clothing {
         top: Some(top([0.7, 0.05, 0.05])),
         ..Default::default()
-    };
-    let blue = Clothing {
+    });
+    let blue = BakedClothing::new(Clothing {
         top: Some(top([0.05, 0.1, 0.7])),
         ..Default::default()
-    };
+    });
     let red_top = renderer.render(&frame(&vertices, Some(&red))).unwrap();
     let blue_top = renderer.render(&frame(&vertices, Some(&blue))).unwrap();
 
@@ -79,14 +79,14 @@ fn garments_colour_their_region_only_and_never_the_labels() {
     assert!(bare.part.iter().filter(|&&p| p == 7).count() > 300);
 
     // Trousers (hem below the thigh band) cover the thigh, and the top still covers the chest.
-    let dressed = Clothing {
+    let dressed = BakedClothing::new(Clothing {
         bottom: Some(Bottom {
             waist: 0.2,
             hem: 1.9,
             fabric: solid([0.02, 0.5, 0.05]),
         }),
-        ..red
-    };
+        ..*red.clothing()
+    });
     let images = renderer.render(&frame(&vertices, Some(&dressed))).unwrap();
     let t = thigh(&images);
     assert!(
@@ -95,13 +95,13 @@ fn garments_colour_their_region_only_and_never_the_labels() {
     );
     assert_eq!(chest(&images), r);
     // Shorts ending above the band leave it bare.
-    let shorts = Clothing {
+    let shorts = BakedClothing::new(Clothing {
         bottom: Some(Bottom {
             hem: 0.3,
-            ..dressed.bottom.unwrap()
+            ..dressed.clothing().bottom.unwrap()
         }),
-        ..dressed
-    };
+        ..*dressed.clothing()
+    });
     let images = renderer.render(&frame(&vertices, Some(&shorts))).unwrap();
     assert_eq!(thigh(&images), thigh(&bare));
 }
@@ -127,13 +127,13 @@ fn stripes_alternate_on_the_body() {
         period_m: 0.2,
         roughness: 0.9,
     };
-    let clothing = Clothing {
+    let clothing = BakedClothing::new(Clothing {
         top: Some(Top {
             fabric,
             ..top([0.0; 3])
         }),
         ..Default::default()
-    };
+    });
     let images = renderer.render(&frame(&vertices, Some(&clothing))).unwrap();
     // Down one column of the chest band the brightness swings between the two colours.
     let column: Vec<f64> = (30..46)
@@ -196,10 +196,10 @@ fn clothing_on_an_undressable_mesh_is_an_error() {
     ) else {
         return;
     };
-    let clothing = Clothing {
+    let clothing = BakedClothing::new(Clothing {
         top: Some(top([0.5; 3])),
         ..Default::default()
-    };
+    });
     let err = renderer
         .render(&frame(&vertices, Some(&clothing)))
         .unwrap_err();
@@ -223,10 +223,10 @@ fn clothing_on_an_undressable_mesh_is_an_error() {
     ) else {
         return;
     };
-    let clothing = Clothing {
+    let clothing = BakedClothing::new(Clothing {
         top: Some(bad),
         ..Default::default()
-    };
+    });
     let err = renderer
         .render(&frame(&vertices, Some(&clothing)))
         .unwrap_err()
@@ -301,13 +301,13 @@ fn deferred_shading_matches_forward_shading_inside_the_silhouette() {
         ..solid([0.0; 3])
     };
     for fabric in [solid([0.7, 0.05, 0.05]), checks] {
-        let clothing = Clothing {
+        let clothing = BakedClothing::new(Clothing {
             top: Some(Top {
                 fabric,
                 ..top([0.0; 3])
             }),
             ..Default::default()
-        };
+        });
         let Some(worst) = deferred_against_forward(&clothing) else {
             return;
         };
@@ -322,7 +322,7 @@ fn deferred_shading_matches_forward_shading_inside_the_silhouette() {
 /// The largest difference between deferred (no antialiasing) and forward (MSAA) shading over the
 /// pixels whose 3x3 neighbourhood is one part, once their labels are shown to be the same;
 /// `None` without a device.
-fn deferred_against_forward(clothing: &Clothing) -> Option<u8> {
+fn deferred_against_forward(clothing: &BakedClothing) -> Option<u8> {
     let (mesh, vertices) = two_band_quad();
     let tilted = tilted(&vertices);
     let library = EnvironmentLibrary::procedural();

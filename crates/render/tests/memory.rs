@@ -6,7 +6,7 @@
 
 mod quad;
 
-use pdhuman_render::{Antialiasing, Bottom, Clothing, FrameInput};
+use pdhuman_render::{Antialiasing, BakedClothing, Bottom, Clothing, FrameInput};
 use quad::{
     SIZE, backplate, frame, library_with_green_photograph, open_renderer, solid, top, two_band_quad,
 };
@@ -37,7 +37,7 @@ fn memory_stays_flat_with(antialiasing: Antialiasing) {
         return;
     };
     let plate = backplate(&library, SIZE);
-    let clothing = Clothing {
+    let clothing = BakedClothing::new(Clothing {
         top: Some(top([0.7, 0.2, 0.2])),
         bottom: Some(Bottom {
             waist: 0.0,
@@ -45,7 +45,7 @@ fn memory_stays_flat_with(antialiasing: Antialiasing) {
             fabric: solid([0.1, 0.1, 0.5]),
         }),
         ..Default::default()
-    };
+    });
     // Frame i varies everything a dataset varies per sample: environment, rotation, exposure,
     // clothing and the background kind.
     let mut render = |i: usize| {

@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use pdhuman_render::Backplate;
+use pdhuman_render::{Backplate, BakedClothing};
 use rayon::prelude::*;
 
 use crate::appearance::{Appearance, AppearanceSettings, draw_appearance};
@@ -23,6 +23,10 @@ pub(super) struct Pending<'a> {
     pub appearance: Appearance,
     /// The photograph cut for this frame (rendered samples with a background only).
     pub backplate: Option<Backplate>,
+    /// The outfit with its pattern tiles baked (rendered samples only): baked here, on the
+    /// drawing threads, not on the render thread, whose serial work bounds the rate on a fast
+    /// GPU.
+    pub clothing: Option<BakedClothing>,
 }
 
 /// Draws the samples `batch` of the split, in parallel.
@@ -50,7 +54,11 @@ pub(super) fn draw_sample<'a>(run: &'a SplitRun, index: u64) -> Result<Pending<'
             index,
             source,
         })?;
-    let (appearance, backplate) = draw_look(run, &mut stream, index)?;
+    let Look {
+        appearance,
+        backplate,
+        clothing,
+    } = draw_look(run, &mut stream, index)?;
     run.clock.add(Stage::Draw, started);
     Ok(Pending {
         index,
@@ -59,6 +67,7 @@ pub(super) fn draw_sample<'a>(run: &'a SplitRun, index: u64) -> Result<Pending<'
         draw,
         appearance,
         backplate,
+        clothing,
     })
 }
 
@@ -80,18 +89,24 @@ pub(super) fn redraw(
             index,
             source,
         })?;
-    (pending.appearance, pending.backplate) = draw_look(run, &mut pending.stream, index)?;
+    let look = draw_look(run, &mut pending.stream, index)?;
+    (pending.appearance, pending.backplate, pending.clothing) =
+        (look.appearance, look.backplate, look.clothing);
     run.clock.add(Stage::Draw, started);
     Ok(())
 }
 
+/// A sample's appearance, and for a rendered sample what the renderer takes of it.
+struct Look {
+    appearance: Appearance,
+    backplate: Option<Backplate>,
+    clothing: Option<BakedClothing>,
+}
+
 /// Draws a sample's appearance (after its camera, from its stream) and, when the sample is
-/// rendered with a photograph behind it, cuts the photograph's backplate.
-fn draw_look(
-    run: &SplitRun,
-    stream: &mut SampleStream,
-    index: u64,
-) -> Result<(Appearance, Option<Backplate>), GenerateError> {
+/// rendered, bakes its clothing and, with a photograph behind it, cuts the photograph's
+/// backplate.
+fn draw_look(run: &SplitRun, stream: &mut SampleStream, index: u64) -> Result<Look, GenerateError> {
     let inputs = run.inputs;
     let spec = &inputs.recipe.appearance;
     let backgrounds = inputs.environments.backgrounds();
@@ -119,5 +134,14 @@ fn draw_look(
         }
         _ => None,
     };
-    Ok((appearance, backplate))
+    let clothing = if run.records_only {
+        None
+    } else {
+        appearance.clothing().map(BakedClothing::new)
+    };
+    Ok(Look {
+        appearance,
+        backplate,
+        clothing,
+    })
 }

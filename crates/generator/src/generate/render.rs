@@ -5,7 +5,7 @@ use std::collections::{BTreeMap, VecDeque};
 use std::sync::mpsc;
 use std::time::Instant;
 
-use pdhuman_render::{Clothing, FrameInput, ImageFilter, RenderError, RenderedImages, Renderer};
+use pdhuman_render::{FrameInput, ImageFilter, RenderError, RenderedImages, Renderer};
 
 use crate::appearance::light_tint;
 
@@ -104,7 +104,6 @@ fn render_and_test<'a>(
         }
         if let Some(pending) = queue.pop_front() {
             let rendering = Instant::now();
-            let clothing = pending.appearance.clothing();
             let vertices: Vec<[f32; 3]> = pending
                 .draw
                 .vertices_cam
@@ -112,10 +111,7 @@ fn render_and_test<'a>(
                 .map(|p| p.map(|c| c as f32))
                 .collect();
             renderer
-                .submit(
-                    &frame_input(&pending, &vertices, clothing.as_ref()),
-                    pending.index,
-                )
+                .submit(&frame_input(&pending, &vertices), pending.index)
                 .map_err(|source| GenerateError::Render {
                     split: run.split,
                     index: pending.index,
@@ -193,11 +189,7 @@ impl<'a> Tests<'a, '_> {
 }
 
 /// The renderer's view of a drawn sample.
-fn frame_input<'v>(
-    pending: &'v Pending,
-    vertices: &'v [[f32; 3]],
-    clothing: Option<&'v Clothing>,
-) -> FrameInput<'v> {
+fn frame_input<'v>(pending: &'v Pending, vertices: &'v [[f32; 3]]) -> FrameInput<'v> {
     let camera = &pending.draw.camera;
     let r = camera.rotation;
     let a = &pending.appearance;
@@ -213,7 +205,7 @@ fn frame_input<'v>(
         exposure: a.exposure as f32,
         skin_tone: a.skin_tone.map(|c| c as f32),
         roughness: a.roughness as f32,
-        clothing,
+        clothing: pending.clothing.as_ref(),
         backplate: pending.backplate.as_ref(),
         light_tint: light_tint(pending.backplate.as_ref()).map(|c| c as f32),
     }

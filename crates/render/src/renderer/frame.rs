@@ -3,6 +3,7 @@
 
 use super::bindings::SURFACE;
 use super::gpu_types::FrameUniforms;
+use super::materials::FrameTextures;
 use super::pipelines::PassLayout;
 use super::validate::{validate_frame, validate_materials};
 use super::{NEAR_PLANE_M, Renderer};
@@ -39,7 +40,7 @@ impl Renderer {
                 frame.roughness,
             ],
             env_index: [frame.environment as u32, 0, 0, 0],
-            garments: self.textures.prepare_garments(frame.clothing),
+            garments: FrameTextures::garment_uniforms(frame.clothing),
             light: [
                 frame.light_tint[0],
                 frame.light_tint[1],
@@ -54,7 +55,7 @@ impl Renderer {
     /// backplate ahead of the next submission.
     pub(super) fn write_frame(&self, uniforms: &FrameUniforms, frame: &FrameInput) {
         let queue = &self.gpu.queue;
-        self.textures.write(queue, frame.backplate);
+        self.textures.write(queue, frame.clothing, frame.backplate);
         self.mesh.write(queue);
         queue.write_buffer(&self.bind_groups.uniforms, 0, bytemuck::bytes_of(uniforms));
     }

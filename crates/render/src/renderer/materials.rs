@@ -3,16 +3,14 @@
 //! rewritten before each frame that uses them.
 
 use super::gpu_types::GarmentUniforms;
-use crate::clothing::{self, GARMENT_SLOTS, TILE_MIP_LEVELS, TILE_SIZE};
-use crate::{Backplate, Clothing};
+use crate::Backplate;
+use crate::clothing::{BakedClothing, GARMENT_SLOTS, TILE_MIP_LEVELS, TILE_SIZE};
 
 pub(super) struct FrameTextures {
     /// One layer per garment slot, rewritten for each dressed frame.
     pattern_tiles: wgpu::Texture,
     /// The frame-sized backplate texture, or 1x1 when the library has no backgrounds.
     backplate: wgpu::Texture,
-    /// The prepared frame's pattern tile mip chains per garment slot (`None`: slot unused).
-    tile_scratch: [Option<Vec<Vec<u8>>>; GARMENT_SLOTS],
 }
 
 impl FrameTextures {
@@ -51,7 +49,6 @@ impl FrameTextures {
         FrameTextures {
             pattern_tiles,
             backplate,
-            tile_scratch: Default::default(),
         }
     }
 
@@ -73,30 +70,30 @@ impl FrameTextures {
         ((plate.width, plate.height) == size).then_some(size)
     }
 
-    /// Bakes the frame's pattern tiles into the scratch slots and returns each slot's uniforms:
-    /// region parameters, then (1 when worn, 1 / period, roughness, 0).
-    pub fn prepare_garments(
-        &mut self,
-        clothing: Option<&Clothing>,
-    ) -> [GarmentUniforms; GARMENT_SLOTS] {
-        let slots = clothing.map(|c| c.slots()).unwrap_or_default();
-        let mut uniforms = [GarmentUniforms::default(); GARMENT_SLOTS];
-        for ((slot, tiles), out) in slots.iter().zip(&mut self.tile_scratch).zip(&mut uniforms) {
-            *tiles = slot.map(|(_, fabric)| clothing::tile_mips(&clothing::pattern_tile(fabric)));
-            if let Some((region, fabric)) = slot {
-                *out = GarmentUniforms {
-                    region: *region,
+    /// Each garment slot's uniforms: region parameters, then (1 when worn, 1 / period,
+    /// roughness, 0).
+    pub fn garment_uniforms(clothing: Option<&BakedClothing>) -> [GarmentUniforms; GARMENT_SLOTS] {
+        let slots = clothing.map(|c| c.clothing().slots()).unwrap_or_default();
+        slots.map(|slot| {
+            slot.map_or(GarmentUniforms::default(), |(region, fabric)| {
+                GarmentUniforms {
+                    region,
                     fabric: [1.0, 1.0 / fabric.period_m, fabric.roughness, 0.0],
-                };
-            }
-        }
-        uniforms
+                }
+            })
+        })
     }
 
-    /// Queues the upload of the prepared pattern tiles and the frame's backplate ahead of the
-    /// next submission.
-    pub fn write(&self, queue: &wgpu::Queue, backplate: Option<&Backplate>) {
-        for (layer, tiles) in self.tile_scratch.iter().enumerate() {
+    /// Queues the upload of the frame's pattern tiles (the worn slots') and its backplate ahead
+    /// of the next submission.
+    pub fn write(
+        &self,
+        queue: &wgpu::Queue,
+        clothing: Option<&BakedClothing>,
+        backplate: Option<&Backplate>,
+    ) {
+        let worn = clothing.map_or(&[][..], |c| &c.tiles()[..]);
+        for (layer, tiles) in worn.iter().enumerate() {
             for (level, texels) in tiles.iter().flatten().enumerate() {
                 let side = (TILE_SIZE >> level) as u32;
                 queue.write_texture(

@@ -168,7 +168,7 @@ pub(super) fn validate_materials(
         }
         for (slot, (_, fabric)) in ["top", "bottom", "shoes", "hair"]
             .iter()
-            .zip(clothing.slots())
+            .zip(clothing.clothing().slots())
             .filter_map(|(n, s)| Some((n, s?)))
         {
             if let Err((field, expected, found)) = clothing::validate_fabric(fabric) {

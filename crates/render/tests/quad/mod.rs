@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use pdhuman_render::{
-    Antialiasing, BackgroundLibrary, Backplate, BackplateView, Clothing, EnvironmentLibrary,
+    Antialiasing, BackgroundLibrary, Backplate, BackplateView, BakedClothing, EnvironmentLibrary,
     Fabric, FrameInput, GarmentCorner, MeshTopology, Pattern, RenderError, Renderer, SkinAlbedo,
     Top,
 };
@@ -126,7 +126,7 @@ pub fn open_renderer_of_size(
     }
 }
 
-pub fn frame<'a>(vertices: &'a [[f32; 3]], clothing: Option<&'a Clothing>) -> FrameInput<'a> {
+pub fn frame<'a>(vertices: &'a [[f32; 3]], clothing: Option<&'a BakedClothing>) -> FrameInput<'a> {
     FrameInput {
         vertices_cam: vertices,
         fx: 80.0,
