@@ -3,7 +3,7 @@
 
 use super::bindings::SURFACE;
 use super::gpu_types::FrameUniforms;
-use super::materials::FrameTextures;
+use super::materials::garment_uniforms;
 use super::pipelines::PassLayout;
 use super::validate::{validate_frame, validate_materials};
 use super::{NEAR_PLANE_M, Renderer};
@@ -40,7 +40,7 @@ impl Renderer {
                 frame.roughness,
             ],
             env_index: [frame.environment as u32, 0, 0, 0],
-            garments: FrameTextures::garment_uniforms(frame.clothing),
+            garments: garment_uniforms(frame.clothing),
             light: [
                 frame.light_tint[0],
                 frame.light_tint[1],

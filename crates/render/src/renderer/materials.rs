@@ -70,20 +70,6 @@ impl FrameTextures {
         ((plate.width, plate.height) == size).then_some(size)
     }
 
-    /// Each garment slot's uniforms: region parameters, then (1 when worn, 1 / period,
-    /// roughness, 0).
-    pub fn garment_uniforms(clothing: Option<&BakedClothing>) -> [GarmentUniforms; GARMENT_SLOTS] {
-        let slots = clothing.map(|c| c.clothing().slots()).unwrap_or_default();
-        slots.map(|slot| {
-            slot.map_or(GarmentUniforms::default(), |(region, fabric)| {
-                GarmentUniforms {
-                    region,
-                    fabric: [1.0, 1.0 / fabric.period_m, fabric.roughness, 0.0],
-                }
-            })
-        })
-    }
-
     /// Queues the upload of the frame's pattern tiles (the worn slots') and its backplate ahead
     /// of the next submission.
     pub fn write(
@@ -134,4 +120,19 @@ impl FrameTextures {
             );
         }
     }
+}
+
+/// Each garment slot's uniforms: region parameters, then (1 when worn, 1 / period, roughness, 0).
+pub(super) fn garment_uniforms(
+    clothing: Option<&BakedClothing>,
+) -> [GarmentUniforms; GARMENT_SLOTS] {
+    let slots = clothing.map(|c| c.clothing().slots()).unwrap_or_default();
+    slots.map(|slot| {
+        slot.map_or(GarmentUniforms::default(), |(region, fabric)| {
+            GarmentUniforms {
+                region,
+                fabric: [1.0, 1.0 / fabric.period_m, fabric.roughness, 0.0],
+            }
+        })
+    })
 }
