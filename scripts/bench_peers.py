@@ -18,7 +18,9 @@ body load, device, shaders, the finish step; the peer: Python imports, OSMesa co
 only" = pdhuman's own final progress rate, and the peer's timed render-and-write loop; "CPU
 s/sample" = the process's user + system CPU seconds over N (Cycles: CPU seconds of the render
 call), which holds still when other load takes cores away and wall-time rates do not. Verdicts
-use end to end; the loop-only and CPU-time ratios are printed beside them.
+use end to end; the loop-only and CPU-time ratios are printed beside them, and below them the
+paired ratios: per round, each pdhuman run over the peer run right after it, which a drift of the
+machine's speed during the run moves less than it moves two medians taken apart.
 Targets: pdhuman default >= 3x the peer, no AA >= 4x, Blender's s/frame >= 700x pdhuman's s/sample.
 
 Installs what the peers need first, idempotently, and says what: Debian packages libosmesa6,
@@ -119,6 +121,25 @@ def ratio_rows(rates, cycles_s_per_frame=None):
         # Seconds per Cycles frame over seconds per pdhuman sample.
         rows.append(("Cycles s/frame / pdhuman default s/sample", cycles_s_per_frame * rates["pdhuman_default"], TARGETS["cycles_over_default"]))
     return [(name, ratio, target, ratio >= target) for name, ratio, target in rows]
+
+
+def paired_ratios(runs):
+    """Per round, each pdhuman run's end-to-end rate over that of the peer run right after it.
+    The runs go in turns (default, peer, no AA, peer), so a drift of the machine's speed falls on
+    both sides of a pair alike, where it can move the medians of two columns apart."""
+    peers = runs["peer"]
+    def ratios(variant, after):
+        return [run["end_to_end"] / peer["end_to_end"] for run, peer in zip(runs[variant], after)]
+    return {"pdhuman_default": ratios("pdhuman_default", peers[0::2]), "pdhuman_none": ratios("pdhuman_none", peers[1::2])}
+
+
+def format_pairs(pairs):
+    """One line per variant: its paired ratios, round by round, and their median."""
+    labels = {"pdhuman_default": "pdhuman default / the peer after it", "pdhuman_none": "pdhuman no AA / the peer after it"}
+    return "\n".join(
+        f"{labels[variant]:<44}{statistics.median(ratios):>10.1f}x  (rounds: {', '.join(f'{r:.2f}' for r in ratios)})"
+        for variant, ratios in pairs.items()
+    )
 
 
 def format_table(figures):
@@ -322,12 +343,15 @@ def main():
     load_before = load_average()
     figures, details = measure(args)
     rows = ratio_rows(figures["end_to_end"], figures.get("cycles_s_per_frame"))
+    pairs = paired_ratios(details["runs"])
     print()
     print(format_table(figures))
+    print(f"\n{'paired, end to end (median of rounds)':<44}")
+    print(format_pairs(pairs))
     load_after = load_average()
     print(f"\n{args.count} samples per run, {args.rounds} round(s), medians; load average before {load_before[0]:.2f}, after {load_after[0]:.2f} (1 min)")
     if args.json:
-        report = {"count": args.count, "rounds": args.rounds, "figures": figures, "ratios": [{"name": n, "ratio": r, "target": t, "met": m} for n, r, t, m in rows], "load_average": {"before": load_before, "after": load_after}, **details}
+        report = {"count": args.count, "rounds": args.rounds, "figures": figures, "ratios": [{"name": n, "ratio": r, "target": t, "met": m} for n, r, t, m in rows], "paired_end_to_end": pairs, "load_average": {"before": load_before, "after": load_after}, **details}
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
 
 

@@ -72,3 +72,19 @@ def test_arguments_refuse_zero_counts():
     with pytest.raises(SystemExit):
         bench.parse_arguments(["--count", "0"])
     assert bench.parse_arguments(["--skip-blender"]).count == 300
+
+
+def test_pairs_divide_each_pdhuman_run_by_the_peer_run_after_it():
+    def run(rate):
+        return {"end_to_end": rate}
+    # Turns of two rounds: default, peer, no AA, peer; the machine slows down in round 2.
+    runs = {
+        "pdhuman_default": [run(40.0), run(20.0)],
+        "pdhuman_none": [run(36.0), run(18.0)],
+        "peer": [run(20.0), run(18.0), run(10.0), run(9.0)],
+    }
+    pairs = bench.paired_ratios(runs)
+    assert pairs == {"pdhuman_default": [2.0, 2.0], "pdhuman_none": [2.0, 2.0]}
+    lines = bench.format_pairs(pairs).splitlines()
+    assert lines[0].startswith("pdhuman default / the peer after it")
+    assert "2.0x" in lines[0] and "(rounds: 2.00, 2.00)" in lines[0]
