@@ -346,7 +346,7 @@ def main():
     pairs = paired_ratios(details["runs"])
     print()
     print(format_table(figures))
-    print(f"\n{'paired, end to end (median of rounds)':<44}")
+    print("\npaired, end to end (median of rounds)")
     print(format_pairs(pairs))
     load_after = load_average()
     print(f"\n{args.count} samples per run, {args.rounds} round(s), medians; load average before {load_before[0]:.2f}, after {load_after[0]:.2f} (1 min)")
