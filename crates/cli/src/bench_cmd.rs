@@ -174,11 +174,16 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
             ms(rest)
         );
         // The render thread submits, reads back and tests one frame at a time: however many
-        // cores encode, and however fast the GPU draws, it cannot go faster than this.
-        println!(
-            "the render thread alone allows at most {:.0} samples/s",
-            1e3 / ms(cpu.calling_thread)
-        );
+        // cores encode, and however fast the GPU draws, it cannot go faster than this. A short
+        // run can use less than one tick of /proc's clock on it, which bounds nothing.
+        if cpu.calling_thread.is_zero() {
+            println!("the render thread used less CPU than the clock resolves: no bound to give");
+        } else {
+            println!(
+                "the render thread alone allows at most {:.0} samples/s",
+                1e3 / ms(cpu.calling_thread)
+            );
+        }
     }
     println!("per sample (draw, encode and write are summed over threads; stages overlap):");
     println!(
