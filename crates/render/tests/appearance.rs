@@ -292,8 +292,8 @@ fn without_antialiasing_the_rgb_silhouette_is_the_label_silhouette() {
 #[test]
 fn deferred_shading_matches_forward_shading_inside_the_silhouette() {
     // A solid top, and a checked one: deferred shading samples the pattern tile in the shading
-    // pass at the mip level the surface pass derived, forward shading with the triangle's
-    // implicit derivatives.
+    // pass at the mip level and coordinates the surface pass stored (half floats), forward
+    // shading as it draws the triangle, at the level from the same rule (`pattern_level`).
     let checks = Fabric {
         base: [0.8, 0.75, 0.7],
         accent: [0.05, 0.08, 0.2],
