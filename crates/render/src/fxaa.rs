@@ -276,6 +276,7 @@ mod tests {
             part,
             uv: vec![[0.0; 2]; pixels],
             depth: vec![0.0; pixels],
+            mask: vec![0; pixels],
         }
     }
 

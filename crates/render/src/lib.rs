@@ -152,6 +152,9 @@ pub struct RenderedImages {
     pub uv: Vec<[f32; 2]>,
     /// Camera-space z in metres of the surface at each pixel centre; 0 on background.
     pub depth: Vec<f32>,
+    /// The person at each pixel centre (body, garments, hair, shoes): 255 seen, 0 not; never
+    /// antialiased. Every pixel with a body part is a person pixel.
+    pub mask: Vec<u8>,
 }
 
 /// Everything that can go wrong while setting up or rendering.

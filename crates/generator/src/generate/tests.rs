@@ -125,6 +125,7 @@ impl FrameRenderer for FakeRenderer {
             part: vec![0; pixels],
             uv: vec![[0.0; 2]; pixels],
             depth,
+            mask: vec![0; pixels],
         };
         self.in_flight.push_back((tag, images));
         Ok(())

@@ -239,11 +239,13 @@ impl Readback {
             .collect::<Result<Vec<_>>>()?;
         let [rgba, part, uv, depth] = readables;
         let size = rgba.texture.size();
+        let part: Vec<u8> = part.unpadded(&views[1]);
         let images = RenderedImages {
             width: size.width,
             height: size.height,
             rgb: drop_alpha(&rgba.unpadded::<u8>(&views[0])),
-            part: part.unpadded(&views[1]),
+            mask: part.iter().map(|&p| if p == 0 { 0 } else { 255 }).collect(),
+            part,
             uv: uv.unpadded(&views[2]),
             depth: depth.unpadded(&views[3]),
         };
