@@ -10,7 +10,7 @@
 //! render pass on lavapipe the same filter cost about 10 ms of CPU a frame even when every
 //! fragment was discarded (docs/PERFORMANCE.md), against about 2 ms here, on the encode
 //! workers (0.2 ms of it finding the edge pixels, the rest filtering them; 8 frames of the
-//! default recipe, session 7); on a GPU either is small next to PNG encoding.
+//! default recipe, at 4722b46); on a GPU either is small next to PNG encoding.
 //!
 //! Colours are blended in linear light, as partial coverage blends them (and as the 16x
 //! reference of [`crate::quality`] averages); edges are found on perceptual luma, the square root

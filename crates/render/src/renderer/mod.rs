@@ -228,7 +228,7 @@ impl Renderer {
     /// From now on this renderer returns its images unfiltered, and the caller applies the
     /// returned filter to each one (FXAA under [`Antialiasing::Fxaa`], else nothing) on threads
     /// of its own. The generator does, on its encode workers: on the render thread the filter
-    /// ran serially between submissions, about 2 ms a frame (session 7) that a fast device
+    /// ran serially between submissions, about 2 ms a frame (measured at 4722b46) that a fast device
     /// waits for.
     pub fn hand_over_filtering(&mut self) -> ImageFilter {
         std::mem::replace(&mut self.readback_filter, ImageFilter::NONE)
