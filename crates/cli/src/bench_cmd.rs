@@ -318,6 +318,7 @@ fn standing_frame(vertices: &[[f32; 3]], size: u32) -> FrameInput<'_> {
         skin_tone: [0.6, 0.45, 0.35],
         roughness: 0.45,
         clothing: None,
+        garments: None,
         backplate: None,
         light_tint: [1.0; 3],
     }

@@ -65,6 +65,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         skin_tone: [0.6, 0.45, 0.35],
         roughness: 0.45,
         clothing: None,
+        garments: None,
         backplate: None,
         light_tint: [1.0; 3],
     };

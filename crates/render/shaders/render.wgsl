@@ -130,6 +130,8 @@ struct LabelTargets {
     @location(0) part: u32,
     @location(1) uv: vec2<f32>,
     @location(2) z: f32,
+    // The person mask (MSAA only; without, the shading pass writes it).
+    @location(3) mask: f32,
 }
 
 @vertex
@@ -145,7 +147,7 @@ fn label_vs(corner: Corner) -> LabelVarying {
 
 @fragment
 fn label_fs(v: LabelVarying) -> LabelTargets {
-    return LabelTargets(v.part, v.uv, v.z);
+    return LabelTargets(v.part, v.uv, v.z, 1.0);
 }
 
 // ---- RGB pass: background ---------------------------------------------------------------------
@@ -334,17 +336,88 @@ fn deferred_material(texel: vec2<i32>, material: vec4<f32>) -> Material {
     return Material(skin, slot);
 }
 
+struct ShadedTargets {
+    @location(0) rgb: vec4<f32>,
+    @location(1) mask: f32,
+}
+
 // Drawn over the whole frame at depth 0 with the depth test Less: it runs only where the surface
-// pass left the body's depth. The camera-frame point is the pixel's ray at the stored z.
+// pass left the body's or a garment's depth, which is the person mask. The camera-frame point is
+// the pixel's ray at the body's stored z; only its direction matters, so on a garment pixel
+// beyond the body (z 0) the ray at z 1 serves.
 @fragment
-fn body_shading_fs(@builtin(position) pixel: vec4<f32>) -> @location(0) vec4<f32> {
+fn body_shading_fs(@builtin(position) pixel: vec4<f32>) -> ShadedTargets {
     let texel = vec2<i32>(pixel.xy);
-    let z = textureLoad(surface_z, texel, 0).r;
+    let stored_z = textureLoad(surface_z, texel, 0).r;
+    let z = select(1.0, stored_z, stored_z > 0.0);
     let normal = textureLoad(surface_normal, texel, 0);
     let material = deferred_material(texel, textureLoad(surface_material, texel, 0));
     let k = frame.intrinsics;
     let position = vec3<f32>((pixel.x - k.z) / k.x * z, (pixel.y - k.w) / k.y * z, z);
-    return shade_surface(position, normal.xyz, material, normal.w);
+    return ShadedTargets(shade_surface(position, normal.xyz, material, normal.w), 1.0);
+}
+
+// ---- garments ----------------------------------------------------------------------------------
+
+// One posed garment vertex (GarmentVertexGpu in gpu_types.rs): the garment slot whose fabric it
+// wears, camera-frame position and normal, pattern coordinates and ambient occlusion.
+struct GarmentVertex {
+    @location(0) slot: u32,
+    @location(2) position: vec3<f32>,
+    @location(3) normal: vec3<f32>,
+    @location(4) pattern: vec2<f32>,
+    @location(7) occlusion: f32,
+}
+
+// The body's varyings, with the garment slot where the body has its part.
+@vertex
+fn garment_vs(g: GarmentVertex) -> ShadeVarying {
+    var out: ShadeVarying;
+    out.clip = project(g.position);
+    out.part = g.slot;
+    out.uv = vec2<f32>(0.0);
+    out.normal_cam = g.normal;
+    out.position_cam = g.position;
+    out.pattern = g.pattern;
+    out.region = vec3<f32>(0.0);
+    out.from_neck = vec3<f32>(0.0);
+    out.occlusion = g.occlusion;
+    return out;
+}
+
+fn garment_cloth(v: ShadeVarying) -> vec3<f32> {
+    let layer = min(v.part, 3u);
+    return textureSampleLevel(pattern_tiles, pattern_sampler, pattern_coordinates(v, layer), layer, pattern_level(v, layer)).rgb;
+}
+
+// With MSAA, shaded as drawn.
+@fragment
+fn garment_fs(v: ShadeVarying) -> @location(0) vec4<f32> {
+    return shade_surface(v.position_cam, v.normal_cam, Material(garment_cloth(v), min(v.part, 3u)), v.occlusion);
+}
+
+// Without MSAA, into the surface targets the shading pass reads (not the labels: the pipeline
+// leaves locations 0 to 2 unwritten).
+struct GarmentSurfaceTargets {
+    @location(3) normal: vec4<f32>,
+    @location(4) material: vec4<f32>,
+}
+
+@fragment
+fn garment_surface_fs(v: ShadeVarying) -> GarmentSurfaceTargets {
+    let layer = min(v.part, 3u);
+    let material = vec4<f32>(fract(pattern_coordinates(v, layer)), pattern_level(v, layer), f32(layer));
+    return GarmentSurfaceTargets(vec4<f32>(v.normal_cam, v.occlusion), material);
+}
+
+// With MSAA, the garments' share of the label pass's person mask.
+struct MaskTarget {
+    @location(3) mask: f32,
+}
+
+@fragment
+fn garment_mask_fs(v: ShadeVarying) -> MaskTarget {
+    return MaskTarget(1.0);
 }
 
 // Image-based lighting of a body point seen from the camera (camera frame in, both unnormalised).

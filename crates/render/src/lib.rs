@@ -69,7 +69,7 @@ pub use clothing::{
 };
 pub use device::AdapterSummary;
 pub use environment::{Environment, EnvironmentError, EnvironmentLibrary, EnvironmentMap};
-pub use renderer::{FRAMES_IN_FLIGHT, ImageFilter, NEAR_PLANE_M, Renderer};
+pub use renderer::{FRAMES_IN_FLIGHT, ImageFilter, NEAR_PLANE_M, Renderer, vertex_normals};
 
 /// The body's static mesh: what stays fixed while poses change.
 #[derive(Clone, Debug, PartialEq)]
@@ -132,10 +132,28 @@ pub struct FrameInput<'a> {
     pub roughness: f32,
     /// The outfit painted on the body, its tiles baked; `None` shows the skin everywhere.
     pub clothing: Option<&'a BakedClothing>,
+    /// Garments, hair and shoes with geometry, drawn over the body in the RGB image and the
+    /// person mask only; each vertex wears the fabric of a garment slot `clothing` fills.
+    pub garments: Option<GarmentGeometry<'a>>,
     /// A photograph of the frame's size shown behind the body instead of the environment.
     pub backplate: Option<&'a Backplate>,
     /// Linear RGB factor on the environment's light falling on the body (white: none).
     pub light_tint: [f32; 3],
+}
+
+/// A frame's garment meshes, posed in the camera frame like the body. The labels never see
+/// them: they are drawn after the body, into the RGB image and the person mask only.
+#[derive(Clone, Copy, Debug)]
+pub struct GarmentGeometry<'a> {
+    pub positions: &'a [[f32; 3]],
+    pub normals: &'a [[f32; 3]],
+    /// Pattern coordinates, metres, as [`GarmentCorner::pattern`] has them.
+    pub pattern: &'a [[f32; 2]],
+    /// The garment slot (0 top, 1 bottom, 2 shoes, 3 hair) whose fabric each vertex wears.
+    pub slots: &'a [u8],
+    /// Ambient occlusion per vertex in [0, 1].
+    pub occlusion: &'a [f32],
+    pub triangles: &'a [[u32; 3]],
 }
 
 /// One frame's outputs, row-major, row 0 at the top.

@@ -252,6 +252,7 @@ mod tests {
             skin_tone: [0.5; 3],
             roughness: 0.5,
             clothing: None,
+            garments: None,
             backplate: None,
             light_tint: [1.0; 3],
         };

@@ -156,6 +156,7 @@ fn a_background_photograph_shows_behind_the_body() {
     let plate = backplate(&library, SIZE);
     let without = renderer.render(&frame(&vertices, None)).unwrap();
     let input = FrameInput {
+        garments: None,
         backplate: Some(&plate),
         ..frame(&vertices, None)
     };
@@ -175,6 +176,7 @@ fn a_background_photograph_shows_behind_the_body() {
     let small = backplate(&library, 8);
     let err = renderer
         .render(&FrameInput {
+            garments: None,
             backplate: Some(&small),
             ..frame(&vertices, None)
         })
@@ -256,6 +258,7 @@ fn without_antialiasing_the_rgb_silhouette_is_the_label_silhouette() {
     let render = |antialiasing| {
         let mut renderer = open_renderer(&mesh, &library, antialiasing)?;
         let input = FrameInput {
+            garments: None,
             backplate: Some(&plate),
             ..frame(&tilted, None)
         };

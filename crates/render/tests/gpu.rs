@@ -75,6 +75,7 @@ fn frame(vertices: &[[f32; 3]], environment: usize, rotation: f32) -> FrameInput
         skin_tone: [0.6, 0.45, 0.35],
         roughness: 0.45,
         clothing: None,
+        garments: None,
         backplate: None,
         light_tint: [1.0; 3],
     }

@@ -53,6 +53,7 @@ fn memory_stays_flat_with(antialiasing: Antialiasing) {
             environment: i % library.len(),
             environment_rotation_deg: 13.0 * i as f32,
             exposure: 0.8 + 0.01 * (i % 40) as f32,
+            garments: None,
             backplate: (i % 3 == 1).then_some(&plate),
             ..frame(&vertices, (i % 3 == 2).then_some(&clothing))
         };

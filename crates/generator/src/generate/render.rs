@@ -206,6 +206,7 @@ fn frame_input<'v>(pending: &'v Pending, vertices: &'v [[f32; 3]]) -> FrameInput
         skin_tone: a.skin_tone.map(|c| c as f32),
         roughness: a.roughness as f32,
         clothing: pending.clothing.as_ref(),
+        garments: None,
         backplate: pending.backplate.as_ref(),
         light_tint: light_tint(pending.backplate.as_ref()).map(|c| c as f32),
     }

@@ -16,6 +16,7 @@ impl Renderer {
         let plate_size = self.textures.backplate_size((self.width, self.height));
         validate_materials(frame, self.mesh.dressable, plate_size)?;
         self.mesh.pose(frame.vertices_cam);
+        self.garments.prepare(&self.gpu.device, frame.garments.as_ref());
         let r = frame.camera_to_world;
         let rotation = frame.environment_rotation_deg.to_radians();
         Ok(FrameUniforms {
@@ -57,6 +58,7 @@ impl Renderer {
         let queue = &self.gpu.queue;
         self.textures.write(queue, frame.clothing, frame.backplate);
         self.mesh.write(queue);
+        self.garments.write(queue);
         queue.write_buffer(&self.bind_groups.uniforms, 0, bytemuck::bytes_of(uniforms));
     }
 
@@ -75,7 +77,7 @@ impl Renderer {
                 label: Some("frame"),
             });
         let mesh = &self.mesh;
-        let [rgb, part, uv, z] = &self.targets.readables;
+        let [rgb, part, uv, z, mask] = &self.targets.readables;
         let color = |view, load, store| {
             Some(wgpu::RenderPassColorAttachment {
                 view,
@@ -123,6 +125,17 @@ impl Renderer {
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..mesh.index_count, 0, 0..1);
         };
+        // After the body, so the body's own depth test has settled the labels; the garment
+        // pipelines leave the label targets as they are.
+        let garments = &self.garments;
+        let draw_garments = |pass: &mut wgpu::RenderPass, pipeline| {
+            if garments.index_count > 0 {
+                pass.set_pipeline(pipeline);
+                pass.set_vertex_buffer(0, garments.vertices.slice(..));
+                pass.set_index_buffer(garments.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..garments.index_count, 0, 0..1);
+            }
+        };
         let background = if backplate {
             &self.pipelines.backplate
         } else {
@@ -133,13 +146,20 @@ impl Renderer {
         match &self.passes {
             PassLayout::Multisampled {
                 label_pipeline,
+                garment_mask_pipeline,
                 label_depth,
                 msaa,
             } => {
-                let labels = [clear(&part.view), clear(&uv.view), clear(&z.view)];
+                let labels = [
+                    clear(&part.view),
+                    clear(&uv.view),
+                    clear(&z.view),
+                    clear(&mask.view),
+                ];
                 let mut labels =
                     self.begin_pass(&mut encoder, "labels", &labels, cleared_depth(label_depth));
                 draw_body(&mut labels, label_pipeline, false);
+                draw_garments(&mut labels, garment_mask_pipeline);
                 drop(labels);
                 // Only the resolved image is kept.
                 let shaded = [rgb_attachment(
@@ -150,6 +170,7 @@ impl Renderer {
                 let depth = cleared_depth(&self.targets.rgb_depth);
                 let mut shaded = self.begin_pass(&mut encoder, "rgb", &shaded, depth);
                 draw_body(&mut shaded, &self.pipelines.body, true);
+                draw_garments(&mut shaded, &self.pipelines.garments);
                 shaded.set_pipeline(background);
                 shaded.draw(0..3, 0..1);
             }
@@ -173,8 +194,12 @@ impl Renderer {
                 let depth_kept = depth(body_depth, wgpu::LoadOp::Clear(0.0), wgpu::StoreOp::Store);
                 let mut surface = self.begin_pass(&mut encoder, "surface", &surface, depth_kept);
                 draw_body(&mut surface, &self.pipelines.body, true);
+                draw_garments(&mut surface, &self.pipelines.garments);
                 drop(surface);
-                let shaded = [rgb_attachment(&rgb.view, None, wgpu::StoreOp::Store)];
+                let shaded = [
+                    rgb_attachment(&rgb.view, None, wgpu::StoreOp::Store),
+                    clear(&mask.view),
+                ];
                 let depth_read = depth(body_depth, wgpu::LoadOp::Load, wgpu::StoreOp::Discard);
                 let mut shaded = self.begin_pass(&mut encoder, "shading", &shaded, depth_read);
                 shaded.set_pipeline(shading_pipeline);

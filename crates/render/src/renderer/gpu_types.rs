@@ -100,3 +100,23 @@ pub(super) fn vertex_layout<T>(
         attributes,
     }
 }
+
+/// One garment vertex, posed (vertex buffer 0 of the garment pipelines): WGSL
+/// `struct GarmentVertex`, locations 0 (slot, `u32`), 2 and 3 (position and normal, `vec3<f32>`),
+/// 4 (pattern, `vec2<f32>`) and 7 (occlusion, `f32`), 40 bytes.
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub(super) struct GarmentVertexGpu {
+    pub slot: u32,
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub pattern: [f32; 2],
+    pub occlusion: f32,
+}
+const _: () = assert!(size_of::<GarmentVertexGpu>() == 40);
+
+impl GarmentVertexGpu {
+    pub const ATTRIBUTES: [wgpu::VertexAttribute; 5] = wgpu::vertex_attr_array![
+        0 => Uint32, 2 => Float32x3, 3 => Float32x3, 4 => Float32x2, 7 => Float32
+    ];
+}

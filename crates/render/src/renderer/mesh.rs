@@ -4,8 +4,8 @@
 use bytemuck::Zeroable;
 use wgpu::util::DeviceExt;
 
-use super::gpu_types::{Corner, PosedCorner, ShadingCornerGpu};
-use crate::MeshTopology;
+use super::gpu_types::{Corner, GarmentVertexGpu, PosedCorner, ShadingCornerGpu};
+use crate::{GarmentGeometry, MeshTopology};
 
 /// The mesh's buffers and the scratch space each frame's corners are gathered in.
 pub(super) struct MeshBuffers {
@@ -93,6 +93,79 @@ impl MeshBuffers {
     }
 }
 
+/// A frame's garment meshes on the GPU: rewritten every frame, grown when a frame needs more.
+pub(super) struct GarmentBuffers {
+    pub vertices: wgpu::Buffer,
+    pub indices: wgpu::Buffer,
+    pub index_count: u32,
+    vertex_scratch: Vec<GarmentVertexGpu>,
+    index_scratch: Vec<u32>,
+}
+
+impl GarmentBuffers {
+    pub fn new(device: &wgpu::Device) -> Self {
+        GarmentBuffers {
+            vertices: garment_buffer(device, "garment vertices", 0, wgpu::BufferUsages::VERTEX),
+            indices: garment_buffer(device, "garment indices", 0, wgpu::BufferUsages::INDEX),
+            index_count: 0,
+            vertex_scratch: Vec::new(),
+            index_scratch: Vec::new(),
+        }
+    }
+
+    /// Gathers the frame's garments (already validated) into the scratch buffers (none empties
+    /// them), first growing a buffer that is too small (to the next power of two, so a run
+    /// reallocates a handful of times, not every frame).
+    pub fn prepare(&mut self, device: &wgpu::Device, garments: Option<&GarmentGeometry>) {
+        self.vertex_scratch.clear();
+        self.index_scratch.clear();
+        if let Some(g) = garments {
+            self.vertex_scratch.extend((0..g.positions.len()).map(|i| GarmentVertexGpu {
+                slot: u32::from(g.slots[i]),
+                position: g.positions[i],
+                normal: g.normals[i],
+                pattern: g.pattern[i],
+                occlusion: g.occlusion[i],
+            }));
+            self.index_scratch.extend(g.triangles.iter().flatten());
+        }
+        self.index_count = self.index_scratch.len() as u32;
+        let vertex_bytes = size_of_val(self.vertex_scratch.as_slice()) as u64;
+        if vertex_bytes > self.vertices.size() {
+            let size = vertex_bytes.next_power_of_two();
+            self.vertices = garment_buffer(device, "garment vertices", size, wgpu::BufferUsages::VERTEX);
+        }
+        let index_bytes = size_of_val(self.index_scratch.as_slice()) as u64;
+        if index_bytes > self.indices.size() {
+            let size = index_bytes.next_power_of_two();
+            self.indices = garment_buffer(device, "garment indices", size, wgpu::BufferUsages::INDEX);
+        }
+    }
+
+    /// Queues the upload of the prepared garments ahead of the next submission.
+    pub fn write(&self, queue: &wgpu::Queue) {
+        if self.index_count > 0 {
+            queue.write_buffer(&self.vertices, 0, bytemuck::cast_slice(&self.vertex_scratch));
+            queue.write_buffer(&self.indices, 0, bytemuck::cast_slice(&self.index_scratch));
+        }
+    }
+}
+
+fn garment_buffer(
+    device: &wgpu::Device,
+    label: &str,
+    size: u64,
+    usage: wgpu::BufferUsages,
+) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        // Never empty: a zero-sized buffer cannot be bound.
+        size: size.max(wgpu::COPY_BUFFER_ALIGNMENT * 16),
+        usage: usage | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
 /// The mesh's triangle corners with duplicates merged, for indexed drawing: a corner is its
 /// vertex, its triangle's part, its UV and its garment coordinates, so corners on UV seams and
 /// part boundaries stay apart. Every corner of a triangle carries the triangle's part, so the
@@ -161,7 +234,8 @@ impl DistinctCorners {
 
 /// Area-weighted smooth normals in the camera frame. Summed in triangle order, so the result
 /// does not depend on threads or hashing. An unused or degenerate vertex faces the camera.
-fn vertex_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]], normals: &mut [[f32; 3]]) {
+/// Public because garments are shaded and bound with the same normals the body is shaded with.
+pub fn vertex_normals(positions: &[[f32; 3]], triangles: &[[u32; 3]], normals: &mut [[f32; 3]]) {
     normals.fill([0.0; 3]);
     for tri in triangles {
         let [a, b, c] = tri.map(|i| positions[i as usize]);

@@ -18,7 +18,8 @@ mod validate;
 
 use bindings::BindGroups;
 use materials::FrameTextures;
-use mesh::MeshBuffers;
+pub use mesh::vertex_normals;
+use mesh::{GarmentBuffers, MeshBuffers};
 use pipelines::{PassLayout, Pipelines};
 use readback::Readback;
 use scene::{SceneResources, bake_albedo};
@@ -52,6 +53,7 @@ pub struct Renderer {
     /// until a caller takes it over ([`Renderer::hand_over_filtering`]).
     readback_filter: ImageFilter,
     mesh: MeshBuffers,
+    garments: GarmentBuffers,
     textures: FrameTextures,
     bind_groups: BindGroups,
     pipelines: Pipelines,
@@ -122,6 +124,7 @@ impl Renderer {
             ))
         })?;
         Ok(Renderer {
+            garments: GarmentBuffers::new(&gpu.device),
             gpu,
             width,
             height,

@@ -1,10 +1,10 @@
 //! The render pipelines, all from one shader module, and the layout of a frame's passes.
 
 use super::bindings::SURFACE;
-use super::gpu_types::{Corner, PosedCorner, ShadingCornerGpu, vertex_layout};
+use super::gpu_types::{Corner, GarmentVertexGpu, PosedCorner, ShadingCornerGpu, vertex_layout};
 use super::readback::Readables;
 use super::targets::{
-    DEPTH_FORMAT, PART_FORMAT, RGB_FORMAT, SURFACE_FORMAT, UV_FORMAT, Z_FORMAT, attachment,
+    DEPTH_FORMAT, MASK_FORMAT, PART_FORMAT, RGB_FORMAT, SURFACE_FORMAT, UV_FORMAT, Z_FORMAT, attachment,
     sampled_attachment,
 };
 
@@ -20,6 +20,8 @@ pub(super) struct Pipelines {
     pub backplate: wgpu::RenderPipeline,
     /// The body as the passes draw it: shaded (MSAA), or into the surface targets (deferred).
     pub body: wgpu::RenderPipeline,
+    /// The garments, drawn after the body like it, but never into the label targets.
+    pub garments: wgpu::RenderPipeline,
 }
 
 /// How a frame's passes are laid out, by antialiasing.
@@ -28,6 +30,8 @@ pub(super) enum PassLayout {
     /// readable. Labels cannot share a multisampled pass (see the crate docs).
     Multisampled {
         label_pipeline: wgpu::RenderPipeline,
+        /// The garments into the label pass's person mask, and nothing else.
+        garment_mask_pipeline: wgpu::RenderPipeline,
         label_depth: wgpu::TextureView,
         msaa: wgpu::TextureView,
     },
@@ -82,6 +86,14 @@ impl Pipelines {
                 write_mask: wgpu::ColorWrites::ALL,
             })
         };
+        // A target of the pass that this pipeline leaves as it is (garments and the labels).
+        let untouched = |format| {
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::empty(),
+            })
+        };
         let pipeline = |layout: &wgpu::PipelineLayout,
                         label: &str,
                         vs: &str,
@@ -125,6 +137,16 @@ impl Pipelines {
             Some(posed_layout),
             Some(garment_layout),
         ];
+        let garment_vertices = [Some(vertex_layout::<GarmentVertexGpu>(
+            &GarmentVertexGpu::ATTRIBUTES,
+        ))];
+        // Without MSAA the shading pass also writes the person mask, which the backgrounds
+        // leave at 0.
+        let background_targets: &[Option<wgpu::ColorTargetState>] = if samples == 1 {
+            &[target(RGB_FORMAT), untouched(MASK_FORMAT)]
+        } else {
+            &[target(RGB_FORMAT)]
+        };
         let background = |label, fs| {
             pipeline(
                 &pipeline_layout,
@@ -132,7 +154,7 @@ impl Pipelines {
                 "background_vs",
                 fs,
                 &[],
-                &[target(RGB_FORMAT)],
+                background_targets,
                 // Drawn after the body at depth 0 (infinitely far, the clear value): it passes
                 // only where nothing nearer was drawn, and writes no depth.
                 depth_state(false, wgpu::CompareFunction::GreaterEqual),
@@ -142,11 +164,16 @@ impl Pipelines {
         let environment_pipeline = background("environment background", "environment_fs");
         let backplate_pipeline = background("backplate background", "backplate_fs");
         let label_targets = [target(PART_FORMAT), target(UV_FORMAT), target(Z_FORMAT)];
-        let (body_pipeline, passes) = if samples == 1 {
+        let untouched_labels = [
+            untouched(PART_FORMAT),
+            untouched(UV_FORMAT),
+            untouched(Z_FORMAT),
+        ];
+        let (body_pipeline, garment_pipeline, passes) = if samples == 1 {
             let surface_normal = sampled_attachment(device, size, "surface normal", SURFACE_FORMAT);
             let surface_material =
                 sampled_attachment(device, size, "surface material", SURFACE_FORMAT);
-            let [_, _, uv_readable, z_readable] = readables;
+            let [_, _, uv_readable, z_readable, _] = readables;
             let surface_layout = SURFACE.layout(device);
             let surface_group = SURFACE.bind_group(
                 device,
@@ -191,13 +218,24 @@ impl Pipelines {
                 depth_state(true, wgpu::CompareFunction::Greater),
                 1,
             );
+            let [part, uv, z] = untouched_labels;
+            let garments = pipeline(
+                &pipeline_layout,
+                "garment surface",
+                "garment_vs",
+                "garment_surface_fs",
+                &garment_vertices,
+                &[part, uv, z, target(SURFACE_FORMAT), target(SURFACE_FORMAT)],
+                depth_state(true, wgpu::CompareFunction::Greater),
+                1,
+            );
             let shading_pipeline = pipeline(
                 &shading_layout,
                 "body shading",
                 "background_vs",
                 "body_shading_fs",
                 &[],
-                &[target(RGB_FORMAT)],
+                &[target(RGB_FORMAT), target(MASK_FORMAT)],
                 // One triangle over the frame at depth 0, which passes only where the surface
                 // pass left a depth above it: the pixels the body covers.
                 depth_state(false, wgpu::CompareFunction::Less),
@@ -209,7 +247,7 @@ impl Pipelines {
                 surface_material,
                 surface_group,
             };
-            (body, passes)
+            (body, garments, passes)
         } else {
             let body = pipeline(
                 &pipeline_layout,
@@ -221,6 +259,18 @@ impl Pipelines {
                 depth_state(true, wgpu::CompareFunction::Greater),
                 samples,
             );
+            let garments = pipeline(
+                &pipeline_layout,
+                "garments",
+                "garment_vs",
+                "garment_fs",
+                &garment_vertices,
+                &[target(RGB_FORMAT)],
+                depth_state(true, wgpu::CompareFunction::Greater),
+                samples,
+            );
+            let [part, uv, z] = label_targets;
+            let [no_part, no_uv, no_z] = untouched_labels;
             let passes = PassLayout::Multisampled {
                 label_pipeline: pipeline(
                     &pipeline_layout,
@@ -228,19 +278,31 @@ impl Pipelines {
                     "label_vs",
                     "label_fs",
                     &corners,
-                    &label_targets,
+                    &[part, uv, z, target(MASK_FORMAT)],
                     depth_state(true, wgpu::CompareFunction::Greater),
+                    1,
+                ),
+                // The mask is everything the person covers, whatever is in front: no depth.
+                garment_mask_pipeline: pipeline(
+                    &pipeline_layout,
+                    "garment mask",
+                    "garment_vs",
+                    "garment_mask_fs",
+                    &garment_vertices,
+                    &[no_part, no_uv, no_z, target(MASK_FORMAT)],
+                    depth_state(false, wgpu::CompareFunction::Always),
                     1,
                 ),
                 label_depth: attachment(device, size, "label depth", DEPTH_FORMAT, 1),
                 msaa: attachment(device, size, "rgb msaa", RGB_FORMAT, samples),
             };
-            (body, passes)
+            (body, garments, passes)
         };
         let pipelines = Pipelines {
             environment: environment_pipeline,
             backplate: backplate_pipeline,
             body: body_pipeline,
+            garments: garment_pipeline,
         };
         (pipelines, passes)
     }

@@ -70,8 +70,9 @@ impl Readable {
     }
 }
 
-/// The readable targets: RGB (resolved), part, UV and z, in the order of [`RenderedImages`].
-pub(super) type Readables = [Readable; 4];
+/// The readable targets: RGB (resolved), part, UV, z and the person mask, in the order of
+/// [`RenderedImages`].
+pub(super) type Readables = [Readable; 5];
 
 /// One set of staging buffers, in the order of [`Readables`].
 struct StagingSet {
@@ -237,17 +238,17 @@ impl Readback {
                 })
             })
             .collect::<Result<Vec<_>>>()?;
-        let [rgba, part, uv, depth] = readables;
+        let [rgba, part, uv, depth, mask] = readables;
         let size = rgba.texture.size();
-        let part: Vec<u8> = part.unpadded(&views[1]);
         let images = RenderedImages {
             width: size.width,
             height: size.height,
             rgb: drop_alpha(&rgba.unpadded::<u8>(&views[0])),
-            mask: part.iter().map(|&p| if p == 0 { 0 } else { 255 }).collect(),
-            part,
+            part: part.unpadded(&views[1]),
             uv: uv.unpadded(&views[2]),
             depth: depth.unpadded(&views[3]),
+            // Written as 1.0 (255) or cleared to 0: already the file's values.
+            mask: mask.unpadded(&views[4]),
         };
         drop(views);
         for buffer in buffers {

@@ -6,6 +6,8 @@ pub(super) const PART_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R8Uint;
 pub(super) const UV_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rg32Float;
 pub(super) const Z_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
 pub(super) const RGB_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// The person mask: 1 where the body or a garment covers the pixel centre.
+pub(super) const MASK_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R8Unorm;
 pub(super) const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// The surface pass's normal and material targets (deferred shading, without MSAA). Half floats:
 /// with the labels they fit the 32 bytes per pixel that every WebGPU device allows for a pass's
@@ -16,7 +18,7 @@ pub(super) const SURFACE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba
 /// The targets every frame renders into (the label pass's own are in
 /// [`super::pipelines::PassLayout`]).
 pub(super) struct Targets {
-    /// RGB (resolved), part, UV, z: the targets copied to staging buffers.
+    /// RGB (resolved), part, UV, z, the person mask: the targets copied to staging buffers.
     pub readables: Readables,
     /// The depth buffer of the RGB pass, with its sample count (without MSAA, also of the
     /// surface pass before it).
@@ -56,6 +58,13 @@ impl Targets {
                     Z_FORMAT,
                     size,
                     wgpu::TextureUsages::TEXTURE_BINDING,
+                ),
+                Readable::new(
+                    device,
+                    "mask",
+                    MASK_FORMAT,
+                    size,
+                    wgpu::TextureUsages::empty(),
                 ),
             ],
             rgb_depth: attachment(device, size, "rgb depth", DEPTH_FORMAT, samples),

@@ -1,7 +1,7 @@
 //! Checks of everything a caller hands the renderer, before any of it reaches the GPU: errors
 //! name the field, what was expected and what was found.
 
-use crate::{FrameInput, MeshTopology, RenderError, Result, SkinAlbedo, clothing};
+use crate::{FrameInput, GarmentGeometry, MeshTopology, RenderError, Result, SkinAlbedo, clothing};
 
 pub(super) fn validate_mesh(mesh: &MeshTopology) -> Result<()> {
     let invalid = |field, expected: String, found: String| {
@@ -180,6 +180,9 @@ pub(super) fn validate_materials(
             }
         }
     }
+    if let Some(garments) = &frame.garments {
+        validate_garments(garments, frame.clothing.map(|c| c.clothing()))?;
+    }
     if let Some(plate) = frame.backplate {
         let Some((width, height)) = backplate else {
             return invalid(
@@ -354,4 +357,61 @@ mod tests {
             "{err}"
         );
     }
+}
+
+/// A frame's garment meshes: one entry per vertex in every attribute, triangles on those
+/// vertices, finite positions, and only slots the frame's clothing fills (the slot's fabric
+/// and tile come from it).
+fn validate_garments(g: &GarmentGeometry, clothing: Option<&clothing::Clothing>) -> Result<()> {
+    let invalid = |field, expected: String, found: String| {
+        Err(RenderError::InvalidFrame {
+            field,
+            expected,
+            found,
+        })
+    };
+    let n = g.positions.len();
+    for (field, len) in [
+        ("garments.normals", g.normals.len()),
+        ("garments.pattern", g.pattern.len()),
+        ("garments.slots", g.slots.len()),
+        ("garments.occlusion", g.occlusion.len()),
+    ] {
+        if len != n {
+            return invalid(field, format!("{n} entries (one per garment vertex)"), len.to_string());
+        }
+    }
+    if let Some((t, tri)) = g
+        .triangles
+        .iter()
+        .enumerate()
+        .find(|(_, t)| t.iter().any(|&v| v as usize >= n))
+    {
+        return invalid(
+            "garments.triangles",
+            format!("vertex indices < {n}"),
+            format!("triangle {t} = {tri:?}"),
+        );
+    }
+    if let Some(i) = g
+        .positions
+        .iter()
+        .chain(g.normals)
+        .position(|p| p.iter().any(|c| !c.is_finite()))
+    {
+        return invalid("garments.positions", "finite values".into(), format!("entry {i}"));
+    }
+    let worn = clothing.map_or([false; clothing::GARMENT_SLOTS], |c| c.slots().map(|s| s.is_some()));
+    if let Some(&slot) = g
+        .slots
+        .iter()
+        .find(|&&s| !worn.get(usize::from(s)).copied().unwrap_or(false))
+    {
+        return invalid(
+            "garments.slots",
+            "slots whose garment the frame's clothing fills".into(),
+            format!("slot {slot}"),
+        );
+    }
+    Ok(())
 }

@@ -141,6 +141,7 @@ pub fn frame<'a>(vertices: &'a [[f32; 3]], clothing: Option<&'a BakedClothing>) 
         skin_tone: [0.6, 0.45, 0.35],
         roughness: 0.5,
         clothing,
+        garments: None,
         backplate: None,
         light_tint: [1.0; 3],
     }

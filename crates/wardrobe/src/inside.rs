@@ -1,0 +1,137 @@
+//! Whether points lie inside a posed body: the measure behind "no garment inside the body".
+//!
+//! The generalised winding number (Jacobson et al., "Robust Inside-Outside Segmentation using
+//! Generalized Winding Numbers", 2013): the solid angle the mesh subtends at the point over 4π,
+//! 1 inside a closed mesh and 0 outside, and still about right where the mesh has small holes
+//! (eyes, mouth). The push-out while posing uses a cheaper nearest-vertex test; this one checks it.
+
+use glam::Vec3;
+
+/// The winding number of the triangle mesh around `p`.
+pub fn winding_number(p: Vec3, positions: &[Vec3], triangles: &[[u32; 3]]) -> f32 {
+    let mut total = 0.0f64;
+    for t in triangles {
+        let [a, b, c] = t.map(|i| (positions[i as usize] - p).as_dvec3());
+        let (la, lb, lc) = (a.length(), b.length(), c.length());
+        // Van Oosterom and Strackee's formula for the solid angle of a triangle.
+        let numerator = a.dot(b.cross(c));
+        let denominator = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+        total += 2.0 * numerator.atan2(denominator);
+    }
+    (total / (4.0 * std::f64::consts::PI)) as f32
+}
+
+/// The distance from `p` to the nearest point of the triangle mesh.
+pub fn distance_to_mesh(p: Vec3, positions: &[Vec3], triangles: &[[u32; 3]]) -> f32 {
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| positions[i as usize]);
+            closest_on_triangle(p, a, b, c).distance(p)
+        })
+        .fold(f32::INFINITY, f32::min)
+}
+
+/// The closest point to `p` on triangle `abc` (Ericson, Real-Time Collision Detection, 5.1.5).
+fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
+/// How deep points sit inside a body.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Penetration {
+    pub tested: usize,
+    /// Points with a winding number above one half.
+    pub inside: usize,
+    /// The largest distance from an inside point to the body's surface, metres.
+    pub max_depth_m: f32,
+}
+
+/// How deep `points` sit inside the body `positions`/`triangles`.
+pub fn penetration(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Penetration {
+    let mut result = Penetration {
+        tested: points.len(),
+        ..Penetration::default()
+    };
+    for &p in points {
+        if winding_number(p, positions, triangles) > 0.5 {
+            result.inside += 1;
+            result.max_depth_m = result.max_depth_m.max(distance_to_mesh(p, positions, triangles));
+        }
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A unit cube centred at the origin, outward winding.
+    fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let v: Vec<Vec3> = (0..8)
+            .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) - 0.5)
+            .collect();
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let t = quads
+            .iter()
+            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+            .collect();
+        (v, t)
+    }
+
+    #[test]
+    fn winding_number_is_one_inside_and_zero_outside_a_cube() {
+        let (v, t) = cube();
+        assert!((winding_number(Vec3::ZERO, &v, &t).abs() - 1.0).abs() < 1e-5);
+        assert!((winding_number(Vec3::new(0.4, -0.3, 0.2), &v, &t).abs() - 1.0).abs() < 1e-5);
+        assert!(winding_number(Vec3::new(0.6, 0.0, 0.0), &v, &t).abs() < 1e-5);
+        assert!(winding_number(Vec3::new(3.0, 2.0, -1.0), &v, &t).abs() < 1e-5);
+    }
+
+    #[test]
+    fn depth_is_the_distance_to_the_nearest_face() {
+        let (v, t) = cube();
+        // 0.1 from the x = 0.5 face, 0.3 from the others at least.
+        let p = penetration(&v, &t, &[Vec3::new(0.4, 0.1, -0.2), Vec3::new(0.7, 0.0, 0.0)]);
+        assert_eq!((p.tested, p.inside), (2, 1));
+        assert!((p.max_depth_m - 0.1).abs() < 1e-6, "{p:?}");
+        // Outside, the distance is to the face, an edge or a corner.
+        assert!((distance_to_mesh(Vec3::new(0.5, 0.5, 1.5), &v, &t) - 1.0).abs() < 1e-6);
+        assert!((distance_to_mesh(Vec3::new(1.5, 1.5, 0.0), &v, &t) - 2f32.sqrt()).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,214 @@
+//! Posing a garment mesh with its body, and pushing it out of the body where a pose presses
+//! skin into it.
+
+use glam::Vec3;
+
+use crate::build::{Binding, GarmentMesh, MAX_ANCHORS};
+use crate::{PUSH_OUT_MARGIN_M, Wardrobe};
+
+/// A frame's garments: positions and smooth normals in the posed body's frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PosedGarments {
+    pub positions: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+    /// Vertices the push-out moved.
+    pub pushed: usize,
+}
+
+impl Wardrobe {
+    /// Where `b` puts its vertex on a body with these positions and unit normals.
+    pub(crate) fn evaluate(&self, positions: &[Vec3], normals: &[Vec3], b: &Binding) -> Vec3 {
+        let mut p = Vec3::ZERO;
+        for k in 0..MAX_ANCHORS {
+            if b.weights[k] == 0.0 {
+                continue;
+            }
+            let a = b.anchors[k] as usize;
+            let [t, bt, n] = self.frame(positions, normals, a);
+            let o = b.offsets[k];
+            p += (positions[a] + t * o.x + bt * o.y + n * o.z) * b.weights[k];
+        }
+        p
+    }
+
+    /// Outward unit normals of the body at `positions`.
+    pub(crate) fn normals(&self, positions: &[[f32; 3]]) -> Vec<Vec3> {
+        let mut normals = vec![[0.0; 3]; positions.len()];
+        pdhuman_render::vertex_normals(positions, &self.triangles, &mut normals);
+        let sign = if self.inward_winding { -1.0 } else { 1.0 };
+        normals.iter().map(|&n| Vec3::from(n) * sign).collect()
+    }
+
+    /// The skin area around each vertex (a third of its triangles'), for how compressed it is.
+    pub(crate) fn vertex_areas(&self, positions: &[Vec3]) -> Vec<f32> {
+        let mut areas = vec![0.0; positions.len()];
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| positions[i as usize]);
+            let third = (b - a).cross(c - a).length() / 6.0;
+            for &i in t {
+                areas[i as usize] += third;
+            }
+        }
+        areas
+    }
+}
+
+impl GarmentMesh {
+    /// The garments on the body posed at `body` (the same frame as the result: world or camera).
+    pub fn pose(&self, wardrobe: &Wardrobe, body: &[[f32; 3]]) -> PosedGarments {
+        let positions: Vec<Vec3> = body.iter().map(|&p| Vec3::from(p)).collect();
+        let normals = wardrobe.normals(body);
+        let areas = wardrobe.vertex_areas(&positions);
+        let grid = VertexGrid::new(&positions, GRID_CELL_M);
+        let mut pushed = 0;
+        let garment: Vec<[f32; 3]> = self
+            .bindings
+            .iter()
+            .map(|b| {
+                let a = b.anchors[0] as usize;
+                // Cloth bunches where the skin under it is squeezed (the inside of a bent knee).
+                let squeezed = (1.0 - areas[a] / wardrobe.rest_areas[a].max(1e-12)).clamp(0.0, 0.5) * 2.0;
+                let mut p = wardrobe.evaluate(&positions, &normals, b)
+                    + normals[a] * b.fold_m * (0.4 + 1.2 * squeezed);
+                if let Some(v) = grid.nearest(&positions, p, b.reach_m) {
+                    let height = (p - positions[v]).dot(normals[v]);
+                    if height < PUSH_OUT_MARGIN_M {
+                        p += normals[v] * (PUSH_OUT_MARGIN_M - height);
+                        pushed += 1;
+                    }
+                }
+                p.to_array()
+            })
+            .collect();
+        let mut garment_normals = vec![[0.0; 3]; garment.len()];
+        pdhuman_render::vertex_normals(&garment, &self.triangles, &mut garment_normals);
+        PosedGarments {
+            positions: garment,
+            normals: garment_normals,
+            pushed,
+        }
+    }
+
+    pub fn triangles(&self) -> &[[u32; 3]] {
+        &self.triangles
+    }
+
+    /// The painted garment slot (`SLOT_*`) each vertex wears.
+    pub fn slots(&self) -> &[u8] {
+        &self.slots
+    }
+
+    pub fn pattern(&self) -> &[[f32; 2]] {
+        &self.pattern
+    }
+
+    pub fn occlusion(&self) -> &[f32] {
+        &self.occlusion
+    }
+}
+
+/// Side of the push-out grid's cells: about the open body's vertex spacing times three.
+const GRID_CELL_M: f32 = 0.03;
+
+/// The posed body's vertices binned in a uniform grid, for nearest-vertex queries.
+struct VertexGrid {
+    origin: Vec3,
+    cell: f32,
+    dims: [usize; 3],
+    /// Cell `c`'s vertices are `vertices[starts[c]..starts[c + 1]]`.
+    starts: Vec<u32>,
+    vertices: Vec<u32>,
+}
+
+impl VertexGrid {
+    fn new(positions: &[Vec3], cell: f32) -> Self {
+        let (min, max) = positions.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), &p| (lo.min(p), hi.max(p)),
+        );
+        let min = if positions.is_empty() { Vec3::ZERO } else { min };
+        let extent = (max - min).max(Vec3::ZERO);
+        let dims = [extent.x, extent.y, extent.z].map(|e| (e / cell) as usize + 1);
+        let mut grid = VertexGrid {
+            origin: min,
+            cell,
+            dims,
+            starts: vec![0; dims[0] * dims[1] * dims[2] + 1],
+            vertices: vec![0; positions.len()],
+        };
+        let cells: Vec<usize> = positions.iter().map(|&p| grid.cell_of(p)).collect();
+        for &c in &cells {
+            grid.starts[c + 1] += 1;
+        }
+        for c in 1..grid.starts.len() {
+            grid.starts[c] += grid.starts[c - 1];
+        }
+        let mut fill = grid.starts.clone();
+        for (v, &c) in cells.iter().enumerate() {
+            grid.vertices[fill[c] as usize] = v as u32;
+            fill[c] += 1;
+        }
+        grid
+    }
+
+    fn coordinates(&self, p: Vec3) -> [i64; 3] {
+        let q = (p - self.origin) / self.cell;
+        [q.x, q.y, q.z].map(|c| c.floor() as i64)
+    }
+
+    fn cell_of(&self, p: Vec3) -> usize {
+        let c = self.coordinates(p);
+        let clamp = |k: usize| c[k].clamp(0, self.dims[k] as i64 - 1) as usize;
+        (clamp(2) * self.dims[1] + clamp(1)) * self.dims[0] + clamp(0)
+    }
+
+    /// The nearest vertex within `reach` of `p`, if any.
+    fn nearest(&self, positions: &[Vec3], p: Vec3, reach: f32) -> Option<usize> {
+        let r = (reach / self.cell).ceil() as i64;
+        let c = self.coordinates(p);
+        let mut best: Option<(f32, usize)> = None;
+        for z in (c[2] - r).max(0)..=(c[2] + r).min(self.dims[2] as i64 - 1) {
+            for y in (c[1] - r).max(0)..=(c[1] + r).min(self.dims[1] as i64 - 1) {
+                for x in (c[0] - r).max(0)..=(c[0] + r).min(self.dims[0] as i64 - 1) {
+                    let cell = (z as usize * self.dims[1] + y as usize) * self.dims[0] + x as usize;
+                    let range = self.starts[cell] as usize..self.starts[cell + 1] as usize;
+                    for &v in &self.vertices[range] {
+                        let d = positions[v as usize].distance_squared(p);
+                        if d <= reach * reach && best.is_none_or(|(bd, bv)| (d, v as usize) < (bd, bv)) {
+                            best = Some((d, v as usize));
+                        }
+                    }
+                }
+            }
+        }
+        best.map(|(_, v)| v)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_grid_finds_the_same_nearest_vertex_as_a_full_search() {
+        let positions: Vec<Vec3> = (0..500)
+            .map(|i| {
+                let t = i as f32;
+                Vec3::new((t * 0.37).sin(), (t * 0.11).cos() * 0.8, (t * 0.23).sin() * 0.5)
+            })
+            .collect();
+        let grid = VertexGrid::new(&positions, 0.05);
+        for i in 0..200 {
+            let t = i as f32 * 0.7;
+            let p = Vec3::new(t.sin() * 0.9, (t * 1.3).cos() * 0.7, (t * 0.4).sin() * 0.6);
+            let brute = positions
+                .iter()
+                .enumerate()
+                .map(|(v, q)| (q.distance_squared(p), v))
+                .filter(|&(d, _)| d <= 0.1 * 0.1)
+                .min_by(|a, b| a.partial_cmp(b).unwrap())
+                .map(|(_, v)| v);
+            assert_eq!(grid.nearest(&positions, p, 0.1), brute, "query {i}");
+        }
+    }
+}
