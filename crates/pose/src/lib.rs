@@ -1,6 +1,6 @@
 //! Where PDHuman's body poses come from: a built-in library of named SMPL poses with anatomical
-//! joint limits and seeded perturbations, AMASS-style `.npz` motion files, BVH motion capture
-//! retargeted onto SMPL's 24 joints, and a capsule test that rejects self-intersecting poses.
+//! joint limits and seeded perturbations, AMASS-style `.npz` motion files, BVH motion capture and
+//! DeepMimic clips retargeted onto SMPL's 24 joints, and a capsule test that rejects self-intersecting poses.
 //!
 //! Poses are SMPL axis-angle in SMPL's frame (Y up, the body faces +Z, its left at +X): a
 //! `global_orient` and 23 `body_pose` rotations, each relative to its parent. docs/POSES.md documents
@@ -9,6 +9,7 @@
 mod amass;
 mod bvh;
 mod collision;
+mod deepmimic;
 mod error;
 mod joints;
 mod library;
@@ -25,6 +26,10 @@ pub use collision::{
     ADULT_HEIGHT_M, Capsule, CollisionCheck, Interpenetration, NORMAL_CONTACTS, intersects_itself,
     self_intersections,
 };
+pub use deepmimic::{
+    DEEPMIMIC_FRAME_LEN, DEEPMIMIC_TO_SMPL, DeepMimicClip, deepmimic_pose, parse_deepmimic,
+    read_deepmimic, retarget_deepmimic,
+};
 pub use error::PoseError;
 pub use joints::{
     JOINT_NAMES, NOMINAL_REST_JOINTS, NUM_BODY_POSE_JOINTS, NUM_JOINTS, PARENTS, SmplJoint,
@@ -33,5 +38,6 @@ pub use library::{EulerPose, LibraryPose, MotionFrame, SmplPose, library, librar
 pub use limits::{BODY_LIMITS, JointLimits, anatomical_rotation, joint_limits};
 pub use retarget::{BvhSkeleton, RetargetedMotion, retarget_bvh};
 pub use sampling::{
-    PoseSampler, PoseSampling, PoseSource, SampledPose, perturbed_library_pose, sample_library_pose,
+    ClipFiles, PoseSampler, PoseSampling, PoseSource, SampledPose, perturbed_library_pose,
+    sample_library_pose,
 };

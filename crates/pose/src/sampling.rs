@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::amass::load_amass;
 use crate::bvh::read_bvh;
 use crate::collision::CollisionCheck;
+use crate::deepmimic::{read_deepmimic, retarget_deepmimic};
 use crate::error::PoseError;
 use crate::joints::{NUM_BODY_POSE_JOINTS, SmplJoint};
 use crate::library::{EulerPose, LibraryPose, MotionFrame, library};
@@ -75,6 +76,64 @@ pub enum PoseSource {
         #[serde(default)]
         skeleton: BvhSkeleton,
     },
+    /// DeepMimic clips (JSON, 44 numbers a frame) retargeted onto SMPL; frames are used as they
+    /// are. `files = "default"` means the 15 clips pybullet ships, from the cache once
+    /// `pdhuman assets fetch` has installed them; without them the source is left out and the
+    /// sampler says so ([`PoseSampler::fell_back`]).
+    Deepmimic {
+        #[serde(default = "unit_weight")]
+        weight: f64,
+        files: ClipFiles,
+        /// Keep every `stride`-th frame (default 1: the clips are short, 25 to 227 frames).
+        #[serde(default = "unit_stride")]
+        stride: usize,
+    },
+}
+
+/// Where a DeepMimic source's clips are: the installed default set or the user's files.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ClipFiles {
+    Default,
+    Paths(Vec<PathBuf>),
+}
+
+impl Serialize for ClipFiles {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            ClipFiles::Default => serializer.serialize_str("default"),
+            ClipFiles::Paths(paths) => paths.serialize(serializer),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ClipFiles {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = ClipFiles;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"default\" or a list of DeepMimic clip files")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<ClipFiles, E> {
+                if v == "default" {
+                    Ok(ClipFiles::Default)
+                } else {
+                    Err(E::invalid_value(serde::de::Unexpected::Str(v), &self))
+                }
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<ClipFiles, A::Error> {
+                let mut paths = Vec::new();
+                while let Some(path) = seq.next_element::<PathBuf>()? {
+                    paths.push(path);
+                }
+                Ok(ClipFiles::Paths(paths))
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
 }
 
 fn unit_weight() -> f64 {
@@ -86,12 +145,17 @@ fn default_stride() -> usize {
     10
 }
 
+fn unit_stride() -> usize {
+    1
+}
+
 impl PoseSource {
     fn weight(&self) -> f64 {
         match self {
             PoseSource::Library { weight }
             | PoseSource::Amass { weight, .. }
-            | PoseSource::Bvh { weight, .. } => *weight,
+            | PoseSource::Bvh { weight, .. }
+            | PoseSource::Deepmimic { weight, .. } => *weight,
         }
     }
 }
@@ -101,7 +165,8 @@ impl PoseSource {
 pub struct SampledPose {
     pub global_orient: [f64; 3],
     pub body_pose: [[f64; 3]; NUM_BODY_POSE_JOINTS],
-    /// `library:<name>#<k>`, `amass:<file name>#<frame>` or `bvh:<file name>#<frame>`.
+    /// `library:<name>#<k>`, `amass:<file name>#<frame>`, `bvh:<file name>#<frame>` or
+    /// `deepmimic:<clip name>#<frame>` (the file name without `.txt`).
     pub source: String,
 }
 
@@ -146,23 +211,29 @@ impl PoseSampling {
         }
         for (i, source) in self.sources.iter().enumerate() {
             non_negative(&format!("sources[{i}].weight"), source.weight())?;
-            if let PoseSource::Amass { files, stride, .. } | PoseSource::Bvh { files, stride, .. } =
-                source
-            {
-                if files.is_empty() {
-                    return Err(setting(
-                        format!("sources[{i}].files"),
-                        "at least one file",
-                        "[]".into(),
-                    ));
+            let (files, stride) = match source {
+                PoseSource::Library { .. } => continue,
+                PoseSource::Amass { files, stride, .. } | PoseSource::Bvh { files, stride, .. } => {
+                    (Some(files), *stride)
                 }
-                if *stride == 0 {
-                    return Err(setting(
-                        format!("sources[{i}].stride"),
-                        "at least 1",
-                        "0".into(),
-                    ));
-                }
+                PoseSource::Deepmimic { files, stride, .. } => match files {
+                    ClipFiles::Default => (None, *stride),
+                    ClipFiles::Paths(files) => (Some(files), *stride),
+                },
+            };
+            if files.is_some_and(|f| f.is_empty()) {
+                return Err(setting(
+                    format!("sources[{i}].files"),
+                    "at least one file",
+                    "[]".into(),
+                ));
+            }
+            if stride == 0 {
+                return Err(setting(
+                    format!("sources[{i}].stride"),
+                    "at least 1",
+                    "0".into(),
+                ));
             }
         }
         let total: f64 = self.sources.iter().map(PoseSource::weight).sum();
@@ -238,17 +309,50 @@ enum Loaded {
 pub struct PoseSampler {
     sampling: PoseSampling,
     sources: Vec<(f64, Loaded)>,
+    fell_back: bool,
 }
 
 impl PoseSampler {
     /// Validates `sampling` and loads its motion files; relative paths are resolved against
-    /// `base_dir` (the recipe's directory).
-    pub fn load(sampling: &PoseSampling, base_dir: &Path) -> Result<Self, PoseError> {
+    /// `base_dir` (the recipe's directory). `default_clips` are the installed default DeepMimic
+    /// clips (`files = "default"`), or `None` when they are not installed: such sources are then
+    /// left out, and when no source with weight is left, the library takes their place.
+    pub fn load(
+        sampling: &PoseSampling,
+        base_dir: &Path,
+        default_clips: Option<&[PathBuf]>,
+    ) -> Result<Self, PoseError> {
         sampling.validate()?;
         let mut sources = Vec::with_capacity(sampling.sources.len());
+        let mut fell_back = false;
         for source in &sampling.sources {
             let loaded = match source {
                 PoseSource::Library { .. } => Loaded::Library,
+                PoseSource::Deepmimic { files, stride, .. } => {
+                    let files: Vec<PathBuf> = match (files, default_clips) {
+                        (ClipFiles::Paths(files), _) => {
+                            files.iter().map(|f| base_dir.join(f)).collect()
+                        }
+                        (ClipFiles::Default, Some(installed)) => installed.to_vec(),
+                        (ClipFiles::Default, None) => {
+                            fell_back = true;
+                            continue;
+                        }
+                    };
+                    let mut frames = Vec::new();
+                    for file in &files {
+                        let clip = read_deepmimic(file)?;
+                        let name = file
+                            .file_stem()
+                            .map_or_else(|| file_name(file), |s| s.to_string_lossy().into_owned());
+                        let motion = retarget_deepmimic(&clip, *stride)?;
+                        frames.extend(motion.into_iter().map(|f| (name.clone(), f)));
+                    }
+                    Loaded::Motion {
+                        prefix: "deepmimic",
+                        frames,
+                    }
+                }
                 PoseSource::Amass { files, stride, .. } => {
                     let mut frames = Vec::new();
                     for file in files {
@@ -282,14 +386,24 @@ impl PoseSampler {
             };
             sources.push((source.weight(), loaded));
         }
+        if !sources.iter().any(|(w, _)| *w > 0.0) {
+            sources = vec![(1.0, Loaded::Library)];
+        }
         Ok(Self {
             sampling: sampling.clone(),
             sources,
+            fell_back,
         })
     }
 
     pub fn sampling(&self) -> &PoseSampling {
         &self.sampling
+    }
+
+    /// Whether a `files = "default"` DeepMimic source was left out because the clips are not
+    /// installed (the caller tells the user).
+    pub fn fell_back(&self) -> bool {
+        self.fell_back
     }
 
     /// Picks a source by weight (in the recipe's order), then a library pose or a motion frame
@@ -524,7 +638,7 @@ mod sampler_tests {
             "#,
         )
         .unwrap();
-        let sampler = PoseSampler::load(&sampling, dir.path()).unwrap();
+        let sampler = PoseSampler::load(&sampling, dir.path(), None).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let draws: Vec<SampledPose> = (0..4000).map(|_| sampler.sample(&mut rng)).collect();
         let count = |prefix: &str| {
@@ -568,9 +682,69 @@ mod sampler_tests {
             }],
             ..PoseSampling::default()
         };
-        let message = PoseSampler::load(&missing, dir.path())
+        let message = PoseSampler::load(&missing, dir.path(), None)
             .unwrap_err()
             .to_string();
         assert!(message.contains("absent.npz"), "{message}");
+    }
+
+    #[test]
+    fn deepmimic_clips_are_named_by_stem_and_the_default_falls_back_without_them() {
+        let dir = tempfile::tempdir().unwrap();
+        let frame = crate::deepmimic::rest_frame(0.9);
+        let row = format!("{:?}", frame.to_vec());
+        let clip = format!("{{\"Loop\": \"wrap\", \"Frames\": [{row}, {row}, {row}]}}");
+        std::fs::write(dir.path().join("humanoid3d_wave.txt"), &clip).unwrap();
+        let with = |files: &str| -> PoseSampling {
+            toml::from_str(&format!(
+                "[[sources]]\nkind = \"library\"\n[[sources]]\nkind = \"deepmimic\"\nfiles = {files}\nweight = 3.0\n"
+            ))
+            .unwrap()
+        };
+        let draws = |sampler: &PoseSampler| -> Vec<String> {
+            let mut rng = ChaCha8Rng::seed_from_u64(9);
+            (0..400).map(|_| sampler.sample(&mut rng).source).collect()
+        };
+        let listed = with("[\"humanoid3d_wave.txt\"]");
+        let sampler = PoseSampler::load(&listed, dir.path(), None).unwrap();
+        assert!(!sampler.fell_back());
+        let sources = draws(&sampler);
+        let clips = sources
+            .iter()
+            .filter(|s| s.starts_with("deepmimic:humanoid3d_wave#"))
+            .count();
+        // Weight 3 of 4: 300 expected, binomial std under 9.
+        assert!((clips as i64 - 300).abs() < 45, "{clips}");
+        let frames: std::collections::BTreeSet<_> = sources
+            .iter()
+            .filter_map(|s| s.strip_prefix("deepmimic:humanoid3d_wave#"))
+            .collect();
+        assert_eq!(frames.into_iter().collect::<Vec<_>>(), ["0", "1", "2"]);
+
+        let default = with("\"default\"");
+        let installed = [dir.path().join("humanoid3d_wave.txt")];
+        let sampler =
+            PoseSampler::load(&default, Path::new("/nonexistent"), Some(&installed)).unwrap();
+        assert!(!sampler.fell_back());
+        assert_eq!(draws(&sampler), sources);
+        let sampler = PoseSampler::load(&default, dir.path(), None).unwrap();
+        assert!(sampler.fell_back());
+        assert!(draws(&sampler).iter().all(|s| s.starts_with("library:")));
+        // A default clip source alone falls back to the library too.
+        let mut alone = default.clone();
+        alone.sources.remove(0);
+        let sampler = PoseSampler::load(&alone, dir.path(), None).unwrap();
+        assert!(sampler.fell_back() && draws(&sampler).iter().all(|s| s.starts_with("library:")));
+
+        let message = toml::from_str::<PoseSampling>(
+            "[[sources]]\nkind = \"deepmimic\"\nfiles = \"pybullet\"\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(message.contains("\"default\" or a list"), "{message}");
+        assert_eq!(
+            serde_json::to_value(&default.sources[1]).unwrap(),
+            serde_json::json!({"kind": "deepmimic", "weight": 3.0, "files": "default", "stride": 1})
+        );
     }
 }
