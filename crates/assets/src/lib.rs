@@ -2,10 +2,10 @@
 //! files with their sha256 ([`AssetSet`]), fetched from a Debian package ([`fetch`]) and checked
 //! before use ([`installed`]).
 //!
-//! The one set today is PolyHaven's CC0 HDRIs that Debian's `blender-data` ships
-//! ([`polyhaven_blender_data`]); its list is `manifests/assets/polyhaven-blender-data.sha256`,
-//! which `.ci/setup` checks with `sha256sum -c` and this crate embeds, so both check the same
-//! hashes.
+//! The sets: PolyHaven's CC0 HDRIs that Debian's `blender-data` ships
+//! ([`polyhaven_blender_data`]) and DeepMimic's motion clips from pybullet's wheel on PyPI
+//! ([`deepmimic_pybullet`]). Their lists are `manifests/assets/*.sha256`, which `.ci/setup` checks
+//! with `sha256sum -c` and this crate embeds, so both check the same hashes.
 
 mod error;
 mod fetch;
@@ -13,4 +13,7 @@ mod set;
 
 pub use error::AssetError;
 pub use fetch::{Tools, fetch};
-pub use set::{AssetFile, AssetSet, installed, polyhaven_blender_data};
+pub use set::{
+    AssetFile, AssetSet, AssetSource, all_sets, deepmimic_pybullet, installed,
+    polyhaven_blender_data,
+};

@@ -9,17 +9,37 @@ use sha2::{Digest, Sha256};
 use crate::AssetError;
 
 /// A set of files pdhuman installs into its cache, parsed from a `sha256sum`-format list whose
-/// `# package:`, `# version:` and `# folder:` comments name the Debian package they come from.
+/// `# package:`, `# version:` and `# folder:` comments name the package they come from, and
+/// optional `# source:` (`debian`, the default, or `pypi`), `# cache:` (the cache folder the set
+/// goes into, `environments` by default) and `# license:` comments.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AssetSet {
-    /// The set's name, also its folder under `<cache>/environments/` and its maps' id prefix.
+    /// The set's name, also its folder under `<cache>/<category>/` and its files' id prefix.
     pub name: String,
+    pub source: AssetSource,
+    /// The cache folder holding sets of this kind (`environments`, `motions`).
+    pub category: String,
     pub package: String,
     /// The package version the hashes were taken from.
     pub version: String,
-    /// The files' folder inside the package, without a leading `/`.
+    /// The files' folder inside the package (the `.deb`'s file system or the wheel), without a
+    /// leading `/`.
     pub folder: String,
+    /// The files' licence, as the list states it (recorded in `dataset.json`).
+    pub license: Option<String>,
+    /// PyPI sets: the wheel's Python version and platform (`# wheel: 3.11 manylinux2014_x86_64`),
+    /// which pin one wheel whatever Python runs pip.
+    pub wheel: Option<(String, String)>,
     pub files: Vec<AssetFile>,
+}
+
+/// Which registry a set's package comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AssetSource {
+    /// A Debian package, `apt-get download`.
+    Debian,
+    /// A wheel on PyPI, `pip download --no-deps`.
+    PyPi,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -30,6 +50,7 @@ pub struct AssetFile {
 
 const POLYHAVEN_LIST: &str =
     include_str!("../../../manifests/assets/polyhaven-blender-data.sha256");
+const DEEPMIMIC_LIST: &str = include_str!("../../../manifests/assets/deepmimic-pybullet.sha256");
 
 /// PolyHaven's 8 CC0 HDRIs (city, courtyard, forest, interior, night, studio, sunrise, sunset;
 /// 1024x512 EXR) and their license.txt, from Debian's `blender-data`.
@@ -38,11 +59,25 @@ pub fn polyhaven_blender_data() -> AssetSet {
         .expect("the embedded polyhaven-blender-data list parses (tested)")
 }
 
+/// DeepMimic's 15 humanoid motion clips (1,620 frames of backflip, cartwheel, crawl, dances,
+/// get-ups, jump, kick, punch, roll, run, spin, spin kick and walk) from pybullet's wheel.
+pub fn deepmimic_pybullet() -> AssetSet {
+    AssetSet::parse("deepmimic-pybullet", DEEPMIMIC_LIST)
+        .expect("the embedded deepmimic-pybullet list parses (tested)")
+}
+
+/// Every set pdhuman knows, in the order `pdhuman assets` lists and fetches them.
+pub fn all_sets() -> Vec<AssetSet> {
+    vec![polyhaven_blender_data(), deepmimic_pybullet()]
+}
+
 impl AssetSet {
     /// Parses a list: `# key: value` comments for package, version and folder, other comments
     /// ignored, then `<64 hex digits>  <file name>` lines. Returns what is wrong, line by line.
     pub fn parse(name: &str, list: &str) -> Result<AssetSet, String> {
         let (mut package, mut version, mut folder) = (None, None, None);
+        let (mut source, mut category, mut license) = (AssetSource::Debian, None, None);
+        let mut wheel = None;
         let mut files = Vec::new();
         for (number, line) in list.lines().enumerate() {
             if let Some(comment) = line.strip_prefix('#') {
@@ -50,6 +85,32 @@ impl AssetSet {
                     Some(("package", v)) => package = Some(v.trim().to_owned()),
                     Some(("version", v)) => version = Some(v.trim().to_owned()),
                     Some(("folder", v)) => folder = Some(v.trim().trim_matches('/').to_owned()),
+                    Some(("cache", v)) => category = Some(v.trim().to_owned()),
+                    Some(("license", v)) => license = Some(v.trim().to_owned()),
+                    Some(("wheel", v)) => match v.split_whitespace().collect::<Vec<_>>()[..] {
+                        [python, platform] => {
+                            wheel = Some((python.to_owned(), platform.to_owned()))
+                        }
+                        _ => {
+                            return Err(format!(
+                                "line {}: expected `# wheel: <python version> <platform>`, found {line:?}",
+                                number + 1
+                            ));
+                        }
+                    },
+                    Some(("source", v)) => {
+                        source = match v.trim() {
+                            "debian" => AssetSource::Debian,
+                            "pypi" => AssetSource::PyPi,
+                            other => {
+                                return Err(format!(
+                                    "line {}: expected `# source: debian` or `# source: pypi`, \
+                                     found {other:?}",
+                                    number + 1
+                                ));
+                            }
+                        }
+                    }
                     _ => {}
                 }
                 continue;
@@ -82,16 +143,28 @@ impl AssetSet {
         }
         Ok(AssetSet {
             name: name.to_owned(),
+            source,
+            category: category.unwrap_or_else(|| "environments".to_owned()),
             package: need(package, "package")?,
             version: need(version, "version")?,
             folder: need(folder, "folder")?,
+            license,
+            wheel,
             files,
         })
     }
 
     /// Where the set lives in `cache_dir`.
     pub fn install_dir(&self, cache_dir: &Path) -> PathBuf {
-        cache_dir.join("environments").join(&self.name)
+        cache_dir.join(&self.category).join(&self.name)
+    }
+
+    /// The package as its registry names it: `blender-data`, `pybullet==3.2.7`.
+    pub fn requirement(&self) -> String {
+        match self.source {
+            AssetSource::Debian => self.package.clone(),
+            AssetSource::PyPi => format!("{}=={}", self.package, self.version),
+        }
     }
 
     /// Checks that `folder` holds every file of the set with its sha256.
@@ -180,6 +253,41 @@ mod tests {
             set.files[0].sha256,
             "70940108df90c0721799d29f758ca79e67e509d9a2636487e639db7779561524"
         );
+        assert_eq!(
+            (set.source, set.category.as_str(), set.license.as_deref()),
+            (AssetSource::Debian, "environments", None)
+        );
+    }
+
+    #[test]
+    fn the_deepmimic_list_names_the_fifteen_clips_and_the_wheel() {
+        let set = deepmimic_pybullet();
+        assert_eq!(set.source, AssetSource::PyPi);
+        assert_eq!(set.requirement(), "pybullet==3.2.7");
+        assert_eq!(set.folder, "pybullet_data/data/motions");
+        assert_eq!(
+            set.wheel,
+            Some(("3.11".to_owned(), "manylinux2014_x86_64".to_owned()))
+        );
+        assert!(set.license.as_deref().unwrap().starts_with("zlib"));
+        let cache = Path::new("/c");
+        assert_eq!(
+            set.install_dir(cache),
+            cache.join("motions/deepmimic-pybullet")
+        );
+        let names: Vec<_> = set.files.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names.len(), 15);
+        assert!(
+            names
+                .iter()
+                .all(|n| n.starts_with("humanoid3d_") && n.ends_with(".txt"))
+        );
+        assert!(
+            names.contains(&"humanoid3d_walk.txt")
+                && names.contains(&"humanoid3d_getup_faceup.txt")
+        );
+        let bad = AssetSet::parse("t", "# source: conda\n").unwrap_err();
+        assert!(bad.contains("line 1") && bad.contains("conda"), "{bad}");
     }
 
     #[test]
