@@ -8,5 +8,6 @@ mod export;
 mod generate;
 mod humandata;
 mod robustness;
+mod slurm;
 mod stats;
 mod util;
