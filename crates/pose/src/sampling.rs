@@ -30,19 +30,28 @@ pub struct PoseSampling {
     pub joint_std_deg: BTreeMap<SmplJoint, f64>,
     /// Standard deviation, in degrees, of the noise on a library pose's global orientation.
     pub global_orient_std_deg: f64,
-    /// Where poses come from, drawn with probability proportional to `weight`.
+    /// Where poses come from, drawn with probability proportional to `weight`. An empty
+    /// `[pose]` table keeps the default mix; a recipe that lists sources replaces it.
     pub sources: Vec<PoseSource>,
     /// Rejection of self-intersecting poses (applied by the caller, who has the posed joints).
     pub collision: CollisionCheck,
 }
 
 impl Default for PoseSampling {
+    /// The library (3/4) and pybullet's DeepMimic clips (1/4); docs/POSES.md, "The default mix".
     fn default() -> Self {
         Self {
             perturbation_std_deg: 8.0,
             joint_std_deg: BTreeMap::new(),
             global_orient_std_deg: 3.0,
-            sources: vec![PoseSource::Library { weight: 1.0 }],
+            sources: vec![
+                PoseSource::Library { weight: 3.0 },
+                PoseSource::Deepmimic {
+                    weight: 1.0,
+                    files: ClipFiles::Default,
+                    stride: unit_stride(),
+                },
+            ],
             collision: CollisionCheck::default(),
         }
     }
@@ -247,6 +256,34 @@ impl PoseSampling {
         Ok(())
     }
 
+    /// The motion files the sources name, as written (relative ones resolve against the
+    /// recipe's directory), in source order, each once. The installed default DeepMimic clips of
+    /// `files = "default"` are not named here.
+    pub fn motion_files(&self) -> Vec<&Path> {
+        let mut files: Vec<&Path> = Vec::new();
+        for source in &self.sources {
+            let named: &[PathBuf] = match source {
+                PoseSource::Library { .. }
+                | PoseSource::Deepmimic {
+                    files: ClipFiles::Default,
+                    ..
+                } => &[],
+                PoseSource::Amass { files, .. }
+                | PoseSource::Bvh { files, .. }
+                | PoseSource::Deepmimic {
+                    files: ClipFiles::Paths(files),
+                    ..
+                } => files,
+            };
+            for file in named {
+                if !files.contains(&file.as_path()) {
+                    files.push(file);
+                }
+            }
+        }
+        files
+    }
+
     fn joint_std(&self, joint: SmplJoint) -> f64 {
         self.joint_std_deg
             .get(&joint)
@@ -314,10 +351,16 @@ pub struct PoseSampler {
 
 impl PoseSampler {
     /// Validates `sampling` and loads its motion files; relative paths are resolved against
-    /// `base_dir` (the recipe's directory). `default_clips` are the installed default DeepMimic
-    /// clips (`files = "default"`), or `None` when they are not installed: such sources are then
-    /// left out, and when no source with weight is left, the library takes their place.
-    pub fn load(
+    /// `base_dir` (the recipe's directory). Without the installed default clips: see
+    /// [`PoseSampler::load_with_clips`].
+    pub fn load(sampling: &PoseSampling, base_dir: &Path) -> Result<Self, PoseError> {
+        Self::load_with_clips(sampling, base_dir, None)
+    }
+
+    /// [`PoseSampler::load`] with `default_clips`, the installed default DeepMimic clips
+    /// (`files = "default"`), or `None` when they are not installed: such sources are then left
+    /// out, and when no source with weight is left, the library takes their place.
+    pub fn load_with_clips(
         sampling: &PoseSampling,
         base_dir: &Path,
         default_clips: Option<&[PathBuf]>,
@@ -448,6 +491,43 @@ mod tests {
     use super::*;
     use crate::limits::tests::rotation_within_limits;
     use crate::rotation::from_axis_angle;
+
+    #[test]
+    fn motion_files_are_the_named_files_once_each_in_source_order() {
+        let sampling = PoseSampling {
+            sources: vec![
+                PoseSource::Library { weight: 1.0 },
+                PoseSource::Bvh {
+                    weight: 1.0,
+                    files: vec!["b.bvh".into(), "a.bvh".into()],
+                    stride: 1,
+                    skeleton: BvhSkeleton::Auto,
+                },
+                PoseSource::Amass {
+                    weight: 1.0,
+                    files: vec!["walk.npz".into(), "b.bvh".into()],
+                    stride: 1,
+                },
+                PoseSource::Deepmimic {
+                    weight: 1.0,
+                    files: ClipFiles::Default,
+                    stride: 1,
+                },
+                PoseSource::Deepmimic {
+                    weight: 1.0,
+                    files: ClipFiles::Paths(vec!["clips/run.txt".into()]),
+                    stride: 1,
+                },
+            ],
+            ..PoseSampling::default()
+        };
+        let names: Vec<&Path> = ["b.bvh", "a.bvh", "walk.npz", "clips/run.txt"]
+            .iter()
+            .map(Path::new)
+            .collect();
+        assert_eq!(sampling.motion_files(), names);
+        assert!(PoseSampling::default().motion_files().is_empty());
+    }
 
     #[test]
     fn sampling_is_deterministic_for_a_seed_and_differs_across_seeds() {
@@ -638,7 +718,7 @@ mod sampler_tests {
             "#,
         )
         .unwrap();
-        let sampler = PoseSampler::load(&sampling, dir.path(), None).unwrap();
+        let sampler = PoseSampler::load(&sampling, dir.path()).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let draws: Vec<SampledPose> = (0..4000).map(|_| sampler.sample(&mut rng)).collect();
         let count = |prefix: &str| {
@@ -682,7 +762,7 @@ mod sampler_tests {
             }],
             ..PoseSampling::default()
         };
-        let message = PoseSampler::load(&missing, dir.path(), None)
+        let message = PoseSampler::load(&missing, dir.path())
             .unwrap_err()
             .to_string();
         assert!(message.contains("absent.npz"), "{message}");
@@ -706,7 +786,7 @@ mod sampler_tests {
             (0..400).map(|_| sampler.sample(&mut rng).source).collect()
         };
         let listed = with("[\"humanoid3d_wave.txt\"]");
-        let sampler = PoseSampler::load(&listed, dir.path(), None).unwrap();
+        let sampler = PoseSampler::load(&listed, dir.path()).unwrap();
         assert!(!sampler.fell_back());
         let sources = draws(&sampler);
         let clips = sources
@@ -724,16 +804,17 @@ mod sampler_tests {
         let default = with("\"default\"");
         let installed = [dir.path().join("humanoid3d_wave.txt")];
         let sampler =
-            PoseSampler::load(&default, Path::new("/nonexistent"), Some(&installed)).unwrap();
+            PoseSampler::load_with_clips(&default, Path::new("/nonexistent"), Some(&installed))
+                .unwrap();
         assert!(!sampler.fell_back());
         assert_eq!(draws(&sampler), sources);
-        let sampler = PoseSampler::load(&default, dir.path(), None).unwrap();
+        let sampler = PoseSampler::load(&default, dir.path()).unwrap();
         assert!(sampler.fell_back());
         assert!(draws(&sampler).iter().all(|s| s.starts_with("library:")));
         // A default clip source alone falls back to the library too.
         let mut alone = default.clone();
         alone.sources.remove(0);
-        let sampler = PoseSampler::load(&alone, dir.path(), None).unwrap();
+        let sampler = PoseSampler::load(&alone, dir.path()).unwrap();
         assert!(sampler.fell_back() && draws(&sampler).iter().all(|s| s.starts_with("library:")));
 
         let message = toml::from_str::<PoseSampling>(
