@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use pdhuman_body::{BodyModel, SmplParams};
 use pdhuman_check::raycast::{Intrinsics, RayCaster};
-use pdhuman_format::files::{encode_exr_channel, encode_iuv_png, encode_rgb_png};
+use pdhuman_format::files::{encode_exr_channel, encode_iuv_png, encode_mask_png, encode_rgb_png};
 
 /// A named hot path and the closure that runs it once.
 type Case<'a> = (&'a str, Box<dyn FnMut() + 'a>);
@@ -41,6 +41,11 @@ fn main() -> Result<(), Box<dyn Error>> {
     };
     let caster = RayCaster::new(&camera_frame, model.faces())?;
     let labels = LabelImages::cast(&caster, &k);
+    let mask: Vec<u8> = labels
+        .part
+        .iter()
+        .map(|&p| if p == 0 { 0 } else { 255 })
+        .collect();
     println!(
         "open body: {} vertices, {} triangles; images {SIZE}x{SIZE}, {:.0}% body pixels",
         model.num_vertices(),
@@ -81,6 +86,12 @@ fn main() -> Result<(), Box<dyn Error>> {
             "encode: IUV PNG (16-bit)",
             Box::new(|| {
                 black_box(encode_iuv_png(&labels.part, &labels.uv, SIZE, SIZE).unwrap());
+            }),
+        ),
+        (
+            "encode: mask PNG (8-bit grey)",
+            Box::new(|| {
+                black_box(encode_mask_png(&mask, SIZE, SIZE).unwrap());
             }),
         ),
         (

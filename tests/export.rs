@@ -213,7 +213,7 @@ for split in ("train", "test"):
     for line in open(os.path.join(root, "samples", split + ".jsonl")):
         rec = json.loads(line)
         assert json.loads(seen.pop((split, rec["id"], "json"))) == rec
-        for kind in ("rgb", "iuv", "depth", "distortion"):
+        for kind in ("rgb", "iuv", "depth", "distortion", "mask"):
             f = rec["files"][kind]
             data = seen.pop((split, rec["id"], kind + "." + f["path"].rsplit(".", 1)[1]))
             assert data == open(os.path.join(root, f["path"]), "rb").read(), (split, rec["id"], kind)

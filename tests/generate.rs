@@ -2,13 +2,15 @@
 
 use std::path::Path;
 
+use sha2::Digest;
+
 use crate::util::*;
 
-fn image_paths(root: &Path, split: &str) -> Vec<[String; 4]> {
+fn image_paths(root: &Path, split: &str) -> Vec<[String; 5]> {
     records(root, split)
         .iter()
         .map(|r| {
-            ["rgb", "iuv", "depth", "distortion"]
+            ["rgb", "iuv", "depth", "distortion", "mask"]
                 .map(|k| r["files"][k]["path"].as_str().unwrap().to_string())
         })
         .collect()
@@ -27,7 +29,7 @@ fn tiny_dataset_has_the_contract_files_and_exact_labels() {
     for split in ["train", "test"] {
         let recs = records(root, split);
         assert_eq!(recs.len(), 4, "{split} holds the recipe's 4 samples");
-        for (i, (rec, [rgb, iuv, depth, distortion])) in
+        for (i, (rec, [rgb, iuv, depth, distortion, mask])) in
             recs.iter().zip(image_paths(root, split)).enumerate()
         {
             assert_eq!(rec["index"], i as u64);
@@ -63,6 +65,35 @@ fn tiny_dataset_has_the_contract_files_and_exact_labels() {
                 max = max.max(dk);
             }
             assert_eq!(rec["tau"].as_f64().unwrap() as f32, max);
+
+            // The person mask: 8-bit grey at the image size, 0 and 255 only, 255 on every body
+            // pixel, and the file the record's sha256 names.
+            assert_eq!(mask, format!("images/{split}/mask/{i:08}.png"));
+            let mask_bytes = std::fs::read(root.join(&mask)).unwrap();
+            assert_eq!(
+                rec["files"]["mask"]["sha256"].as_str().unwrap(),
+                hex::encode(sha2::Sha256::digest(&mask_bytes)),
+                "{split} {i}: the record's mask sha256"
+            );
+            let mask = image::load_from_memory(&mask_bytes).unwrap();
+            assert_eq!(
+                (mask.width(), mask.height(), mask.color()),
+                (128, 128, image::ColorType::L8)
+            );
+            let mask = mask.into_luma8().into_raw();
+            assert!(
+                mask.iter().all(|&m| m == 0 || m == 255),
+                "{split} {i}: mask values 0 and 255 only"
+            );
+            let body = iuv.as_raw().chunks_exact(3).map(|px| px[0] > 0);
+            for (k, (is_body, m)) in body.zip(&mask).enumerate() {
+                assert!(
+                    !is_body || *m == 255,
+                    "{split} {i}: body pixel {k} is a mask pixel"
+                );
+            }
+            assert!(mask.contains(&255), "{split} {i}: the person is seen");
+
             let tau = rec["tau"].as_f64().unwrap();
             let (lo, hi) = if split == "test" {
                 (1.4, 5.0)
@@ -213,9 +244,13 @@ fn resume_regenerates_a_corrupt_image_and_ends_byte_identical() {
     let (reference, damaged) = (temp_dir(), temp_dir());
     generate_tiny(reference.path(), &[]);
     generate_tiny(damaged.path(), &[]);
-    let [rgb, _, depth, _] = image_paths(damaged.path(), "test").remove(1);
+    let [rgb, _, depth, _, _] = image_paths(damaged.path(), "test").remove(1);
     std::fs::write(damaged.path().join(&rgb), b"not a png").unwrap();
     std::fs::remove_file(damaged.path().join(&depth)).unwrap();
+    let [.., mask] = image_paths(damaged.path(), "train").remove(2);
+    let mut flipped = std::fs::read(damaged.path().join(&mask)).unwrap();
+    *flipped.last_mut().unwrap() ^= 1;
+    std::fs::write(damaged.path().join(&mask), flipped).unwrap();
     generate_tiny(damaged.path(), &["--resume"]);
     assert_same_tree(damaged.path(), reference.path());
 }
@@ -357,7 +392,7 @@ fn visible_joints_project_onto_the_body_mask() {
     generate_tiny(tmp.path(), &[]);
     let mut visible = 0;
     for split in ["train", "test"] {
-        for (rec, [_, iuv, _, _]) in records(tmp.path(), split)
+        for (rec, [_, iuv, ..]) in records(tmp.path(), split)
             .iter()
             .zip(image_paths(tmp.path(), split))
         {

@@ -20,7 +20,8 @@ Examples:
 
 `pdhuman export <format> --help` gives each format's options and examples.")]
 pub enum ExportCommand {
-    /// Tar shards for streaming training: {id}.rgb.png, .iuv.png, .depth.exr, .distortion.exr, .json.
+    /// Tar shards for streaming training: {id}.rgb.png, .iuv.png, .depth.exr, .distortion.exr,
+    /// .mask.png, .json.
     Webdataset(WebdatasetArgs),
     /// COCO person keypoints (17 keypoints mapped from SMPL joints), boxes and body masks.
     Coco(CocoArgs),

@@ -71,12 +71,13 @@ impl Dataset {
             })
     }
 
-    /// The four image files of `record`, or an error if the dataset is records-only.
+    /// The five image files of `record` (in `ImageKind::ALL`'s order), or an error if the
+    /// dataset is records-only.
     pub fn files<'r>(
         &self,
         record: &'r SampleRecord,
         what: &'static str,
-    ) -> Result<[&'r FileRef; 4], ExportError> {
+    ) -> Result<[&'r FileRef; 5], ExportError> {
         record
             .files
             .as_ref()
@@ -89,19 +90,20 @@ impl Dataset {
             })
     }
 
-    /// Reads and decodes the four images of `record`.
+    /// Reads and decodes the five images of `record`.
     pub fn load_images(
         &self,
         record: &SampleRecord,
         what: &'static str,
     ) -> Result<SampleImages, ExportError> {
-        let [rgb, iuv, depth, distortion] = self.files(record, what)?;
+        let [rgb, iuv, depth, distortion, mask] = self.files(record, what)?;
         let [width, height] = record.image_size;
         let size = Size { width, height };
         let rgb = decode_rgb(&self.root.join(&rgb.path), size)?;
         let (part, uv) = decode_iuv(&self.root.join(&iuv.path), size)?;
         let depth = decode_exr_channel(&self.root.join(&depth.path), size, "Z")?;
         let distortion = decode_exr_channel(&self.root.join(&distortion.path), size, "Y")?;
+        let mask = decode_mask(&self.root.join(&mask.path), size)?;
         Ok(SampleImages {
             width,
             height,
@@ -110,6 +112,7 @@ impl Dataset {
             uv,
             depth,
             distortion,
+            mask,
         })
     }
 }
@@ -129,6 +132,8 @@ pub struct SampleImages {
     pub depth: Vec<f32>,
     /// T_z / z, 0 on background.
     pub distortion: Vec<f32>,
+    /// The person (body, garments, hair, shoes): 255 seen, 0 not.
+    pub mask: Vec<u8>,
 }
 
 /// The image size a record promises; every decoded file is checked against it.
@@ -205,6 +210,27 @@ fn decode_iuv(path: &Path, size: Size) -> Result<(Vec<u8>, Vec<[u16; 2]>), Expor
     Ok((part, uv))
 }
 
+/// The 8-bit greyscale mask PNG, whose values are 0 and 255 only.
+fn decode_mask(path: &Path, size: Size) -> Result<Vec<u8>, ExportError> {
+    let decoded = decode_image(path, size)?;
+    if decoded.color() != image::ColorType::L8 {
+        return Err(ExportError::Content {
+            path: path.to_path_buf(),
+            expected: "an 8-bit greyscale PNG".into(),
+            found: format!("{:?}", decoded.color()),
+        });
+    }
+    let mask = decoded.into_luma8().into_raw();
+    if let Some(&value) = mask.iter().find(|&&v| v != 0 && v != 255) {
+        return Err(ExportError::Content {
+            path: path.to_path_buf(),
+            expected: "mask values 0 and 255 only".into(),
+            found: value.to_string(),
+        });
+    }
+    Ok(mask)
+}
+
 /// A single-channel float32 EXR whose channel is `channel`.
 fn decode_exr_channel(path: &Path, size: Size, channel: &str) -> Result<Vec<f32>, ExportError> {
     let read = pdhuman_format::files::decode_exr_channel(&read_bytes(path)?).map_err(|source| {
@@ -236,7 +262,7 @@ fn decode_exr_channel(path: &Path, size: Size, channel: &str) -> Result<Vec<f32>
 #[cfg(test)]
 mod tests {
     use super::*;
-    use pdhuman_format::files::{encode_exr_channel, encode_iuv_png};
+    use pdhuman_format::files::{encode_exr_channel, encode_iuv_png, encode_mask_png};
 
     #[test]
     fn iuv_and_exr_decode_to_what_the_generator_encoded() {
@@ -293,5 +319,37 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(err.contains("2x3") && err.contains("3x2"), "{err}");
+    }
+
+    #[test]
+    fn the_mask_decodes_to_what_the_generator_encoded_and_only_a_binary_grey_png_does() {
+        let dir = tempfile::tempdir().unwrap();
+        let size = Size {
+            width: 3,
+            height: 2,
+        };
+        let mask = [0u8, 255, 255, 0, 0, 255];
+        let path = dir.path().join("mask.png");
+        std::fs::write(&path, encode_mask_png(&mask, 3, 2).unwrap()).unwrap();
+        assert_eq!(decode_mask(&path, size).unwrap(), mask);
+
+        let grey = |values: &[u8], w, h| {
+            let mut out = std::io::Cursor::new(Vec::new());
+            image::GrayImage::from_raw(w, h, values.to_vec())
+                .unwrap()
+                .write_to(&mut out, image::ImageFormat::Png)
+                .unwrap();
+            out.into_inner()
+        };
+        std::fs::write(&path, grey(&[0, 255, 128, 0, 0, 255], 3, 2)).unwrap();
+        let err = decode_mask(&path, size).unwrap_err().to_string();
+        assert!(err.contains("values 0 and 255 only, found 128"), "{err}");
+        std::fs::write(
+            &path,
+            encode_iuv_png(&[0; 6], &[[0.0; 2]; 6], 3, 2).unwrap(),
+        )
+        .unwrap();
+        let err = decode_mask(&path, size).unwrap_err().to_string();
+        assert!(err.contains("8-bit greyscale PNG, found Rgb16"), "{err}");
     }
 }

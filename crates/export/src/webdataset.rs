@@ -2,15 +2,17 @@
 //! consecutive members sharing a key), for training at scale without millions of small files.
 //!
 //! Per sample, in this order: `{id}.rgb.png` (`.rgb.jpg` for JPEG datasets), `{id}.iuv.png`,
-//! `{id}.depth.exr`, `{id}.distortion.exr` (the dataset's files, byte for byte) and `{id}.json`
-//! (the sample's record). Shards are `{split}-{NNNNNN}.tar`. Every member has mode 0644, uid and
-//! gid 0, no user or group name and mtime 0, so the same dataset gives the same shard bytes.
+//! `{id}.depth.exr`, `{id}.distortion.exr`, `{id}.mask.png` (the dataset's files, byte for byte)
+//! and `{id}.json` (the sample's record). Shards are `{split}-{NNNNNN}.tar`. Every member has
+//! mode 0644, uid and gid 0, no user or group name and mtime 0, so the same dataset gives the
+//! same shard bytes.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use pdhuman_format::files::sha256_hex;
+use pdhuman_format::layout::ImageKind;
 use pdhuman_format::record::SampleRecord;
 
 use crate::ExportError;
@@ -108,8 +110,8 @@ fn sample_members(
     record: &SampleRecord,
 ) -> Result<Vec<(String, Vec<u8>)>, ExportError> {
     let files = dataset.files(record, "export webdataset")?;
-    let mut members = Vec::with_capacity(5);
-    for (kind, file) in ["rgb", "iuv", "depth", "distortion"].into_iter().zip(files) {
+    let mut members = Vec::with_capacity(files.len() + 1);
+    for (kind, file) in ImageKind::ALL.map(ImageKind::folder).into_iter().zip(files) {
         let path = dataset.root.join(&file.path);
         let bytes = std::fs::read(&path).map_err(|source| ExportError::Read {
             path: path.clone(),

@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use exr::prelude::*;
 use pdhuman_format::files::{
     decode_exr_channel, encode_exr_channel, encode_exr_channel_with, encode_iuv_png,
-    encode_rgb_png, sha256_hex,
+    encode_mask_png, encode_rgb_png, sha256_hex,
 };
 use png::{DeflateCompression, Filter};
 
@@ -29,6 +29,8 @@ struct Frames {
     uv: Vec<[f32; 2]>,
     depth: Vec<f32>,
     distortion: Vec<f32>,
+    /// The person mask, 0 and 255.
+    mask: Vec<u8>,
 }
 
 fn main() -> std::result::Result<(), Box<dyn Error>> {
@@ -54,24 +56,31 @@ fn main() -> std::result::Result<(), Box<dyn Error>> {
         ("zlib 6", DeflateCompression::Level(6)),
     ];
     println!(
-        "{:<22} {:>9} {:>9} {:>9} {:>9}",
-        "PNG", "RGB8 ms", "RGB8 KiB", "IUV16 ms", "IUV16 KiB"
+        "{:<22} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "PNG", "RGB8 ms", "RGB8 KiB", "IUV16 ms", "IUV16 KiB", "mask ms", "mask KiB"
     );
     for (deflate_name, deflate) in deflates {
         for (filter_name, filter) in filters {
+            let encode =
+                |data: &[u8], f: &Frames, color, depth| png(data, f, color, depth, deflate, filter);
             let rgb = measure(&frames, |f| {
-                png(&f.rgb, f, png::BitDepth::Eight, deflate, filter)
+                encode(&f.rgb, f, png::ColorType::Rgb, png::BitDepth::Eight)
             });
             let iuv = measure(&frames, |f| {
-                png(&f.iuv_be, f, png::BitDepth::Sixteen, deflate, filter)
+                encode(&f.iuv_be, f, png::ColorType::Rgb, png::BitDepth::Sixteen)
+            });
+            let mask = measure(&frames, |f| {
+                encode(&f.mask, f, png::ColorType::Grayscale, png::BitDepth::Eight)
             });
             println!(
-                "{:<22} {:>9.2} {:>9.0} {:>9.2} {:>9.0}",
+                "{:<22} {:>9.2} {:>9.0} {:>9.2} {:>9.0} {:>9.2} {:>9.1}",
                 format!("{deflate_name}, {filter_name}"),
                 rgb.0,
                 rgb.1,
                 iuv.0,
-                iuv.1
+                iuv.1,
+                mask.0,
+                mask.1
             );
         }
     }
@@ -126,12 +135,15 @@ fn main() -> std::result::Result<(), Box<dyn Error>> {
 
     println!("the encoders in files.rs, from the generator's buffers:");
     type Encoder = fn(&Frames) -> Vec<u8>;
-    let shipped: [(&str, Encoder); 3] = [
+    let shipped: [(&str, Encoder); 4] = [
         ("RGB PNG", |f| {
             encode_rgb_png(&f.rgb, f.width, f.height).unwrap()
         }),
         ("IUV PNG (incl. quantising)", |f| {
             encode_iuv_png(&f.part, &f.uv, f.width, f.height).unwrap()
+        }),
+        ("mask PNG", |f| {
+            encode_mask_png(&f.mask, f.width, f.height).unwrap()
         }),
         ("depth EXR", |f| {
             encode_exr_channel(&f.depth, f.width, f.height, "Z").unwrap()
@@ -178,13 +190,14 @@ fn measure(frames: &[Frames], encode: impl Fn(&Frames) -> Vec<u8>) -> (f64, f64)
 fn png(
     data: &[u8],
     f: &Frames,
+    color: png::ColorType,
     depth: png::BitDepth,
     deflate: DeflateCompression,
     filter: Filter,
 ) -> Vec<u8> {
     let mut out = Vec::new();
     let mut encoder = png::Encoder::new(&mut out, f.width, f.height);
-    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_color(color);
     encoder.set_depth(depth);
     encoder.set_deflate_compression(deflate);
     encoder.set_filter(filter);
@@ -232,6 +245,9 @@ fn load(dataset: &Path, index: usize) -> std::result::Result<Frames, Box<dyn Err
         uv,
         depth: read_exr(&images.join(format!("depth/{id}.exr")))?,
         distortion: read_exr(&images.join(format!("distortion/{id}.exr")))?,
+        mask: image::open(images.join(format!("mask/{id}.png")))?
+            .into_luma8()
+            .into_raw(),
     })
 }
 

@@ -24,6 +24,18 @@ pub enum FileError {
         expected: usize,
         found: usize,
     },
+    /// A mask holds a value other than 0 and 255 (the contract's mask is never antialiased).
+    #[error(
+        "{what}: expected only 0 and 255, found {found} at pixel ({col}, {row}) of a {width}x{height} image"
+    )]
+    NotBinary {
+        what: &'static str,
+        width: u32,
+        height: u32,
+        col: u32,
+        row: u32,
+        found: u8,
+    },
     /// The PNG encoder failed.
     #[error("encoding {what}: {source}")]
     Png {
@@ -71,7 +83,8 @@ fn check_len(
     }
 }
 
-/// An 8- or 16-bit RGB PNG of `samples` (16-bit samples big-endian, as the file stores them).
+/// An 8- or 16-bit PNG of `samples` in `color` (16-bit samples big-endian, as the file stores
+/// them).
 ///
 /// Settings chosen by measurement on rendered 512x512 frames (`docs/PERFORMANCE.md`, "CPU
 /// stages"): fdeflate's fast deflate with the Paeth filter gives the smallest files of the fast
@@ -84,12 +97,13 @@ fn encode_png(
     samples: &[u8],
     width: u32,
     height: u32,
+    color: png::ColorType,
     depth: png::BitDepth,
 ) -> Result<Vec<u8>, FileError> {
     let png_err = |source| FileError::Png { what, source };
     let mut out = Vec::new();
     let mut encoder = png::Encoder::new(&mut out, width, height);
-    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_color(color);
     encoder.set_depth(depth);
     encoder.set_compression(png::Compression::Fast);
     encoder.set_filter(png::Filter::Paeth);
@@ -102,7 +116,14 @@ fn encode_png(
 /// 8-bit sRGB RGB PNG from `width * height * 3` bytes.
 pub fn encode_rgb_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, FileError> {
     check_len("rgb", width, height, 3, rgb.len())?;
-    encode_png("rgb png", rgb, width, height, png::BitDepth::Eight)
+    encode_png(
+        "rgb png",
+        rgb,
+        width,
+        height,
+        png::ColorType::Rgb,
+        png::BitDepth::Eight,
+    )
 }
 
 /// Baseline JPEG RGB, for recipes that ask for smaller RGB files.
@@ -142,7 +163,46 @@ pub fn encode_iuv_png(
             pixel[4..6].copy_from_slice(&quantize_unit(v).to_be_bytes());
         }
     }
-    encode_png("iuv png", &samples, width, height, png::BitDepth::Sixteen)
+    encode_png(
+        "iuv png",
+        &samples,
+        width,
+        height,
+        png::ColorType::Rgb,
+        png::BitDepth::Sixteen,
+    )
+}
+
+/// 8-bit greyscale PNG of the person mask, `width * height` bytes of 0 or 255, written as given
+/// (any other value is an error: the contract's mask is binary, never antialiased).
+pub fn encode_mask_png(mask: &[u8], width: u32, height: u32) -> Result<Vec<u8>, FileError> {
+    check_len("mask", width, height, 1, mask.len())?;
+    // One branch-free pass the compiler vectorises; the position is looked up only on failure.
+    if !mask
+        .iter()
+        .fold(true, |ok, &v| ok & ((v == 0) | (v == 255)))
+    {
+        let index = mask
+            .iter()
+            .position(|&v| v != 0 && v != 255)
+            .expect("the fold found a value other than 0 and 255");
+        return Err(FileError::NotBinary {
+            what: "mask",
+            width,
+            height,
+            col: (index % width as usize) as u32,
+            row: (index / width as usize) as u32,
+            found: mask[index],
+        });
+    }
+    encode_png(
+        "mask png",
+        mask,
+        width,
+        height,
+        png::ColorType::Grayscale,
+        png::BitDepth::Eight,
+    )
 }
 
 /// `round(x * 65535)` for x in [0, 1], halves away from zero; values outside are clamped (UVs can
@@ -590,6 +650,37 @@ mod tests {
             let message = decode_exr_channel(&bytes).unwrap_err().to_string();
             assert!(message.contains(expected), "{message}");
         }
+    }
+
+    #[test]
+    fn mask_png_is_8_bit_grey_with_the_values_given() {
+        let (w, h) = (4, 3);
+        let mask: Vec<u8> = (0..w * h)
+            .map(|i| if i % 3 == 1 { 255 } else { 0 })
+            .collect();
+        let png = encode_mask_png(&mask, w, h).unwrap();
+        let decoded = image::load_from_memory(&png).unwrap();
+        assert_eq!(decoded.color(), image::ColorType::L8);
+        assert_eq!((decoded.width(), decoded.height()), (w, h));
+        assert_eq!(decoded.into_luma8().into_raw(), mask);
+        assert_eq!(
+            png,
+            png_via_image(&mask, w, h, image::ExtendedColorType::L8),
+            "the same settings as the other PNGs"
+        );
+    }
+
+    #[test]
+    fn a_mask_value_other_than_0_and_255_is_refused_with_its_pixel() {
+        let mut mask = vec![0u8; 6];
+        mask[4] = 128;
+        let err = encode_mask_png(&mask, 3, 2).unwrap_err().to_string();
+        assert!(
+            err.contains("found 128 at pixel (1, 1) of a 3x2 image"),
+            "{err}"
+        );
+        let err = encode_mask_png(&[255; 5], 3, 2).unwrap_err().to_string();
+        assert!(err.contains("expected 6"), "{err}");
     }
 
     #[test]

@@ -4,21 +4,24 @@ use std::path::{Path, PathBuf};
 
 use crate::split::Split;
 
-/// The four per-sample images: folder name and file extension.
+/// The five per-sample images, each in its own folder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ImageKind {
     Rgb,
     Iuv,
     Depth,
     Distortion,
+    /// The person mask: body, garments, hair and shoes.
+    Mask,
 }
 
 impl ImageKind {
-    pub const ALL: [ImageKind; 4] = [
+    pub const ALL: [ImageKind; 5] = [
         ImageKind::Rgb,
         ImageKind::Iuv,
         ImageKind::Depth,
         ImageKind::Distortion,
+        ImageKind::Mask,
     ];
 
     pub fn folder(self) -> &'static str {
@@ -27,6 +30,7 @@ impl ImageKind {
             ImageKind::Iuv => "iuv",
             ImageKind::Depth => "depth",
             ImageKind::Distortion => "distortion",
+            ImageKind::Mask => "mask",
         }
     }
 }
@@ -57,4 +61,19 @@ pub fn humandata_path(root: &Path, split: Split, protocol: Option<usize>) -> Pat
         Some(k) => format!("pdhuman_{split}_p{k}.npz"),
     };
     root.join("humandata").join(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_kind_has_its_own_folder_as_the_contract_names_it() {
+        let folders = ImageKind::ALL.map(ImageKind::folder);
+        assert_eq!(folders, ["rgb", "iuv", "depth", "distortion", "mask"]);
+        assert_eq!(
+            image_path(Split::Test, ImageKind::Mask, "00000007", "png"),
+            "images/test/mask/00000007.png"
+        );
+    }
 }

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use crate::split::Split;
 
 /// Bumped when the layout or a field's meaning changes.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GeneratorInfo {

@@ -16,18 +16,26 @@ pub struct FileRef {
     pub sha256: String,
 }
 
-/// The four images of a sample.
+/// The five images of a sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SampleFiles {
     pub rgb: FileRef,
     pub iuv: FileRef,
     pub depth: FileRef,
     pub distortion: FileRef,
+    pub mask: FileRef,
 }
 
 impl SampleFiles {
-    pub fn all(&self) -> [&FileRef; 4] {
-        [&self.rgb, &self.iuv, &self.depth, &self.distortion]
+    /// The files in [`crate::layout::ImageKind::ALL`]'s order.
+    pub fn all(&self) -> [&FileRef; 5] {
+        [
+            &self.rgb,
+            &self.iuv,
+            &self.depth,
+            &self.distortion,
+            &self.mask,
+        ]
     }
 }
 
@@ -260,6 +268,33 @@ pub fn sample_id(index: u64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn files_list_in_the_layouts_order_and_serialise_under_the_contracts_names() {
+        use crate::layout::{ImageKind, image_path};
+        let file = |kind| FileRef {
+            path: image_path(Split::Train, kind, "00000003", "x"),
+            sha256: format!("{}-sha", kind.folder()),
+        };
+        let files = SampleFiles {
+            rgb: file(ImageKind::Rgb),
+            iuv: file(ImageKind::Iuv),
+            depth: file(ImageKind::Depth),
+            distortion: file(ImageKind::Distortion),
+            mask: file(ImageKind::Mask),
+        };
+        for (file, kind) in files.all().into_iter().zip(ImageKind::ALL) {
+            assert_eq!(file.path, image_path(Split::Train, kind, "00000003", "x"));
+        }
+        let json = serde_json::to_value(&files).unwrap();
+        assert_eq!(json["mask"]["path"], "images/train/mask/00000003.x");
+        assert_eq!(json["mask"]["sha256"], "mask-sha");
+        assert_eq!(
+            serde_json::from_value::<SampleFiles>(json).unwrap(),
+            files,
+            "read back as written"
+        );
+    }
 
     #[test]
     fn ids_are_zero_padded_to_eight_digits() {

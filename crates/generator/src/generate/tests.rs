@@ -97,13 +97,17 @@ fn a_render_error_stops_the_run_with_its_sample_and_records_nothing_of_it() {
 }
 
 /// The first frame of every tag shows no body; later ones show one body pixel at half the
-/// pelvis depth (vertex 0 of the skeleton model is the pelvis), so their tau is 2 T_z / pelvis z. Two frames
-/// stay in flight, as on a GPU.
+/// pelvis depth (vertex 0 of the skeleton model is the pelvis), so their tau is 2 T_z / pelvis z,
+/// and a person mask of that pixel and the one to its right (a garment beside the body). Two
+/// frames stay in flight, as on a GPU.
 #[derive(Default)]
 struct FakeRenderer {
     submitted: Vec<u64>,
     in_flight: VecDeque<(u64, RenderedImages)>,
 }
+
+/// The pixel (64, 64) of [`FakeRenderer`]'s 128x128 frames.
+const BODY_PIXEL: usize = 64 * 128 + 64;
 
 impl FrameRenderer for FakeRenderer {
     fn adapter_json(&self) -> serde_json::Value {
@@ -114,8 +118,10 @@ impl FrameRenderer for FakeRenderer {
         let (width, height) = (128, 128);
         let pixels = (width * height) as usize;
         let mut depth = vec![0.0; pixels];
+        let mut mask = vec![0; pixels];
         if self.submitted.contains(&tag) {
-            depth[64 * width as usize + 64] = frame.vertices_cam[0][2] / 2.0;
+            depth[BODY_PIXEL] = frame.vertices_cam[0][2] / 2.0;
+            mask[BODY_PIXEL..BODY_PIXEL + 2].fill(255);
         }
         self.submitted.push(tag);
         let images = RenderedImages {
@@ -125,7 +131,7 @@ impl FrameRenderer for FakeRenderer {
             part: vec![0; pixels],
             uv: vec![[0.0; 2]; pixels],
             depth,
-            mask: vec![0; pixels],
+            mask,
         };
         self.in_flight.push_back((tag, images));
         Ok(())
@@ -287,6 +293,19 @@ fn a_frame_that_shows_no_body_is_redrawn_from_the_samples_own_stream() {
                 .all()
                 .iter()
                 .all(|f| dir.path().join(&f.path).is_file())
+        );
+        // The mask file is the renderer's mask, encoded, and the record holds its hash.
+        let mask = std::fs::read(dir.path().join(&files.mask.path)).unwrap();
+        let mut expected = vec![0; 128 * 128];
+        expected[BODY_PIXEL..BODY_PIXEL + 2].fill(255);
+        assert_eq!(
+            mask,
+            pdhuman_format::files::encode_mask_png(&expected, 128, 128).unwrap()
+        );
+        assert_eq!(files.mask.sha256, pdhuman_format::files::sha256_hex(&mask));
+        assert_eq!(
+            files.mask.path,
+            format!("images/train/mask/{}.png", record.id)
         );
     }
 }

@@ -108,7 +108,7 @@ fn finish_sample(
     Ok((sample_record(run, &pending, labels, files), staged))
 }
 
-/// Finishes the RGB image (the run's image filter, FXAA or nothing), encodes the four images,
+/// Finishes the RGB image (the run's image filter, FXAA or nothing), encodes the five images,
 /// stages them (see [`files::stage`]) and returns their references and the staged files, which
 /// the caller commits.
 fn write_images(
@@ -145,11 +145,16 @@ fn write_images(
             "exr",
             files::encode_exr_channel(distortion, w, h, "Y")?,
         ),
+        (
+            ImageKind::Mask,
+            "png",
+            files::encode_mask_png(&images.mask, w, h)?,
+        ),
     ];
     run.clock.add(Stage::Encode, encoding);
     let writing = Instant::now();
-    let mut refs = Vec::with_capacity(4);
-    let mut staged = Vec::with_capacity(4);
+    let mut refs = Vec::with_capacity(encoded.len());
+    let mut staged = Vec::with_capacity(encoded.len());
     for (kind, ext, bytes) in encoded {
         let path = layout::image_path(run.split, kind, id, ext);
         staged.push(files::stage(&run.out_dir.join(&path), &bytes)?);
@@ -159,14 +164,15 @@ fn write_images(
         });
     }
     run.clock.add(Stage::Write, writing);
-    let [rgb, iuv, depth, distortion] =
-        <[FileRef; 4]>::try_from(refs).expect("four images were written");
+    let [rgb, iuv, depth, distortion, mask] =
+        <[FileRef; 5]>::try_from(refs).expect("five images were written");
     Ok((
         SampleFiles {
             rgb,
             iuv,
             depth,
             distortion,
+            mask,
         },
         staged,
     ))
