@@ -140,6 +140,37 @@ fn preview_rgb_tiles_are_the_rgb_files_away_from_the_marks() {
                 marked > 20,
                 "row {row}: the joints and the box are drawn ({marked} pixels)"
             );
+            // The mask tile: white on the body, blue on a mask pixel without a body part, black
+            // outside the mask, from the mask and IUV files under each tile pixel's centre.
+            let file = |kind: &str| root.join(record["files"][kind]["path"].as_str().unwrap());
+            let mask = image::open(file("mask")).unwrap().into_luma8();
+            let iuv = image::open(file("iuv")).unwrap().into_rgb16();
+            let (x0, y0) = layout.tile_origin(row as u32, Column::Mask);
+            let mut shown = [0usize; 3];
+            for j in 0..th {
+                for i in 0..tw {
+                    let sx =
+                        (((f64::from(i) + 0.5) * f64::from(w) / f64::from(tw)) as u32).min(w - 1);
+                    let sy =
+                        (((f64::from(j) + 0.5) * f64::from(h) / f64::from(th)) as u32).min(h - 1);
+                    let (person, body) = (mask.get_pixel(sx, sy).0[0], iuv.get_pixel(sx, sy).0[0]);
+                    let (colour, k) = match (person, body) {
+                        (0, _) => ([0, 0, 0], 0),
+                        (_, 0) => (pdhuman_export::preview::MASK_WORN, 1),
+                        _ => ([255, 255, 255], 2),
+                    };
+                    shown[k] += 1;
+                    assert_eq!(
+                        sheet.get_pixel(x0 + i, y0 + j).0,
+                        colour,
+                        "tile {tile:?} row {row}: mask tile pixel ({i}, {j})"
+                    );
+                }
+            }
+            assert!(
+                shown[0] > 0 && shown[2] > 0,
+                "row {row}: the mask tile shows the person and the background"
+            );
             assert!(
                 equal > (tw * th) as usize * 3 / 4,
                 "row {row}: {equal} of {} pixels are the file's",

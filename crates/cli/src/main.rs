@@ -21,8 +21,8 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 
 /// Regenerates PDHuman: SMPL-format bodies seen through wide-angle lenses at close range, with
-/// RGB, IUV, depth and distortion (T_z / depth) images, keypoints, SMPL parameters, cameras,
-/// tau-split protocols and HumanData annotations that Zolly's loader reads.
+/// RGB, IUV, depth and distortion (T_z / depth) images and person masks, keypoints, SMPL
+/// parameters, cameras, tau-split protocols and HumanData annotations that Zolly's loader reads.
 ///
 /// Start with:  pdhuman generate --recipe manifests/ci-tiny.toml --out out/ci-tiny
 ///
@@ -52,7 +52,7 @@ enum Command {
     /// Build, inspect or locate body models.
     #[command(subcommand)]
     Body(body_cmd::BodyCommand),
-    /// Draw a contact sheet: per sample RGB with joints and box, IUV, distortion, depth.
+    /// Draw a contact sheet: per sample RGB with joints and box, IUV, distortion, depth, mask.
     Preview(preview_cmd::PreviewArgs),
     /// Export a dataset as WebDataset shards, COCO keypoints or a sample's glTF scene.
     #[command(subcommand)]

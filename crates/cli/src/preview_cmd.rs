@@ -12,8 +12,9 @@ use pdhuman_export::source::Dataset;
 #[command(after_long_help = "\
 One row per sample: the RGB image with the 2D joints (green visible, red hidden), the SMPL
 skeleton and the tight box; the part index I; U (red) and V (green); the distortion image
-T_z / z with its colour bar; the depth (near bright). Under each row: id, FoV, T_z, tau and the
-depth range. Tiles are scaled nearest-neighbour, so every label pixel is a value of its file.
+T_z / z with its colour bar; the depth (near bright); the person mask (white on the body, blue
+where only what the person wears is). Under each row: id, FoV, T_z, tau and the depth range.
+Tiles are scaled nearest-neighbour, so every label pixel is a value of its file.
 
 Example:
   pdhuman preview out/ci-tiny --out preview.png --split test --count 4")]

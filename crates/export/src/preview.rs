@@ -1,7 +1,8 @@
 //! `pdhuman preview`: a contact sheet with one row per sample, to see at a glance what a dataset
 //! holds and whether its labels line up: the RGB image with the 2D joints, the skeleton and the
 //! box drawn on it; the part index as a palette colour; U and V as red and green; the distortion
-//! image (T_z / z) in viridis with its colour bar; the depth (near bright). Under each row: the
+//! image (T_z / z) in viridis with its colour bar; the depth (near bright); the person mask
+//! (white where the body is, blue where only what the person wears is). Under each row: the
 //! sample id, FoV, T_z and tau.
 //!
 //! Tiles are scaled nearest-neighbour, so every label pixel shown is a value of the file (see
@@ -30,6 +31,8 @@ pub const BONE: Rgb = [255, 255, 255];
 pub const JOINT_VISIBLE: Rgb = [40, 230, 60];
 pub const JOINT_HIDDEN: Rgb = [255, 60, 60];
 pub const BOX: Rgb = [255, 210, 0];
+/// Mask pixels without a body part: what the person wears.
+pub const MASK_WORN: Rgb = [70, 140, 255];
 /// Joint discs' radius at the tile's scale.
 pub const JOINT_RADIUS: i64 = 2;
 
@@ -41,15 +44,17 @@ pub enum Column {
     Uv,
     Distortion,
     Depth,
+    Mask,
 }
 
 impl Column {
-    pub const ALL: [Column; 5] = [
+    pub const ALL: [Column; 6] = [
         Column::Rgb,
         Column::Parts,
         Column::Uv,
         Column::Distortion,
         Column::Depth,
+        Column::Mask,
     ];
 
     fn title(self) -> &'static str {
@@ -59,6 +64,7 @@ impl Column {
             Column::Uv => "U red, V green",
             Column::Distortion => "T_z / z",
             Column::Depth => "depth",
+            Column::Mask => "mask, blue: worn",
         }
     }
 }
@@ -99,7 +105,7 @@ impl SheetLayout {
 
     /// The sheet's size in pixels.
     pub fn size(&self) -> (u32, u32) {
-        let (x, _) = self.tile_origin(0, Column::Depth);
+        let (x, _) = self.tile_origin(0, Column::Mask);
         let width = x + self.tile.0 + MARGIN;
         let height =
             MARGIN + HEADER_HEIGHT + self.rows * (self.tile.1 + CAPTION_HEIGHT + GAP) + MARGIN
@@ -234,6 +240,11 @@ fn draw_row(
         _ => [(255.0 - 200.0 * unit(images.depth[i], near, far)).round() as u8; 3],
     });
 
+    let (x, y) = origin(Column::Mask);
+    canvas.paste_scaled(x, y, layout.tile, w, h, |i| {
+        mask_colour(images.mask[i], images.part[i])
+    });
+
     let caption = format!(
         "{}/{}   FoV {:.1}°   T_z {:.2} m   tau {:.2}   z {:.2}-{:.2} m",
         record.split,
@@ -339,6 +350,16 @@ fn draw_colour_bar(
     );
 }
 
+/// The mask tile's colour: white on the body, blue where the mask holds only what the person
+/// wears (garments, hair, shoes), black outside the person.
+fn mask_colour(mask: u8, part: u8) -> Rgb {
+    match (mask, part) {
+        (0, _) => [0, 0, 0],
+        (_, 0) => MASK_WORN,
+        _ => [255, 255, 255],
+    }
+}
+
 /// Smallest and largest value over body pixels (part > 0); (0, 0) for an image with none.
 fn body_range(values: &[f32], part: &[u8]) -> (f64, f64) {
     let body = values
@@ -385,10 +406,19 @@ mod tests {
             distortion.0 + 256 + GAP + COLOUR_BAR_WIDTH + GAP,
             "room for the colour bar"
         );
+        let mask = layout.tile_origin(0, Column::Mask);
+        assert_eq!(mask.0, depth.0 + 256 + GAP, "the mask after the depth");
         let (width, height) = layout.size();
-        assert_eq!(width, depth.0 + 256 + MARGIN);
-        let last = layout.tile_origin(2, Column::Depth);
+        assert_eq!(width, mask.0 + 256 + MARGIN);
+        let last = layout.tile_origin(2, Column::Mask);
         assert_eq!(height, last.1 + 192 + CAPTION_HEIGHT + MARGIN);
+    }
+
+    #[test]
+    fn the_mask_tile_tells_the_body_from_what_is_worn() {
+        assert_eq!(mask_colour(255, 7), [255, 255, 255]);
+        assert_eq!(mask_colour(255, 0), MASK_WORN);
+        assert_eq!(mask_colour(0, 0), [0, 0, 0]);
     }
 
     #[test]
