@@ -223,6 +223,117 @@ fn one_flipped_part_index_fails_the_image_check() {
     );
 }
 
+/// Sample `index`'s mask, decoded with the checker's own reader.
+fn mask_values(root: &Path, split: &str, index: usize) -> Vec<u8> {
+    pdhuman_check::files::decode_mask(&image_bytes(root, split, index, "mask"), [128, 128]).unwrap()
+}
+
+#[test]
+fn a_body_pixel_missing_from_the_mask_fails_the_image_check() {
+    let tmp = copy();
+    let root = tmp.path();
+    let iuv =
+        pdhuman_check::files::decode_iuv(&image_bytes(root, "test", 2, "iuv"), [128, 128]).unwrap();
+    let mut mask = mask_values(root, "test", 2);
+    let pixel = (0..128 * 128)
+        .find(|&i| iuv[3 * i] > 0)
+        .expect("the sample shows a body");
+    assert_eq!(mask[pixel], 255, "the generated mask covers the body");
+    mask[pixel] = 0;
+    replace_image(
+        root,
+        "test",
+        2,
+        "mask",
+        &pdhuman_format::files::encode_mask_png(&mask, 128, 128).unwrap(),
+    );
+    let (code, report) = check(root, &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "images", "test/00000002");
+    let worst = &result(&report, "images")["worst"];
+    assert_eq!(worst["what"], "mask on a body pixel", "{worst:#}");
+    assert_eq!(
+        worst["pixel"],
+        serde_json::json!([pixel % 128, pixel / 128])
+    );
+}
+
+#[test]
+fn an_antialiased_mask_value_fails_the_image_check() {
+    let tmp = copy();
+    let root = tmp.path();
+    let iuv = pdhuman_check::files::decode_iuv(&image_bytes(root, "train", 0, "iuv"), [128, 128])
+        .unwrap();
+    let pixel = (0..128 * 128).find(|&i| iuv[3 * i] == 0).unwrap();
+    let mut mask = mask_values(root, "train", 0);
+    mask[pixel] = 128;
+    let mut png = std::io::Cursor::new(Vec::new());
+    image::GrayImage::from_raw(128, 128, mask)
+        .unwrap()
+        .write_to(&mut png, image::ImageFormat::Png)
+        .unwrap();
+    replace_image(root, "train", 0, "mask", png.get_ref());
+    let (code, report) = check(root, &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "images", "train/00000000");
+    let worst = &result(&report, "images")["worst"];
+    assert_eq!(
+        (&worst["what"], &worst["value"], &worst["pixel"]),
+        (
+            &Value::from("mask value 0 or 255"),
+            &Value::from("128"),
+            &serde_json::json!([pixel % 128, pixel / 128])
+        )
+    );
+}
+
+#[test]
+fn a_changed_mask_file_fails_the_schema_check_by_its_sha256() {
+    let tmp = copy();
+    let root = tmp.path();
+    let path = records(root, "train")[1]["files"]["mask"]["path"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    // Another mask of the right size and format, but not the one the record hashed.
+    let other = image_bytes(root, "train", 2, "mask");
+    assert_ne!(other, image_bytes(root, "train", 1, "mask"));
+    std::fs::write(root.join(path), other).unwrap();
+    let (code, report) = check(root, &[]);
+    assert_eq!(code, 1);
+    assert_caught(&report, "schema", "train/00000001");
+    assert_eq!(
+        result(&report, "schema")["worst"]["what"],
+        "files.mask.sha256"
+    );
+}
+
+#[test]
+fn a_mask_of_the_wrong_size_or_kind_fails_the_schema_check() {
+    for (index, bytes) in [
+        (
+            1,
+            pdhuman_format::files::encode_mask_png(&[0; 64 * 128], 64, 128).unwrap(),
+        ),
+        (
+            3,
+            pdhuman_format::files::encode_rgb_png(&[0; 3 * 128 * 128], 128, 128).unwrap(),
+        ),
+    ] {
+        let tmp = copy();
+        let root = tmp.path();
+        replace_image(root, "test", index, "mask", &bytes);
+        let (code, report) = check(root, &[]);
+        assert_eq!(code, 1);
+        let sample = format!("test/{index:08}");
+        assert_caught(&report, "schema", &sample);
+        assert_eq!(
+            result(&report, "schema")["worst"]["what"],
+            "files.mask format"
+        );
+    }
+}
+
 #[test]
 fn a_deleted_file_fails_the_schema_check() {
     let tmp = copy();

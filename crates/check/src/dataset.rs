@@ -11,8 +11,8 @@ use crate::json::{Field, SchemaError};
 /// SMPL joints per record.
 pub const JOINTS: usize = 24;
 
-/// The four images of a sample, in the contract's order.
-pub const IMAGE_KINDS: [&str; 4] = ["rgb", "iuv", "depth", "distortion"];
+/// The five images of a sample, in the contract's order.
+pub const IMAGE_KINDS: [&str; 5] = ["rgb", "iuv", "depth", "distortion", "mask"];
 
 /// The body model a dataset names.
 #[derive(Debug, Clone, PartialEq)]
@@ -242,8 +242,8 @@ pub struct Record {
     pub id: String,
     pub split: String,
     pub index: u64,
-    /// rgb, iuv, depth, distortion; `None` for records-only datasets.
-    pub files: Option<[FileRef; 4]>,
+    /// rgb, iuv, depth, distortion, mask; `None` for records-only datasets.
+    pub files: Option<[FileRef; 5]>,
     pub image_size: [u32; 2],
     pub camera: CameraRecord,
     pub body: BodyRecord,
@@ -284,12 +284,8 @@ impl Record {
         let files = if files_field.is_null() {
             None
         } else {
-            Some([
-                file(IMAGE_KINDS[0])?,
-                file(IMAGE_KINDS[1])?,
-                file(IMAGE_KINDS[2])?,
-                file(IMAGE_KINDS[3])?,
-            ])
+            let [rgb, iuv, depth, distortion, mask] = IMAGE_KINDS.map(file);
+            Some([rgb?, iuv?, depth?, distortion?, mask?])
         };
         let size = root.get("image_size").array::<2>()?;
         let camera = root.get("camera");

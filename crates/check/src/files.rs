@@ -58,6 +58,15 @@ pub fn decode_iuv(bytes: &[u8], size: [u32; 2]) -> Result<Vec<u16>, String> {
     Ok(image.into_rgb16().into_raw())
 }
 
+/// The person mask: an 8-bit greyscale PNG; returns its values, row-major (whether they are 0
+/// and 255 only is a check of its own, per pixel).
+pub fn decode_mask(bytes: &[u8], size: [u32; 2]) -> Result<Vec<u8>, String> {
+    expect_header(bytes, ImageFormat::Png, ColorType::L8, size)?;
+    let image = image::load_from_memory_with_format(bytes, ImageFormat::Png)
+        .map_err(|e| format!("undecodable PNG: {e}"))?;
+    Ok(image.into_luma8().into_raw())
+}
+
 /// A single-layer, single-channel float32 EXR whose one channel is named `channel`.
 pub fn decode_exr(bytes: &[u8], channel: &str, size: [u32; 2]) -> Result<Vec<f32>, String> {
     use exr::prelude::*;
@@ -151,6 +160,23 @@ mod tests {
                 .unwrap_err()
                 .contains("Jpeg")
         );
+    }
+
+    #[test]
+    fn the_mask_must_be_8_bit_grey_of_the_right_size() {
+        let values = [0, 255, 7, 0, 255, 255];
+        let good = png(&values, 3, 2, image::ExtendedColorType::L8);
+        assert_eq!(decode_mask(&good, [3, 2]).unwrap(), values);
+        assert!(decode_mask(&good, [2, 3]).unwrap_err().contains("3x2"));
+        let rgb = png(&[0; 18], 3, 2, image::ExtendedColorType::Rgb8);
+        let err = decode_mask(&rgb, [3, 2]).unwrap_err();
+        assert!(err.contains("Rgb8") && err.contains("L8"), "{err}");
+        let wide: Vec<u8> = [0u16, 65535, 0, 0, 65535, 0]
+            .iter()
+            .flat_map(|v| v.to_ne_bytes())
+            .collect();
+        let sixteen = png(&wide, 3, 2, image::ExtendedColorType::L16);
+        assert!(decode_mask(&sixteen, [3, 2]).unwrap_err().contains("L16"));
     }
 
     #[test]

@@ -23,7 +23,7 @@ pub use zolly::ZollyStats;
 
 use crate::dataset::{Dataset, IMAGE_KINDS, Record, SplitRecords};
 use crate::error::CheckError;
-use crate::files::{check_rgb, decode_exr, decode_iuv, sha256_hex};
+use crate::files::{check_rgb, decode_exr, decode_iuv, decode_mask, sha256_hex};
 use crate::geometry::{in_image, intrinsics_of, project};
 use crate::raycast::RayCaster;
 use crate::report::{CheckResult, Probe, Report, Stat};
@@ -489,13 +489,13 @@ fn read_files(p: &mut Probe, ctx: &Context, split: &str, record: &Record) -> Opt
         (None, false) => return None,
         (None, true) => {
             p.require("files", None, false, || {
-                ("null".into(), "four images (dataset mode images)".into())
+                ("null".into(), "five images (dataset mode images)".into())
             });
             return None;
         }
         (Some(_), false) => {
             p.require("files", None, false, || {
-                ("four images".into(), "null (records-only dataset)".into())
+                ("five images".into(), "null (records-only dataset)".into())
             });
             return None;
         }
@@ -505,10 +505,11 @@ fn read_files(p: &mut Probe, ctx: &Context, split: &str, record: &Record) -> Opt
     let mut iuv = None;
     let mut depth = None;
     let mut distortion = None;
+    let mut person = None;
     for (kind, file) in IMAGE_KINDS.iter().zip(files) {
         let extension = match *kind {
             "rgb" => manifest.rgb_extension,
-            "iuv" => "png",
+            "iuv" | "mask" => "png",
             _ => "exr",
         };
         let expected = format!("images/{split}/{kind}/{}.{extension}", record.id);
@@ -538,7 +539,8 @@ fn read_files(p: &mut Probe, ctx: &Context, split: &str, record: &Record) -> Opt
             "rgb" => check_rgb(&bytes, extension, size),
             "iuv" => decode_iuv(&bytes, size).map(|v| iuv = Some(v)),
             "depth" => decode_exr(&bytes, "Z", size).map(|v| depth = Some(v)),
-            _ => decode_exr(&bytes, "Y", size).map(|v| distortion = Some(v)),
+            "distortion" => decode_exr(&bytes, "Y", size).map(|v| distortion = Some(v)),
+            _ => decode_mask(&bytes, size).map(|v| person = Some(v)),
         };
         if let Err(e) = decoded {
             p.require(&format!("files.{kind} format"), None, false, || {
@@ -551,5 +553,6 @@ fn read_files(p: &mut Probe, ctx: &Context, split: &str, record: &Record) -> Opt
         iuv: iuv?,
         depth: depth?,
         distortion: distortion?,
+        person: person?,
     })
 }

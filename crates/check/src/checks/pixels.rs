@@ -1,7 +1,10 @@
 //! Check 4, images: the label images against a CPU ray cast of the posed mesh.
 //!
 //! Every pixel is first checked for internal consistency, which needs no ray cast (background is
-//! zero in all labels, body pixels have depth > 0, a part in 1..=24 and distortion = T_z / depth).
+//! zero in all labels, body pixels have depth > 0, a part in 1..=24 and distortion = T_z / depth;
+//! the person mask is 0 or 255 everywhere and 255 on every body pixel. The mask's pixels beyond the
+//! body are what the person wears, which the body file does not describe, so no ray is cast for
+//! them).
 //! Then rays are cast through pixel centres: every pixel with `--full`, else the silhouette's
 //! neighbourhood (within 2 px) plus pseudo-random pixels inside and around the body's box.
 //! A mask disagreement is excepted within 1 px of the silhouette, i.e. when the ray through a
@@ -47,7 +50,7 @@ pub const MAX_LAYERS: usize = 4;
 pub const BOX_PIXELS: usize = 500;
 pub const IMAGE_PIXELS: usize = 100;
 
-/// The three label images of a sample, as decoded.
+/// The label images of a sample, as decoded.
 #[derive(Debug, Clone)]
 pub struct Labels {
     pub size: [u32; 2],
@@ -55,6 +58,8 @@ pub struct Labels {
     pub iuv: Vec<u16>,
     pub depth: Vec<f32>,
     pub distortion: Vec<f32>,
+    /// The person mask's values (255 where the person is seen, 0 elsewhere, if it is right).
+    pub person: Vec<u8>,
 }
 
 #[cfg(test)]
@@ -67,6 +72,7 @@ impl Labels {
             iuv: vec![0; 3 * n],
             depth: vec![0.0; n],
             distortion: vec![0.0; n],
+            person: vec![0; n],
         }
     }
 }
@@ -80,7 +86,8 @@ impl Labels {
         self.part(i) > 0
     }
 
-    pub fn mask(&self) -> Vec<bool> {
+    /// Whether each pixel is a body pixel (part > 0).
+    pub fn body_mask(&self) -> Vec<bool> {
         (0..self.depth.len()).map(|i| self.is_body(i)).collect()
     }
 
@@ -154,7 +161,7 @@ pub fn pixels_to_cast(labels: &Labels, full: bool, seed: u64) -> Vec<usize> {
     if full {
         return (0..n).collect();
     }
-    let mut chosen = silhouette_band(&labels.mask(), labels.size, 2);
+    let mut chosen = silhouette_band(&labels.body_mask(), labels.size, 2);
     let mut rng = Lcg(seed ^ 0x9e37_79b9_7f4a_7c15);
     if let Some([x, y, bw, bh]) = labels.bbox() {
         let x0 = (x as usize).saturating_sub(2);
@@ -392,8 +399,20 @@ pub fn check_images(p: &mut Probe, labels: &Labels, scene: &Scene, pixels: &[usi
     let w = labels.size[0] as usize;
     let at = |i: usize| Some([(i % w) as u32, (i / w) as u32]);
     for i in 0..labels.depth.len() {
-        let (depth, distortion) = (labels.depth[i], labels.distortion[i]);
+        let (depth, distortion, person) = (labels.depth[i], labels.distortion[i], labels.person[i]);
+        p.require(
+            "mask value 0 or 255",
+            at(i),
+            matches!(person, 0 | 255),
+            || (person.to_string(), "0 or 255 (never antialiased)".into()),
+        );
         if labels.is_body(i) {
+            p.require("mask on a body pixel", at(i), person == 255, || {
+                (
+                    person.to_string(),
+                    "255: every IUV body pixel is a person pixel".into(),
+                )
+            });
             let part = labels.part(i);
             p.require("part index in 1..=24", at(i), part <= 24, || {
                 (part.to_string(), "1..=24".into())
@@ -568,8 +587,12 @@ mod tests {
     /// The labels a correct renderer writes for [`square_scene`]: pixels 4..12 in both axes.
     fn square_labels(k: &Intrinsics) -> Labels {
         let n = 16 * 16;
-        let (mut iuv, mut depth, mut distortion) =
-            (vec![0u16; 3 * n], vec![0f32; n], vec![0f32; n]);
+        let (mut iuv, mut depth, mut distortion, mut person) = (
+            vec![0u16; 3 * n],
+            vec![0f32; n],
+            vec![0f32; n],
+            vec![0u8; n],
+        );
         for y in 4..12 {
             for x in 4..12 {
                 let i = y * 16 + x;
@@ -584,6 +607,7 @@ mod tests {
                 iuv[3 * i + 2] = ((py + 0.5) * 0.1 * 65535.0).round() as u16;
                 depth[i] = 2.0;
                 distortion[i] = (1.5f64 / 2.0) as f32;
+                person[i] = 255;
             }
         }
         Labels {
@@ -591,6 +615,7 @@ mod tests {
             iuv,
             depth,
             distortion,
+            person,
         }
     }
 
@@ -644,7 +669,39 @@ mod tests {
         grown.iuv[3 * outside] = 3;
         grown.depth[outside] = 2.0;
         grown.distortion[outside] = 0.75;
+        grown.person[outside] = 255;
         assert!(run(&grown).failed());
+    }
+
+    #[test]
+    fn the_mask_covers_every_body_pixel_with_255_and_holds_nothing_but_0_and_255() {
+        let (_, _, k) = square_scene();
+        let good = square_labels(&k);
+        let inside = 9 * 16 + 5;
+        let outside = 2 * 16 + 2;
+        // What the person wears widens the mask beyond the body: not a failure.
+        let mut worn = good.clone();
+        worn.person[outside] = 255;
+        worn.person[4 * 16 + 3] = 255;
+        assert!(!run(&worn).failed());
+        // A body pixel outside the mask is one, with its pixel and values named.
+        let mut uncovered = good.clone();
+        uncovered.person[inside] = 0;
+        let p = run(&uncovered);
+        assert!(p.failed());
+        let worst = p.worst().unwrap();
+        assert_eq!(
+            (worst.what.as_str(), worst.pixel, worst.value.as_str()),
+            ("mask on a body pixel", Some([5, 9]), "0")
+        );
+        // So is an antialiased value, on the body or off it.
+        for i in [inside, outside] {
+            let mut grey = good.clone();
+            grey.person[i] = 128;
+            let p = run(&grey);
+            assert!(p.failed(), "pixel {i}");
+            assert_eq!(p.worst().unwrap().value, "128");
+        }
     }
 
     #[test]
@@ -671,9 +728,11 @@ mod tests {
         labels
     }
 
-    /// Stores part `part` at depth `z` in pixel `i` (part 0 and z 0: background).
+    /// Stores part `part` at depth `z` in pixel `i` (part 0 and z 0: background), and the mask
+    /// that goes with it.
     fn set_label(labels: &mut Labels, i: usize, part: u8, z: f64, t_z: f64) {
         labels.iuv[3 * i] = u16::from(part);
+        labels.person[i] = if part > 0 { 255 } else { 0 };
         labels.depth[i] = z as f32;
         labels.distortion[i] = if z > 0.0 { (t_z / z) as f32 } else { 0.0 };
     }
@@ -814,7 +873,7 @@ mod tests {
         let (_, _, k) = square_scene();
         let labels = square_labels(&k);
         let pixels = pixels_to_cast(&labels, false, 7);
-        let band = silhouette_band(&labels.mask(), labels.size, 2);
+        let band = silhouette_band(&labels.body_mask(), labels.size, 2);
         assert!(
             band.iter()
                 .enumerate()
