@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Samples per second of pdhuman_reader.PDHumanDataset against a bare decode loop, in one process.
 
-The bare loop decodes the same four files per sample with the fastest decoders found, without checks,
+The bare loop decodes the same five files per sample with the fastest decoders found, without checks,
 conversions or annotations: the floor the reader is measured against. Variants run in turns within
 each round (A, B, C, A, B, C, ...) so that load from other processes falls on all of them alike; the
 table gives the median over rounds of the wall time and of the CPU time (user plus system, less
@@ -41,6 +41,7 @@ def bare_sample(paths):
     cv2.imread(paths["iuv"], cv2.IMREAD_UNCHANGED)
     bare_exr(paths["depth"])
     bare_exr(paths["distortion"])
+    cv2.imread(paths["mask"], cv2.IMREAD_UNCHANGED)
 
 
 def reader_steps(paths, records):

@@ -55,6 +55,11 @@ class PDHumanDataset:
         for field in self.fields:
             image = None
             if files is not None:
+                if field not in files:
+                    raise ValueError(
+                        f"{self.root}: sample {self.split}/{record['id']} records no {field!r} file "
+                        f"(it has {sorted(files)}: a dataset written before that file existed); leave {field!r} out of fields="
+                    )
                 path = os.path.join(self.root, files[field]["path"])
                 image = decode_field(field, read_bytes(path), path, out)
             add_image(sample, field, image, out)

@@ -1,4 +1,4 @@
-"""Decoders for the four image files of a sample, from bytes (a WebDataset member) or from a path.
+"""Decoders for the five image files of a sample, from bytes (a WebDataset member) or from a path.
 
 Chosen by measurement (scripts/bench_python_reader.py, figures in docs/EXPORTS.md): OpenCV for both
 PNGs and JPEG, the OpenEXR wheel for EXR (OpenCV's wheels are built without OpenEXR). Every decoder
@@ -94,6 +94,16 @@ def decode_iuv_png(data, name="<iuv>", out=None):
     return _bgr_to_rgb(_imdecode(data, name), out, name)
 
 
+def decode_mask_png(data, name="<mask>", out=None):
+    """The 8-bit greyscale person mask PNG bytes as an (H, W) uint8 array: 255 where the person (body,
+    garments, hair, shoes) is seen, 0 elsewhere."""
+    bit_depth, colour = png_header(data, name)
+    if (bit_depth, colour) != (8, "grey"):
+        raise ValueError(f"{name}: expected an 8-bit greyscale PNG (the person mask), found bit depth {bit_depth}, colour type {colour}")
+    # A greyscale PNG at 8 bits decodes as stored: an (H, W) uint8 array.
+    return _into(_imdecode(data, name), out, name)
+
+
 def decode_exr_channel(data, channel, name="<exr>", out=None):
     """The bytes of a single-channel float32 EXR (channel "Z" for depth, "Y" for distortion) as an
     (H, W) float32 array."""
@@ -133,6 +143,11 @@ def read_rgb(path):
 def read_iuv_png(path):
     """The 16-bit IUV PNG file as an (H, W, 3) uint16 array (see :func:`decode_iuv_png`)."""
     return decode_iuv_png(read_bytes(path), str(path))
+
+
+def read_mask_png(path):
+    """The 8-bit greyscale person mask PNG file as an (H, W) uint8 array (see :func:`decode_mask_png`)."""
+    return decode_mask_png(read_bytes(path), str(path))
 
 
 def read_exr_channel(path, channel):

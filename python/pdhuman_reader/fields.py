@@ -3,9 +3,9 @@ asked for."""
 
 import numpy as np
 
-from .decode import decode_exr_channel, decode_iuv_png, decode_rgb, part_and_uv
+from .decode import decode_exr_channel, decode_iuv_png, decode_mask_png, decode_rgb, part_and_uv
 
-IMAGE_FIELDS = ("rgb", "iuv", "depth", "distortion")
+IMAGE_FIELDS = ("rgb", "iuv", "depth", "distortion", "mask")
 # The arrays each field fills, as (sample key, dtype, channels; None for an (H, W) array): the IUV
 # image also gives its part index and UV.
 FIELD_ARRAYS = {
@@ -13,6 +13,7 @@ FIELD_ARRAYS = {
     "iuv": (("iuv", np.uint16, 3), ("part", np.uint8, None), ("uv", np.float32, 2)),
     "depth": (("depth", np.float32, None),),
     "distortion": (("distortion", np.float32, None),),
+    "mask": (("mask", np.uint8, None),),
 }
 FIELD_KEYS = {field: tuple(key for key, _, _ in arrays) for field, arrays in FIELD_ARRAYS.items()}
 _DECODERS = {
@@ -20,6 +21,7 @@ _DECODERS = {
     "iuv": decode_iuv_png,
     "depth": lambda data, name, out=None: decode_exr_channel(data, "Z", name, out),
     "distortion": lambda data, name, out=None: decode_exr_channel(data, "Y", name, out),
+    "mask": decode_mask_png,
 }
 # Offsets of the arrays within a sample's block: a cache line apart.
 _ALIGN = 64
@@ -37,7 +39,7 @@ def sample_arrays(image_size, fields):
     """{sample key: empty array} for every array the ``fields`` fill at ``image_size`` ([W, H], as
     the record gives it), all of them views of one block allocated here, one per sample.
 
-    One allocation instead of six: glibc's malloc hands a freed block of this size back to the
+    One allocation instead of seven: glibc's malloc hands a freed block of this size back to the
     kernel the first time only (freeing it raises its own adaptive thresholds above the block's
     size), so the next samples reuse the same memory instead of faulting fresh pages in; six
     separate arrays freed together made it trim the heap after every sample. (Samples held and

@@ -2,7 +2,7 @@
 the conversion of a shard sample to the dict :class:`PDHumanDataset` yields.
 
 Members per sample (docs/EXPORTS.md): ``{id}.rgb.png`` (or ``.rgb.jpg``), ``{id}.iuv.png``,
-``{id}.depth.exr``, ``{id}.distortion.exr`` and ``{id}.json``. WebDataset's own image decoders go
+``{id}.depth.exr``, ``{id}.distortion.exr``, ``{id}.mask.png`` and ``{id}.json``. WebDataset's own image decoders go
 through Pillow, which reads the 16-bit IUV PNG as 8-bit without a word, so the image members must
 be decoded here: put :func:`decode_member` first in ``.decode(...)``, or leave the members as bytes
 and let :func:`shard_sample` decode only the fields asked for.
@@ -14,7 +14,7 @@ from .annotations import annotations
 from .fields import IMAGE_FIELDS, add_image, check_fields, decode_field, sample_arrays
 
 # Member kind (the name after the sample key) -> image field.
-MEMBER_FIELDS = {"rgb.png": "rgb", "rgb.jpg": "rgb", "iuv.png": "iuv", "depth.exr": "depth", "distortion.exr": "distortion"}
+MEMBER_FIELDS = {"rgb.png": "rgb", "rgb.jpg": "rgb", "iuv.png": "iuv", "depth.exr": "depth", "distortion.exr": "distortion", "mask.png": "mask"}
 
 
 def member_kind(name):

@@ -12,8 +12,9 @@ def file_bytes(source):
     return source if isinstance(source, bytes) else open(source, "rb").read()
 
 
-def decode_png16_rgb(source):
-    """Minimal PNG decoder for 16-bit RGB, non-interlaced: IDAT, inflate, undo the row filters."""
+def _decode_png(source, depth, colour):
+    """Minimal PNG decoder for one bit depth (8 or 16) and colour type (0 grey, 2 RGB), non-interlaced:
+    IDAT, inflate, undo the row filters. Returns (height, width, the unfiltered sample bytes)."""
     data = file_bytes(source)
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     pos, idat = 8, b""
@@ -21,12 +22,12 @@ def decode_png16_rgb(source):
         length, kind = struct.unpack(">I4s", data[pos : pos + 8])
         body = data[pos + 8 : pos + 8 + length]
         if kind == b"IHDR":
-            width, height, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", body)
-            assert (depth, colour, interlace) == (16, 2, 0)
+            width, height, found_depth, found_colour, _, _, interlace = struct.unpack(">IIBBBBB", body)
+            assert (found_depth, found_colour, interlace) == (depth, colour, 0)
         elif kind == b"IDAT":
             idat += body
         pos += 12 + length
-    raw, bpp = zlib.decompress(idat), 6
+    raw, bpp = zlib.decompress(idat), {0: 1, 2: 3}[colour] * depth // 8
     stride = width * bpp
     prev, out = bytearray(stride), bytearray()
     for y in range(height):
@@ -47,7 +48,19 @@ def decode_png16_rgb(source):
                 line[i] = (line[i] + (a if pa <= pb and pa <= pc else b if pb <= pc else c)) & 255
         out += line
         prev = line
-    return np.frombuffer(bytes(out), dtype=">u2").reshape(height, width, 3).astype(np.uint16)
+    return height, width, bytes(out)
+
+
+def decode_png16_rgb(source):
+    """A 16-bit RGB PNG as an (H, W, 3) uint16 array."""
+    height, width, samples = _decode_png(source, 16, 2)
+    return np.frombuffer(samples, dtype=">u2").reshape(height, width, 3).astype(np.uint16)
+
+
+def decode_png8_grey(source):
+    """An 8-bit greyscale PNG as an (H, W) uint8 array."""
+    height, width, samples = _decode_png(source, 8, 0)
+    return np.frombuffer(samples, dtype=np.uint8).reshape(height, width).copy()
 
 
 def unrle(block):

@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from independent_decoders import decode_exr_single_f32, decode_png16_rgb
+from independent_decoders import decode_exr_single_f32, decode_png8_grey, decode_png16_rgb
 
 import pdhuman_reader.decode
 from pdhuman_reader import PDHumanDataset, read_iuv_png, torch_dataset
@@ -38,8 +38,14 @@ def test_arrays_equal_the_files(dataset_dir, records, split):
         name, distortion = decode_exr_single_f32(files["distortion"])
         assert name == "Y"
         np.testing.assert_array_equal(sample["distortion"], distortion)
-        # The labels agree with each other: body pixels have depth, distortion = T_z / z.
+        mask = decode_png8_grey(files["mask"])
+        assert sample["mask"].dtype == np.uint8 and sample["mask"].shape == (h, w)
+        np.testing.assert_array_equal(sample["mask"], mask)
+        # The labels agree with each other: body pixels have depth, distortion = T_z / z, and are
+        # person pixels of a mask that holds 0 and 255 only.
         body = iuv[..., 0] > 0
+        assert set(np.unique(mask)) <= {0, 255} and body.any()
+        assert (mask[body] == 255).all()
         np.testing.assert_array_equal(depth > 0, body)
         np.testing.assert_array_equal(distortion[body], (rec["T_z"] / depth[body].astype(np.float64)).astype(np.float32))
         assert sample["tau"] == pytest.approx(float(distortion.max()), rel=1e-6)

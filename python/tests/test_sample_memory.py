@@ -116,7 +116,7 @@ print((resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before) / (3 * len(d
 @pytest.mark.skipif(platform.system() != "Linux" or platform.libc_ver()[0] != "glibc", reason="the page fault figure is glibc's malloc on Linux")
 def test_512_samples_do_not_fault_their_memory_in_each_time(dataset_dir, tmp_path):
     """The ci-tiny test split scaled up to 512x512 (nearest neighbour), read in a fresh process with
-    the default malloc settings: per sample, far fewer page faults than the sample's 6.5 MB of
+    the default malloc settings: per sample, far fewer page faults than the sample's 6.75 MB of
     arrays would take (six arrays freed together made glibc trim them off every sample: ~1600)."""
     root = shutil.copytree(dataset_dir, tmp_path / "big")
     lines = (root / "samples" / "test.jsonl").read_text().splitlines()
@@ -126,7 +126,7 @@ def test_512_samples_do_not_fault_their_memory_in_each_time(dataset_dir, tmp_pat
         record["image_size"] = [512, 512]
         for field, file in record["files"].items():
             path = root / file["path"]
-            if field in ("rgb", "iuv"):
+            if field in ("rgb", "iuv", "mask"):
                 image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
                 cv2.imwrite(str(path), cv2.resize(image, (512, 512), interpolation=cv2.INTER_NEAREST))
             else:
@@ -135,7 +135,7 @@ def test_512_samples_do_not_fault_their_memory_in_each_time(dataset_dir, tmp_pat
                 write_exr(path, channel, np.ascontiguousarray(pixels[np.arange(512) * h // 512][:, np.arange(512) * w // 512]))
     (root / "samples" / "test.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     assert PDHumanDataset(root, "test")[0]["uv"].shape == (512, 512, 2)
-    sample_pages = 512 * 512 * (3 + 6 + 1 + 8 + 4 + 4) / resource.getpagesize()
+    sample_pages = 512 * 512 * (3 + 6 + 1 + 8 + 4 + 4 + 1) / resource.getpagesize()
     env = dict(os.environ, PYTHONPATH=str(Path(pdhuman_reader.__file__).resolve().parents[1]))
     for name in ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_", "MALLOC_TOP_PAD_", "GLIBC_TUNABLES"):
         env.pop(name, None)

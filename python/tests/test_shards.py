@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import assert_samples_equal
-from independent_decoders import decode_exr_single_f32, decode_png16_rgb
+from independent_decoders import decode_exr_single_f32, decode_png8_grey, decode_png16_rgb
 
 from pdhuman_reader import PDHumanDataset, decode_member, shard_sample
 
@@ -38,6 +38,9 @@ def test_decode_member_matches_our_decoders(shards_dir):
             name, expected = decode_exr_single_f32(sample[kind])
             assert name == channel
             np.testing.assert_array_equal(decode_member(f".{kind}", sample[kind]), expected)
+        mask = decode_member(f"{key}.mask.png", sample["mask.png"])
+        assert mask.dtype == np.uint8 and mask.shape == iuv.shape[:2]
+        np.testing.assert_array_equal(mask, decode_png8_grey(sample["mask.png"]))
         assert decode_member(".rgb.png", sample["rgb.png"]).shape == (*iuv.shape[:2], 3)
         assert decode_member(".json", sample["json"]) is None
 
