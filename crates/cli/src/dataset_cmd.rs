@@ -31,7 +31,9 @@ Examples:
   pdhuman stats /data/pdhuman --against paper --json > stats.json
 
 Rows are the training split and the test protocols p1..p5 (tau >= 1.4 ... 3.0); each cell shows
-our mean beside the paper's. Records-only datasets (generate --records-only) work too: tau then
+our mean beside the paper's. Then per split: how many distinct poses its first 2,000 samples hold
+(greedy clusters of root-aligned joints at 10 cm mean per-joint distance) and the reach (how far
+the nearest vertex stands in front of the pelvis along the camera's axis), by pose source. Records-only datasets (generate --records-only) work too: tau then
 comes from the vertices, which makes stats a quick check of a recipe before rendering.")]
 pub struct StatsArgs {
     /// The dataset directory.
@@ -75,6 +77,22 @@ pub fn run_merge(args: &MergeArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Per split: distinct poses among the first samples and the reach (docs/POSES.md).
+fn print_pose_stats(dir: &std::path::Path) -> Result<()> {
+    let Some(manifest) = pdhuman_format::manifest::DatasetManifest::read(dir)? else {
+        return Ok(());
+    };
+    for &split in manifest.splits.keys() {
+        let records = pdhuman_format::finish::read_records(dir, split)?;
+        if records.is_empty() {
+            continue;
+        }
+        let stats = pdhuman_format::stats::poses::pose_stats(&records);
+        print!("{}", pdhuman_format::stats::poses::render_pose_stats(split.name(), &stats));
+    }
+    Ok(())
+}
+
 pub fn run_stats(args: &StatsArgs) -> Result<ExitCode> {
     let columns = pdhuman_format::stats::dataset_columns(&args.dir)?;
     let manifest = pdhuman_format::manifest::DatasetManifest::read(&args.dir)?;
@@ -95,6 +113,9 @@ pub fn run_stats(args: &StatsArgs) -> Result<ExitCode> {
             print!("{}", comparison.to_text());
         }
         None => print!("{}", pdhuman_format::stats::render_table(&columns, width)),
+    }
+    if !args.json {
+        print_pose_stats(&args.dir)?;
     }
     if let Some(dir) = &args.plots {
         let dataset = pdhuman_export::source::Dataset::open(&args.dir)?;

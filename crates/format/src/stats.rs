@@ -1,6 +1,8 @@
 //! `pdhuman stats`: the paper's statistics table for a dataset (contract section 5), beside the
 //! paper's own numbers.
 
+pub mod poses;
+
 use std::fmt::Write as _;
 use std::path::Path;
 
