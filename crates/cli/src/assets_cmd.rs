@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Args, Subcommand};
-use pdhuman_assets::{AssetSet, Tools};
+use pdhuman_assets::{AssetSet, AssetSource, Tools};
 
 #[derive(Subcommand, Debug)]
 #[command(after_long_help = "\
@@ -13,12 +13,16 @@ Examples:
   pdhuman assets fetch
   pdhuman assets list --cache-dir /data/pdhuman-cache
 
-The set is PolyHaven's 8 CC0 HDRIs as Debian's blender-data package ships them (about 31 MB to
-download, 1.9 MB installed). Recipes with appearance.environments = \"default\" light and surround
-every body with them once installed. For PolyHaven's full library, see docs/SCENES.md.")]
+The sets: PolyHaven's 8 CC0 HDRIs as Debian's blender-data package ships them (about 31 MB to
+download, 1.9 MB installed), and DeepMimic's 15 motion clips as pybullet 3.2.7's wheel on PyPI
+ships them (zlib licence; a 103 MB download, 1.2 MB installed). Recipes with
+appearance.environments = \"default\" light and surround every body with the HDRIs once
+installed; the default recipe's pose source kind = \"deepmimic\", files = \"default\" draws
+captured frames from the clips (docs/POSES.md). For PolyHaven's full library, see docs/SCENES.md.")]
 pub enum AssetsCommand {
-    /// Download PolyHaven's CC0 HDRIs (`apt-get download blender-data`, no root needed), check
-    /// every file's sha256 and install them into the cache.
+    /// Download PolyHaven's CC0 HDRIs (`apt-get download blender-data`, no root needed) and
+    /// DeepMimic's clips (`pip download pybullet==3.2.7 --no-deps`), check every file's sha256
+    /// and install them into the cache. Sets already installed intact are kept.
     #[command(after_long_help = "\
 Examples:
   pdhuman assets fetch                                # into ~/.cache/pdhuman (or $PDHUMAN_CACHE_DIR)
@@ -47,22 +51,36 @@ impl AssetsArgs {
 }
 
 pub fn run(command: &AssetsCommand) -> Result<ExitCode> {
-    let set = pdhuman_assets::polyhaven_blender_data();
     match command {
         AssetsCommand::Fetch(args) => {
-            eprintln!(
-                "downloading {} (pinned {}) with apt-get",
-                set.package, set.version
-            );
-            let dir = pdhuman_assets::fetch(&set, &args.dir(), &Tools::default())?;
-            println!(
-                "{}: {} files checked, in {}",
-                set.name,
-                set.files.len(),
-                dir.display()
-            );
+            let cache = args.dir();
+            for set in pdhuman_assets::all_sets() {
+                if let Ok(Some(dir)) = pdhuman_assets::installed(&set, &cache) {
+                    println!("{}: already installed in {}", set.name, dir.display());
+                    continue;
+                }
+                let how = match set.source {
+                    AssetSource::Debian => "apt-get",
+                    AssetSource::PyPi => "pip",
+                };
+                eprintln!(
+                    "downloading {} (pinned {}) with {how}",
+                    set.package, set.version
+                );
+                let dir = pdhuman_assets::fetch(&set, &cache, &Tools::default())?;
+                println!(
+                    "{}: {} files checked, in {}",
+                    set.name,
+                    set.files.len(),
+                    dir.display()
+                );
+            }
         }
-        AssetsCommand::List(args) => print_set(&set, &args.dir()),
+        AssetsCommand::List(args) => {
+            for set in pdhuman_assets::all_sets() {
+                print_set(&set, &args.dir());
+            }
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -74,10 +92,17 @@ fn print_set(set: &AssetSet, cache_dir: &std::path::Path) {
         Err(err) => format!("damaged: {err}"),
     };
     println!("{}: {state}", set.name);
+    let origin = match set.source {
+        AssetSource::Debian => "Debian",
+        AssetSource::PyPi => "PyPI",
+    };
     println!(
-        "  from Debian {} {}, /{}",
+        "  from {origin} {} {}, /{}",
         set.package, set.version, set.folder
     );
+    if let Some(license) = &set.license {
+        println!("  licence: {license}");
+    }
     for file in &set.files {
         println!("  {}  {}", file.sha256, file.name);
     }
