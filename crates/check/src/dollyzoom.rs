@@ -1,4 +1,5 @@
-//! `pdhuman dollyzoom`: the paper's Sup. Mat. dolly-zoom table on a standing body.
+//! `pdhuman dollyzoom`: the paper's Sup. Mat. dolly-zoom table over a pose set
+//! ([`dolly_zoom_pose_table`]) or on one standing body ([`dolly_zoom_table`]).
 //!
 //! The body stands in the zero pose with the arms lowered ([`ARM_LOWERING_DEG`] about the body's
 //! forward axis at each shoulder, so they hang beside the torso instead of the T-pose). A camera
@@ -19,6 +20,8 @@ use crate::error::CheckError;
 use crate::raycast::{Intrinsics, RayCastError, RayCaster};
 
 pub const IMAGE_PX: u32 = 224;
+/// The near plane of the pose-set table, the default recipe's `camera.near_m`.
+pub const NEAR_M: f64 = 0.01;
 /// The fraction of the image height the body spans at the pelvis depth.
 pub const FILL: f64 = 0.8;
 /// Each arm is lowered this far from the T-pose, about the body's forward (+Z) axis.
@@ -45,6 +48,8 @@ pub struct DollyZoomRow {
     pub joint_error_px: f64,
     pub paper_tau: f64,
     pub paper_error_px: f64,
+    /// Poses averaged in this row (1 for the standing table).
+    pub poses: usize,
 }
 
 /// The standing pose: zero pose and shape, arms lowered beside the body.
@@ -75,6 +80,85 @@ pub fn dolly_zoom_table(model: &BodyModel) -> Result<Vec<DollyZoomRow>, CheckErr
             Ok(row)
         })
         .collect()
+}
+
+/// The table averaged over a pose set, as the paper's was over CMU-MoSh: each pose (zero shape) is
+/// turned about the vertical so that its heading faces the camera, keeping its tilt, and every
+/// column is the mean over the poses at that T_z. A pose with a vertex nearer the camera than
+/// [`NEAR_M`] at a T_z (the camera inside or against the body, which the generator rejects too)
+/// is left out of that row; `poses` counts the rest.
+pub fn dolly_zoom_pose_table(
+    model: &BodyModel,
+    poses: &[SmplParams],
+) -> Result<Vec<DollyZoomRow>, CheckError> {
+    let mut sums = vec![[0.0; 5]; DISTANCES_M.len()];
+    let mut counts = vec![0usize; DISTANCES_M.len()];
+    for pose in poses {
+        let facing = SmplParams {
+            global_orient: facing_camera(pose.global_orient),
+            ..pose.clone()
+        };
+        let posed = model.forward(&facing)?;
+        let pelvis_z = posed.joints[0][2];
+        let reach = posed
+            .vertices
+            .iter()
+            .map(|v| v[2] - pelvis_z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        for (i, &t_z) in DISTANCES_M.iter().enumerate() {
+            if t_z - reach < NEAR_M {
+                continue;
+            }
+            counts[i] += 1;
+            let row = dolly_zoom_row(&posed.vertices, model.faces(), &posed.joints, t_z).map_err(
+                |source| CheckError::Mesh {
+                    path: model.origin().into(),
+                    source,
+                },
+            )?;
+            let cells = [
+                row.fov_deg,
+                row.focal_px,
+                row.tau,
+                row.tau_vertices,
+                row.joint_error_px,
+            ];
+            for (sum, cell) in sums[i].iter_mut().zip(cells) {
+                *sum += cell;
+            }
+        }
+    }
+    Ok(DISTANCES_M
+        .iter()
+        .zip(&sums)
+        .enumerate()
+        .map(|(i, (&t_z, sum))| {
+            let n = counts[i].max(1) as f64;
+            DollyZoomRow {
+                t_z_m: t_z,
+                fov_deg: sum[0] / n,
+                focal_px: sum[1] / n,
+                tau: sum[2] / n,
+                tau_vertices: sum[3] / n,
+                joint_error_px: sum[4] / n,
+                paper_tau: PAPER_TAU[i],
+                paper_error_px: PAPER_ERROR_PX[i],
+                poses: counts[i],
+            }
+        })
+        .collect())
+}
+
+/// `global_orient` turned about the world's vertical so that the body's heading (its forward
+/// axis, or for a body lying down its left axis turned onto forward) points at +Z.
+pub fn facing_camera(global_orient: [f64; 3]) -> [f64; 3] {
+    let orient = glam::DQuat::from_scaled_axis(glam::DVec3::from(global_orient));
+    let (forward, left) = (orient * glam::DVec3::Z, orient * glam::DVec3::X);
+    let heading = glam::DVec2::new(forward.x - left.z, forward.z + left.x);
+    let yaw = heading.x.atan2(heading.y);
+    (glam::DQuat::from_rotation_y(-yaw) * orient)
+        .to_scaled_axis()
+        .to_array()
 }
 
 /// One row for a body given in SMPL's world frame (Y up, facing +Z), seen from the front with the
@@ -153,7 +237,33 @@ pub fn dolly_zoom_row(
         joint_error_px: errors.iter().sum::<f64>() / errors.len().max(1) as f64,
         paper_tau: 0.0,
         paper_error_px: 0.0,
+        poses: 1,
     })
+}
+
+/// The pose-set table as text, ours beside the paper's; `poses` says what was averaged.
+pub fn pose_set_text(rows: &[DollyZoomRow], poses: &str) -> String {
+    let mut out = format!(
+        "dolly zoom over {poses}, each turned to face the camera, {IMAGE_PX}x{IMAGE_PX}, body height = {FILL} of the frame at the pelvis depth\n\
+         means over the poses; tau: max T_z/z over the ray-cast visible surface; error: mean |weak - perspective| of the 24 joints (px)\n\
+         (a pose with a vertex within {NEAR_M} m of the camera is left out of that row)\n\
+         {:>6} {:>6} {:>8} {:>7} {:>8} {:>10} {:>11} {:>10}\n",
+        "T_z m", "poses", "FoV deg", "tau", "paper", "tau verts", "error px", "paper px"
+    );
+    for r in rows {
+        out.push_str(&format!(
+            "{:>6.2} {:>6} {:>8.2} {:>7.3} {:>8.2} {:>10.3} {:>11.3} {:>10.2}\n",
+            r.t_z_m,
+            r.poses,
+            r.fov_deg,
+            r.tau,
+            r.paper_tau,
+            r.tau_vertices,
+            r.joint_error_px,
+            r.paper_error_px
+        ));
+    }
+    out
 }
 
 /// The table as text, ours beside the paper's.
@@ -228,6 +338,56 @@ mod tests {
         assert!((rows[0].focal_px / 0.5 - rows[8].focal_px / 20.0).abs() < 1e-9);
         assert!(rows[0].fov_deg > rows[8].fov_deg);
         assert_eq!((rows[0].paper_tau, rows[8].paper_error_px), (3.06, 0.35));
+    }
+
+    #[test]
+    fn the_pose_set_table_is_the_mean_of_the_poses_tables_facing_the_camera() {
+        let model = planar_model();
+        // Turned about the vertical by 90 degrees, the flat body would be seen edge-on; facing
+        // the camera it is flat again: tau 1 and no error, like the unturned one.
+        let turned = SmplParams {
+            global_orient: [0.0, std::f64::consts::FRAC_PI_2, 0.0],
+            ..SmplParams::default()
+        };
+        let rows = dolly_zoom_pose_table(&model, &[SmplParams::default(), turned]).unwrap();
+        for r in &rows {
+            assert!(
+                (r.tau - 1.0).abs() < 1e-6 && r.joint_error_px < 1e-9,
+                "{r:?}"
+            );
+        }
+        assert_eq!(rows[0].paper_tau, 3.06);
+        // Tipped forward 20 degrees (kept: only the heading is removed), the body's top comes
+        // nearer the camera: every row's tau is that single pose's.
+        let tipped = SmplParams {
+            global_orient: [0.35, 0.7, 0.0],
+            ..SmplParams::default()
+        };
+        let mean = dolly_zoom_pose_table(&model, &[tipped.clone(), tipped.clone()]).unwrap();
+        let upright_tip = SmplParams {
+            global_orient: facing_camera(tipped.global_orient),
+            ..tipped
+        };
+        let single = dolly_zoom_table_of(&model, &upright_tip);
+        for (m, s) in mean.iter().zip(&single) {
+            assert!(
+                (m.tau - s.tau).abs() < 1e-12 && m.tau > 1.01,
+                "{m:?} vs {s:?}"
+            );
+        }
+        let q = glam::DQuat::from_scaled_axis(glam::DVec3::from(upright_tip.global_orient));
+        // The heading (forward, and left turned onto forward) points at the camera, +Z.
+        let (forward, left) = (q * glam::DVec3::Z, q * glam::DVec3::X);
+        let heading = (forward.x - left.z, forward.z + left.x);
+        assert!(heading.0.abs() < 1e-12 && heading.1 > 1.0, "{heading:?}");
+    }
+
+    fn dolly_zoom_table_of(model: &BodyModel, pose: &SmplParams) -> Vec<DollyZoomRow> {
+        let posed = model.forward(pose).unwrap();
+        DISTANCES_M
+            .iter()
+            .map(|&t_z| dolly_zoom_row(&posed.vertices, model.faces(), &posed.joints, t_z).unwrap())
+            .collect()
     }
 
     #[test]
