@@ -30,6 +30,21 @@ pub trait PoseProvider: Sync {
     /// Whether the posed joints show the body badly intersecting itself (the pose is then
     /// rejected). `height_m` scales the limb thicknesses.
     fn intersects_itself(&self, joints: &[[f64; 3]; NUM_BODY_JOINTS], height_m: f64) -> bool;
+
+    /// The installed motion files the poses come from, for `dataset.json`'s assets.
+    fn motion_assets(&self) -> &[MotionAsset] {
+        &[]
+    }
+}
+
+/// A motion file of an installed asset set that poses are drawn from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionAsset {
+    /// `<set>:<file stem>`, e.g. `deepmimic-pybullet:humanoid3d_walk`.
+    pub id: String,
+    pub sha256: String,
+    /// The set's licence.
+    pub license: Option<String>,
 }
 
 impl PoseProvider for pdhuman_pose::PoseSampler {
