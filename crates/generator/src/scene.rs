@@ -7,26 +7,69 @@ use std::path::Path;
 
 use pdhuman_assets::AssetError;
 use pdhuman_body::{BodyModel, NUM_BODY_JOINTS};
-use pdhuman_recipe::{Backgrounds, Environments, Recipe};
+use pdhuman_recipe::{Backgrounds, Environments, GarmentStyle, Recipe};
 use pdhuman_render::{
     AlbedoMask, BackgroundError, BackgroundLibrary, EnvironmentError, EnvironmentLibrary,
     GarmentCorner, MeshTopology, RenderError, Renderer, SkinAlbedo,
 };
+use pdhuman_wardrobe::{RestBody, Wardrobe, WardrobeError};
 
-/// The renderer for the recipe's images (size, antialiasing) of `model` in `environments`.
+/// The renderer for the recipe's images (size, antialiasing) of `model`, whose mesh is
+/// `topology` ([`mesh_topology`]), in `environments`.
 pub fn open_renderer(
     recipe: &Recipe,
     model: &BodyModel,
+    topology: &MeshTopology,
     environments: &EnvironmentLibrary,
 ) -> Result<Renderer, RenderError> {
     Renderer::new(
         recipe.image.width,
         recipe.image.height,
-        &mesh_topology(model),
+        topology,
         &skin_albedo(model),
         environments,
         recipe.image.antialiasing,
     )
+}
+
+/// The wardrobe that dresses `model` (whose mesh is `topology`) in garments with geometry, when
+/// the recipe asks for them (`appearance.garments = "geometry"`).
+pub fn wardrobe(
+    recipe: &Recipe,
+    model: &BodyModel,
+    topology: &MeshTopology,
+) -> Result<Option<Wardrobe>, WardrobeError> {
+    if recipe.appearance.garments != GarmentStyle::Geometry {
+        return Ok(None);
+    }
+    let vertices: Vec<[f32; 3]> = model
+        .v_template()
+        .iter()
+        .map(|p| p.map(|c| c as f32))
+        .collect();
+    let joints = rest_joints(model).map(|j| j.map(|c| c as f32));
+    Wardrobe::new(RestBody {
+        vertices: &vertices,
+        triangles: &topology.triangles,
+        corners: &topology.corner_garments,
+        joints: &joints,
+        occlusion: &topology.vertex_occlusion,
+    })
+    .map(Some)
+}
+
+/// The template's joints, regressed at rest.
+fn rest_joints(model: &BodyModel) -> [[f64; 3]; NUM_BODY_JOINTS] {
+    let template = model.v_template();
+    std::array::from_fn(|j| {
+        let mut location = [0.0; 3];
+        for &(vertex, weight) in model.j_regressor_row(j) {
+            for k in 0..3 {
+                location[k] += weight * template[vertex as usize][k];
+            }
+        }
+        location
+    })
 }
 
 /// The mesh as the renderer draws it: faces, per-corner UVs (zero when the model has none),
@@ -93,15 +136,7 @@ pub fn garment_zone(part: u8) -> GarmentZone {
 /// open body and for any SMPL-topology file. See docs/CLOTHING.md for the definitions.
 pub fn garment_corners(model: &BodyModel, triangle_parts: &[u8]) -> Vec<[GarmentCorner; 3]> {
     let template = model.v_template();
-    let joints: [[f64; 3]; NUM_BODY_JOINTS] = std::array::from_fn(|j| {
-        let mut location = [0.0; 3];
-        for &(vertex, weight) in model.j_regressor_row(j) {
-            for k in 0..3 {
-                location[k] += weight * template[vertex as usize][k];
-            }
-        }
-        location
-    });
+    let joints = rest_joints(model);
     let sole_y = template.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
     let frame = BodyFrame { joints, sole_y };
     model

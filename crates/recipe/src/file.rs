@@ -113,8 +113,20 @@ pub(crate) struct SplitTable {
 pub(crate) struct AppearanceTable {
     pub environments: Option<Written>,
     pub clothing: Option<Written>,
+    pub garments: Option<Written>,
+    pub wardrobe: Option<WardrobeTable>,
     pub backgrounds: Option<Written>,
     pub background_probability: Option<Written>,
+}
+
+/// `[appearance.wardrobe]`: weights by name for each kind of thing a person wears.
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct WardrobeTable {
+    pub tops: Option<Written>,
+    pub bottoms: Option<Written>,
+    pub hair: Option<Written>,
+    pub shoes: Option<Written>,
 }
 
 /// The keys each recipe table accepts, in field order, for did-you-mean suggestions (serde's
@@ -154,9 +166,12 @@ pub(crate) const SPLIT_KEYS: &[&str] = &["count", "tau_min", "tau_max", "protoco
 pub(crate) const APPEARANCE_KEYS: &[&str] = &[
     "environments",
     "clothing",
+    "garments",
+    "wardrobe",
     "backgrounds",
     "background_probability",
 ];
+pub(crate) const WARDROBE_KEYS: &[&str] = &["tops", "bottoms", "hair", "shoes"];
 
 /// The keys of the recipe table at dotted `path` (empty = the top level); `None` for `[pose]`,
 /// whose schema the pose crate owns.
@@ -169,6 +184,7 @@ fn keys_of(path: &str) -> Option<&'static [&'static str]> {
         "splits" => SPLITS_KEYS,
         "splits.train" | "splits.test" => SPLIT_KEYS,
         "appearance" => APPEARANCE_KEYS,
+        "appearance.wardrobe" => WARDROBE_KEYS,
         _ => return None,
     })
 }
@@ -298,9 +314,16 @@ mod tests {
             ("splits.train", SPLIT_KEYS),
             ("splits.test", SPLIT_KEYS),
             ("appearance", APPEARANCE_KEYS),
+            ("appearance.wardrobe", WARDROBE_KEYS),
         ] {
             assert_eq!(keys_of(table), Some(keys));
-            let text: String = keys.iter().map(|key| format!("{key} = 0\n")).collect();
+            let text: String = keys
+                .iter()
+                .map(|key| match *key {
+                    "wardrobe" => "wardrobe = {}\n".to_owned(),
+                    _ => format!("{key} = 0\n"),
+                })
+                .collect();
             parse(&format!("[{table}]\n{text}"), "keys.toml").unwrap();
         }
         let text: String = SPLITS_KEYS

@@ -28,8 +28,8 @@ use std::path::Path;
 pub use error::{Location, RecipeError};
 pub use spec::{
     AppearanceSpec, BACKGROUND_EXTENSIONS, Backgrounds, BodySource, BodySpec, CameraSpec,
-    Environments, ImageSpec, MAX_IMAGE_SIDE_PX, MAX_SPLIT_COUNT, Recipe, RecipePath, RgbFormat,
-    SplitSpec, Splits,
+    Environments, GarmentStyle, ImageSpec, MAX_IMAGE_SIDE_PX, MAX_SPLIT_COUNT, Recipe, RecipePath,
+    RgbFormat, SplitSpec, Splits, WardrobeMix, Weights,
 };
 
 impl Recipe {
@@ -405,7 +405,8 @@ mod tests {
         let text = recipe.to_canonical_toml().unwrap();
         for key in APPEARANCE_KEYS {
             assert!(
-                text.contains(&format!("\n{key} = ")),
+                text.contains(&format!("\n{key} = "))
+                    || text.contains(&format!("[appearance.{key}.")),
                 "`{key}` missing from:\n{text}"
             );
         }

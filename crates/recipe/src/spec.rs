@@ -8,6 +8,7 @@ use pdhuman_body::Gender;
 use pdhuman_camera::CameraRanges;
 use pdhuman_pose::PoseSampling;
 use pdhuman_render::Antialiasing;
+use pdhuman_wardrobe::{BottomKind, HairStyle, Named, ShoeKind, TopKind};
 use serde::{Deserialize, Serialize, Serializer};
 
 /// Largest accepted image side: beyond this a render is almost certainly a typo, and the label
@@ -126,13 +127,77 @@ pub struct AppearanceSpec {
     /// `"default"` (PolyHaven's CC0 set when installed, else the procedural set), `"procedural"`
     /// or a folder holding `.exr`/`.hdr` environment maps.
     pub environments: Environments,
-    /// Paint a seeded outfit on every body (default true); false shows the skin everywhere.
+    /// Dress every body in a seeded outfit (default true); false shows the skin everywhere
+    /// (hair stays).
     pub clothing: bool,
+    /// How outfits are made (default `geometry`): garments, hair and shoes with geometry over
+    /// the painted outfit, or the painted outfit alone (`painted`, the look of earlier releases,
+    /// byte for byte).
+    pub garments: GarmentStyle,
+    /// `[appearance.wardrobe]`: how often each top, bottom, hair style and footwear is drawn
+    /// (with `garments = "geometry"`).
+    pub wardrobe: WardrobeMix,
     /// Photographs shown behind the body instead of the environment (default none).
     pub backgrounds: Backgrounds,
     /// Probability in [0, 1] that a sample uses a background photograph rather than its
     /// environment map as the background, when there are photographs (default 1).
     pub background_probability: f64,
+}
+
+/// `appearance.garments`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GarmentStyle {
+    Geometry,
+    Painted,
+}
+
+impl GarmentStyle {
+    pub const NAMES: [&'static str; 2] = ["geometry", "painted"];
+}
+
+/// `[appearance.wardrobe]`: weights (any non-negative numbers, not all zero) by name. Kinds left
+/// out are never drawn; a table left out keeps its default.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WardrobeMix {
+    pub tops: Weights<TopKind>,
+    pub bottoms: Weights<BottomKind>,
+    pub hair: Weights<HairStyle>,
+    pub shoes: Weights<ShoeKind>,
+}
+
+/// Weights of the kinds of one table, in the kinds' order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Weights<K>(pub Vec<(K, f64)>);
+
+impl<K: Named> Weights<K> {
+    /// The kind that cumulative probability `u` in [0, 1) falls on.
+    pub fn pick(&self, u: f64) -> K {
+        let total: f64 = self.0.iter().map(|w| w.1).sum();
+        let mut left = u * total;
+        for &(kind, weight) in &self.0 {
+            if left < weight {
+                return kind;
+            }
+            left -= weight;
+        }
+        self.0
+            .iter()
+            .rev()
+            .find(|w| w.1 > 0.0)
+            .map_or(K::ALL[0], |w| w.0)
+    }
+}
+
+impl<K: Named> Serialize for Weights<K> {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(self.0.len()))?;
+        for &(kind, weight) in &self.0 {
+            map.serialize_entry(kind.name(), &weight)?;
+        }
+        map.end()
+    }
 }
 
 /// `appearance.backgrounds`: `"none"`, a folder of `.png`/`.jpg`/`.jpeg` files, or a list of

@@ -13,10 +13,12 @@ use crate::file::{
     SplitsTable, Written,
 };
 use crate::spec::{
-    AppearanceSpec, BodySpec, CameraSpec, ImageSpec, MAX_IMAGE_SIDE_PX, MAX_SPLIT_COUNT, Recipe,
-    SplitSpec, Splits,
+    AppearanceSpec, BodySpec, CameraSpec, GarmentStyle, ImageSpec, MAX_IMAGE_SIDE_PX,
+    MAX_SPLIT_COUNT, Recipe, SplitSpec, Splits, WardrobeMix, Weights,
 };
-use crate::written::{Source, Table};
+use crate::suggest::suggest;
+use crate::written::{Source, Table, describe};
+use pdhuman_wardrobe::Named;
 
 /// Checks `file` (the text of `source`) and resolves its paths against `base_dir`.
 pub(crate) fn recipe(
@@ -320,10 +322,92 @@ fn appearance(
             background_probability.to_string(),
         ));
     }
+    let wardrobe = match &written.wardrobe {
+        None => default.wardrobe,
+        Some(w) => {
+            let t = table.nested("appearance.wardrobe");
+            let d = default.wardrobe;
+            WardrobeMix {
+                tops: weights(&t, "tops", w.tops.as_ref(), d.tops)?,
+                bottoms: weights(&t, "bottoms", w.bottoms.as_ref(), d.bottoms)?,
+                hair: weights(&t, "hair", w.hair.as_ref(), d.hair)?,
+                shoes: weights(&t, "shoes", w.shoes.as_ref(), d.shoes)?,
+            }
+        }
+    };
     Ok(AppearanceSpec {
         environments,
         clothing: table.boolean("clothing", written.clothing.as_ref(), default.clothing)?,
+        garments: garment_style(table, written.garments.as_ref())?,
+        wardrobe,
         backgrounds: assets::backgrounds(table, written.backgrounds.as_ref(), base_dir)?,
         background_probability,
     })
+}
+
+/// `appearance.garments`: `"geometry"` (the default) or `"painted"`.
+fn garment_style(table: &Table, value: Option<&Written>) -> Result<GarmentStyle, RecipeError> {
+    let name = table.string("garments", value, GarmentStyle::NAMES[0])?;
+    match name.as_str() {
+        "geometry" => Ok(GarmentStyle::Geometry),
+        "painted" => Ok(GarmentStyle::Painted),
+        other => Err(table.invalid(
+            "garments",
+            value,
+            "\"geometry\" or \"painted\"",
+            found_name(other, &GarmentStyle::NAMES),
+        )),
+    }
+}
+
+/// One `[appearance.wardrobe]` table of weights by name, e.g. `hair = { short = 2, bald = 1 }`.
+fn weights<K: Named>(
+    table: &Table,
+    key: &str,
+    value: Option<&Written>,
+    default: Weights<K>,
+) -> Result<Weights<K>, RecipeError> {
+    let Some(v) = value else {
+        return Ok(default);
+    };
+    let names: Vec<&'static str> = K::ALL.iter().map(|k| k.name()).collect();
+    let expected = format!(
+        "a table of non-negative weights, not all zero, by name ({})",
+        names.join(", ")
+    );
+    let toml::Value::Table(entries) = v.get_ref() else {
+        return Err(table.invalid(key, Some(v), expected, describe(v.get_ref())));
+    };
+    let mut weights = Vec::new();
+    for (name, weight) in entries {
+        let Some(kind) = K::from_name(name) else {
+            return Err(table.invalid(key, Some(v), expected, found_name(name, &names)));
+        };
+        let weight = match weight {
+            toml::Value::Integer(i) => *i as f64,
+            toml::Value::Float(f) => *f,
+            other => {
+                let found = format!("`{name}` = {}", describe(other));
+                return Err(table.invalid(key, Some(v), expected, found));
+            }
+        };
+        if !(weight.is_finite() && weight >= 0.0) {
+            return Err(table.invalid(key, Some(v), expected, format!("`{name}` = {weight}")));
+        }
+        weights.push((kind, weight));
+    }
+    if weights.iter().all(|w| w.1 == 0.0) {
+        return Err(table.invalid(key, Some(v), expected, "no positive weight"));
+    }
+    // In the kinds' order, whatever order the file wrote them in.
+    weights.sort_by_key(|w| K::ALL.iter().position(|k| *k == w.0));
+    Ok(Weights(weights))
+}
+
+/// An unknown name as found, with the closest known one.
+fn found_name(name: &str, known: &[&'static str]) -> String {
+    match suggest(name, known) {
+        Some(close) => format!("{name:?}; did you mean {close:?}?"),
+        None => format!("{name:?}"),
+    }
 }

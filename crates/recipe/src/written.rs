@@ -34,6 +34,11 @@ impl<'a> Table<'a> {
         Self { source, path }
     }
 
+    /// The table at dotted `path` in the same recipe (e.g. `appearance.wardrobe`).
+    pub(crate) fn nested(&self, path: &'static str) -> Table<'a> {
+        Table::new(self.source, path)
+    }
+
     pub(crate) fn file(&self) -> &'a str {
         self.source.file
     }

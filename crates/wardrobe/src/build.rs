@@ -7,7 +7,7 @@ use glam::Vec3;
 use pdhuman_render::clothing::HAIRLINE_SLOPE;
 use pdhuman_render::{Clothing, GarmentCorner};
 
-use crate::kinds::{BottomKind, Cut, Garments, HairStyle, ShoeKind, TopKind};
+use crate::kinds::{BottomKind, Cut, Garments, HairStyle, Named, ShoeKind, TopKind};
 use crate::{
     HEAD, LEFT_HIP, NECK, RIGHT_HIP, SLOT_BOTTOM, SLOT_HAIR, SLOT_SHOES, SLOT_TOP, Wardrobe, Zone,
 };
@@ -256,12 +256,16 @@ impl<'w> Builder<'w> {
                         .map(|(c, _)| *c)
                         .unwrap_or_default();
                     let thick = cut.thickness_m * cuff(&corner);
-                    let (pattern, slot) = (self.mesh.pattern[i as usize], self.mesh.slots[i as usize]);
+                    let (pattern, slot) =
+                        (self.mesh.pattern[i as usize], self.mesh.slots[i as usize]);
                     let mut outer = base;
                     outer.offsets[0].z += thick;
                     let mut inner = base;
                     inner.offsets[0].z = (inner.offsets[0].z - thick).max(0.001);
-                    (self.push(outer, slot, pattern), self.push(inner, slot, pattern))
+                    (
+                        self.push(outer, slot, pattern),
+                        self.push(inner, slot, pattern),
+                    )
                 })
             });
             self.mesh.triangles.push([ra.0, rb.0, rb.1]);
@@ -271,7 +275,14 @@ impl<'w> Builder<'w> {
 
     /// The support of the body's cross-section at height `y` (within `band` metres) in direction
     /// `dir` about `centre`: the farthest of `vertices`, and which vertex that is.
-    fn support(&self, vertices: &[u32], y: f32, band: f32, centre: Vec3, dir: Vec3) -> Option<(f32, u32)> {
+    fn support(
+        &self,
+        vertices: &[u32],
+        y: f32,
+        band: f32,
+        centre: Vec3,
+        dir: Vec3,
+    ) -> Option<(f32, u32)> {
         vertices
             .iter()
             .filter(|&&v| (self.w.rest[v as usize].y - y).abs() <= band)
@@ -294,7 +305,11 @@ impl<'w> Builder<'w> {
     fn rings(&mut self, rings: &[Vec<(Binding, [f32; 2])>], slot: u8, closed: bool) {
         let ids: Vec<Vec<u32>> = rings
             .iter()
-            .map(|ring| ring.iter().map(|&(b, pattern)| self.push(b, slot, pattern)).collect())
+            .map(|ring| {
+                ring.iter()
+                    .map(|&(b, pattern)| self.push(b, slot, pattern))
+                    .collect()
+            })
             .collect();
         for pair in ids.windows(2) {
             let m = pair[0].len();
@@ -324,7 +339,7 @@ impl<'w> Builder<'w> {
         const ANGLES: usize = 48;
         const RINGS: usize = 12;
         let mut rings = Vec::with_capacity(RINGS + 1);
-        let mut last_radius = vec![0.1f32; ANGLES];
+        let mut last_radius = [0.1f32; ANGLES];
         let waist_anchor: Vec<Option<u32>> = (0..ANGLES)
             .map(|j| {
                 let dir = direction(j as f32 / ANGLES as f32 * TAU);
@@ -354,7 +369,9 @@ impl<'w> Builder<'w> {
                 }
                 let band = 0.03;
                 for (vertices, weight) in [(&left, side), (&right, 1.0 - side)] {
-                    if let Some((_, a)) = self.support(vertices, y.max(w.leg_height(0.15)), band, centre, dir) {
+                    if let Some((_, a)) =
+                        self.support(vertices, y.max(w.leg_height(0.15)), band, centre, dir)
+                    {
                         anchors.push((a, legs * weight + 1e-4));
                     }
                 }
@@ -400,7 +417,7 @@ impl<'w> Builder<'w> {
         const RINGS: usize = 10;
         // Open over the face: from 65 degrees either side of straight ahead (+Z) round the back.
         let open = 65f32.to_radians();
-        let mut widest = vec![0.0f32; ANGLES];
+        let mut widest = [0.0f32; ANGLES];
         let mut rings = Vec::new();
         for i in 0..=RINGS {
             let s = i as f32 / RINGS as f32;
@@ -495,7 +512,10 @@ impl<'w> Builder<'w> {
                         let a = TAU * j as f32 / SLICES as f32;
                         let d = Vec3::new(phi.sin() * a.cos(), phi.cos(), phi.sin() * a.sin());
                         let p = centre + d * radius;
-                        (self.bind(p, &[(anchor, 1.0)], 0.06), [a * radius, phi * radius])
+                        (
+                            self.bind(p, &[(anchor, 1.0)], 0.06),
+                            [a * radius, phi * radius],
+                        )
                     })
                     .collect()
             })
@@ -534,12 +554,18 @@ impl Wardrobe {
             } else {
                 let hem = paint.hem;
                 let offset = |c: &GarmentCorner, _v: usize| {
-                    let towards_hem = if c.leg >= 0.0 { (c.leg / hem.max(0.1)).clamp(0.0, 1.0) } else { 0.0 };
+                    let towards_hem = if c.leg >= 0.0 {
+                        (c.leg / hem.max(0.1)).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
                     cut.ease_m + cut.flare_m * towards_hem * towards_hem
                 };
                 b.shell(
                     SLOT_BOTTOM,
-                    |c| covered_by_bottom(c, clothing) && !covered_by_shoes_under(c, clothing, kind),
+                    |c| {
+                        covered_by_bottom(c, clothing) && !covered_by_shoes_under(c, clothing, kind)
+                    },
                     offset,
                     cut,
                     |_| 1.0,
@@ -566,7 +592,9 @@ impl Wardrobe {
                         (1.0 - (c.torso_height - hem) / (1.0 - hem).max(0.1)).clamp(0.0, 1.0)
                     };
                     let d = cut.ease_m + cut.flare_m * towards_hem * towards_hem;
-                    bottom_offset.get(&v).map_or(d, |&under| d.max(under + 0.004))
+                    bottom_offset
+                        .get(&v)
+                        .map_or(d, |&under| d.max(under + 0.004))
                 },
                 cut,
                 |c| {
@@ -585,7 +613,11 @@ impl Wardrobe {
         if garments.shoes != ShoeKind::Barefoot && clothing.shoes.is_some() {
             let first = b.mesh.bindings.len();
             let sole = garments.sole_m;
-            let ease = if garments.shoes == ShoeKind::Boots { 0.008 } else { 0.005 };
+            let ease = if garments.shoes == ShoeKind::Boots {
+                0.008
+            } else {
+                0.005
+            };
             let normals = &self.rest_normals;
             b.shell(
                 SLOT_SHOES,
@@ -632,8 +664,5 @@ impl Wardrobe {
 
 /// Trousers end where shoes begin, except that their hem stands over the shoe's top.
 fn covered_by_shoes_under(c: &GarmentCorner, clothing: &Clothing, kind: BottomKind) -> bool {
-    kind != BottomKind::Shorts
-        && clothing
-            .shoes
-            .is_some_and(|s| c.leg >= s.top + 0.15)
+    kind != BottomKind::Shorts && clothing.shoes.is_some_and(|s| c.leg >= s.top + 0.15)
 }

@@ -84,7 +84,9 @@ pub fn penetration(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) 
     for &p in points {
         if winding_number(p, positions, triangles) > 0.5 {
             result.inside += 1;
-            result.max_depth_m = result.max_depth_m.max(distance_to_mesh(p, positions, triangles));
+            result.max_depth_m = result
+                .max_depth_m
+                .max(distance_to_mesh(p, positions, triangles));
         }
     }
     result
@@ -127,7 +129,11 @@ mod tests {
     fn depth_is_the_distance_to_the_nearest_face() {
         let (v, t) = cube();
         // 0.1 from the x = 0.5 face, 0.3 from the others at least.
-        let p = penetration(&v, &t, &[Vec3::new(0.4, 0.1, -0.2), Vec3::new(0.7, 0.0, 0.0)]);
+        let p = penetration(
+            &v,
+            &t,
+            &[Vec3::new(0.4, 0.1, -0.2), Vec3::new(0.7, 0.0, 0.0)],
+        );
         assert_eq!((p.tested, p.inside), (2, 1));
         assert!((p.max_depth_m - 0.1).abs() < 1e-6, "{p:?}");
         // Outside, the distance is to the face, an edge or a corner.

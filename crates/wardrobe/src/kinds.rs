@@ -1,24 +1,31 @@
 //! What a person wears, as the geometry needs it: garment types, how loose each is cut, hair
 //! styles and footwear. Names are the ones records and recipes use.
 
-/// Names shared by the garment, hair and shoe enums: one recorded name per variant.
+/// A kind with one recorded name per variant: garments, hair styles, footwear, fabrics.
+pub trait Named: Copy + Eq + 'static {
+    /// Every variant, in declaration order.
+    const ALL: &'static [Self];
+
+    /// The name records and recipes use.
+    fn name(self) -> &'static str;
+
+    /// The variant called `name`, if any.
+    fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|k| k.name() == name)
+    }
+}
+
 macro_rules! named {
     ($(#[$meta:meta])* $name:ident { $($variant:ident => $text:literal),+ $(,)? }) => {
         $(#[$meta])*
         #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
         pub enum $name { $($variant),+ }
 
-        impl $name {
-            pub const ALL: &'static [$name] = &[$($name::$variant),+];
+        impl Named for $name {
+            const ALL: &'static [$name] = &[$($name::$variant),+];
 
-            /// The name records and recipes use.
-            pub fn name(self) -> &'static str {
+            fn name(self) -> &'static str {
                 match self { $($name::$variant => $text),+ }
-            }
-
-            /// The variant called `name`, if any.
-            pub fn from_name(name: &str) -> Option<Self> {
-                Self::ALL.iter().copied().find(|k| k.name() == name)
             }
         }
     };

@@ -29,7 +29,9 @@ mod kinds;
 mod pose;
 
 pub use build::GarmentMesh;
-pub use kinds::{BottomKind, Cut, FabricKind, Garments, HairCut, HairStyle, ShoeKind, TopKind};
+pub use kinds::{
+    BottomKind, Cut, FabricKind, Garments, HairCut, HairStyle, Named, ShoeKind, TopKind,
+};
 pub use pose::PosedGarments;
 
 use glam::Vec3;

@@ -67,7 +67,8 @@ impl GarmentMesh {
             .map(|b| {
                 let a = b.anchors[0] as usize;
                 // Cloth bunches where the skin under it is squeezed (the inside of a bent knee).
-                let squeezed = (1.0 - areas[a] / wardrobe.rest_areas[a].max(1e-12)).clamp(0.0, 0.5) * 2.0;
+                let squeezed =
+                    (1.0 - areas[a] / wardrobe.rest_areas[a].max(1e-12)).clamp(0.0, 0.5) * 2.0;
                 let mut p = wardrobe.evaluate(&positions, &normals, b)
                     + normals[a] * b.fold_m * (0.4 + 1.2 * squeezed);
                 if let Some(v) = grid.nearest(&positions, p, b.reach_m) {
@@ -126,7 +127,11 @@ impl VertexGrid {
             (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
             |(lo, hi), &p| (lo.min(p), hi.max(p)),
         );
-        let min = if positions.is_empty() { Vec3::ZERO } else { min };
+        let min = if positions.is_empty() {
+            Vec3::ZERO
+        } else {
+            min
+        };
         let extent = (max - min).max(Vec3::ZERO);
         let dims = [extent.x, extent.y, extent.z].map(|e| (e / cell) as usize + 1);
         let mut grid = VertexGrid {
@@ -174,7 +179,9 @@ impl VertexGrid {
                     let range = self.starts[cell] as usize..self.starts[cell + 1] as usize;
                     for &v in &self.vertices[range] {
                         let d = positions[v as usize].distance_squared(p);
-                        if d <= reach * reach && best.is_none_or(|(bd, bv)| (d, v as usize) < (bd, bv)) {
+                        if d <= reach * reach
+                            && best.is_none_or(|(bd, bv)| (d, v as usize) < (bd, bv))
+                        {
                             best = Some((d, v as usize));
                         }
                     }
@@ -194,7 +201,11 @@ mod tests {
         let positions: Vec<Vec3> = (0..500)
             .map(|i| {
                 let t = i as f32;
-                Vec3::new((t * 0.37).sin(), (t * 0.11).cos() * 0.8, (t * 0.23).sin() * 0.5)
+                Vec3::new(
+                    (t * 0.37).sin(),
+                    (t * 0.11).cos() * 0.8,
+                    (t * 0.23).sin() * 0.5,
+                )
             })
             .collect();
         let grid = VertexGrid::new(&positions, 0.05);

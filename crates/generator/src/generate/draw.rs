@@ -3,7 +3,9 @@
 
 use std::time::Instant;
 
-use pdhuman_render::{Backplate, BakedClothing};
+use pdhuman_recipe::GarmentStyle;
+use pdhuman_render::{Backplate, BakedClothing, GarmentGeometry};
+use pdhuman_wardrobe::{GarmentMesh, PosedGarments};
 use rayon::prelude::*;
 
 use crate::appearance::{Appearance, AppearanceSettings, draw_appearance};
@@ -27,6 +29,29 @@ pub(super) struct Pending<'a> {
     /// drawing threads, not on the render thread, whose serial work bounds the rate on a fast
     /// GPU.
     pub clothing: Option<BakedClothing>,
+    /// The outfit's garments with geometry, posed on this draw's body (rendered samples with a
+    /// wardrobe only), dressed here on the drawing threads too.
+    pub garments: Option<Dressed>,
+}
+
+/// An outfit's garment mesh and its posed vertices in the camera frame.
+pub(super) struct Dressed {
+    pub mesh: GarmentMesh,
+    pub posed: PosedGarments,
+}
+
+impl Dressed {
+    /// The renderer's view of the garments.
+    pub fn geometry(&self) -> GarmentGeometry<'_> {
+        GarmentGeometry {
+            positions: &self.posed.positions,
+            normals: &self.posed.normals,
+            pattern: self.mesh.pattern(),
+            slots: self.mesh.slots(),
+            occlusion: self.mesh.occlusion(),
+            triangles: self.mesh.triangles(),
+        }
+    }
 }
 
 /// Draws the samples `batch` of the split, in parallel.
@@ -58,7 +83,8 @@ pub(super) fn draw_sample<'a>(run: &'a SplitRun, index: u64) -> Result<Pending<'
         appearance,
         backplate,
         clothing,
-    } = draw_look(run, &mut stream, index)?;
+        garments,
+    } = draw_look(run, &mut stream, &draw, index)?;
     run.clock.add(Stage::Draw, started);
     Ok(Pending {
         index,
@@ -68,6 +94,7 @@ pub(super) fn draw_sample<'a>(run: &'a SplitRun, index: u64) -> Result<Pending<'
         appearance,
         backplate,
         clothing,
+        garments,
     })
 }
 
@@ -89,9 +116,18 @@ pub(super) fn redraw(
             index,
             source,
         })?;
-    let look = draw_look(run, &mut pending.stream, index)?;
-    (pending.appearance, pending.backplate, pending.clothing) =
-        (look.appearance, look.backplate, look.clothing);
+    let look = draw_look(run, &mut pending.stream, &pending.draw, index)?;
+    (
+        pending.appearance,
+        pending.backplate,
+        pending.clothing,
+        pending.garments,
+    ) = (
+        look.appearance,
+        look.backplate,
+        look.clothing,
+        look.garments,
+    );
     run.clock.add(Stage::Draw, started);
     Ok(())
 }
@@ -101,12 +137,18 @@ struct Look {
     appearance: Appearance,
     backplate: Option<Backplate>,
     clothing: Option<BakedClothing>,
+    garments: Option<Dressed>,
 }
 
 /// Draws a sample's appearance (after its camera, from its stream) and, when the sample is
 /// rendered, bakes its clothing and, with a photograph behind it, cuts the photograph's
 /// backplate.
-fn draw_look(run: &SplitRun, stream: &mut SampleStream, index: u64) -> Result<Look, GenerateError> {
+fn draw_look(
+    run: &SplitRun,
+    stream: &mut SampleStream,
+    draw: &Draw,
+    index: u64,
+) -> Result<Look, GenerateError> {
     let inputs = run.inputs;
     let spec = &inputs.recipe.appearance;
     let backgrounds = inputs.environments.backgrounds();
@@ -115,8 +157,13 @@ fn draw_look(run: &SplitRun, stream: &mut SampleStream, index: u64) -> Result<Lo
         background_count: backgrounds.len(),
         background_probability: spec.background_probability,
         clothing: spec.clothing,
+        wardrobe: (spec.garments == GarmentStyle::Geometry).then_some(&spec.wardrobe),
     };
-    let appearance = draw_appearance(stream.rng(), &settings);
+    let mut appearance = draw_appearance(stream.rng(), &settings);
+    // The drawn exposure is a variation around the map's calibrated one (docs/SCENES.md).
+    if let Some(environment) = inputs.environments.get(appearance.environment) {
+        appearance.exposure *= environment.calibrated_exposure;
+    }
     let backplate = match (&appearance.background, run.records_only) {
         (Some(choice), false) => {
             let image = &inputs.recipe.image;
@@ -134,14 +181,28 @@ fn draw_look(run: &SplitRun, stream: &mut SampleStream, index: u64) -> Result<Lo
         }
         _ => None,
     };
-    let clothing = if run.records_only {
+    let painted = if run.records_only {
         None
     } else {
-        appearance.clothing().map(BakedClothing::new)
+        appearance.clothing()
+    };
+    let garments = match (inputs.wardrobe, &appearance.wardrobe, &painted) {
+        (Some(wardrobe), Some(look), Some(painted)) => {
+            let mesh = wardrobe.dress(painted, &look.garments);
+            let body: Vec<[f32; 3]> = draw
+                .vertices_cam
+                .iter()
+                .map(|p| p.map(|c| c as f32))
+                .collect();
+            let posed = mesh.pose(wardrobe, &body);
+            Some(Dressed { mesh, posed })
+        }
+        _ => None,
     };
     Ok(Look {
         appearance,
         backplate,
-        clothing,
+        clothing: painted.map(BakedClothing::new),
+        garments,
     })
 }

@@ -8,7 +8,9 @@ use pdhuman_format::record::{
 };
 
 use crate::appearance::light_tint;
+use crate::dressing::WardrobeLook;
 use crate::labels::keypoints;
+use pdhuman_wardrobe::Named;
 
 use super::Inputs;
 use super::draw::Pending;
@@ -121,5 +123,14 @@ fn appearance_record(inputs: &Inputs, pending: &Pending, rendered: bool) -> Appe
             .then(|| light_tint(pending.backplate.as_ref())),
         clothing: a.outfit.clone(),
         hair: a.hair.clone(),
+        garments: a.wardrobe.as_ref().map(WardrobeLook::worn),
+        hair_style: a
+            .wardrobe
+            .as_ref()
+            .map(|w| w.garments.hair.style.name().to_owned()),
+        shoes: a
+            .wardrobe
+            .as_ref()
+            .map(|w| w.garments.shoes.name().to_owned()),
     }
 }

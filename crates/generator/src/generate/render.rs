@@ -181,8 +181,8 @@ impl<'a> Tests<'a, '_> {
     ) -> Result<(), GenerateError> {
         self.waiting -= 1;
         match verdict? {
-            Verdict::Accepted(sample) => self.accepted.push(sample),
-            Verdict::Redrawn(pending) => queue.push_back(pending),
+            Verdict::Accepted(sample) => self.accepted.push(*sample),
+            Verdict::Redrawn(pending) => queue.push_back(*pending),
         }
         Ok(())
     }
@@ -206,7 +206,7 @@ fn frame_input<'v>(pending: &'v Pending, vertices: &'v [[f32; 3]]) -> FrameInput
         skin_tone: a.skin_tone.map(|c| c as f32),
         roughness: a.roughness as f32,
         clothing: pending.clothing.as_ref(),
-        garments: None,
+        garments: pending.garments.as_ref().map(|g| g.geometry()),
         backplate: pending.backplate.as_ref(),
         light_tint: light_tint(pending.backplate.as_ref()).map(|c| c as f32),
     }

@@ -38,9 +38,10 @@ impl<'a> Accepted<'a> {
 
 /// What the image tests made of a frame.
 pub(super) enum Verdict<'a> {
-    Accepted(Accepted<'a>),
+    // Both boxed: a few kilobytes each, of different sizes.
+    Accepted(Box<Accepted<'a>>),
     /// Rejected, and already redrawn from its stream: to be rendered again.
-    Redrawn(Pending<'a>),
+    Redrawn(Box<Pending<'a>>),
 }
 
 /// The image tests of one rendered frame; a rejected sample is redrawn here.
@@ -61,16 +62,16 @@ pub(super) fn test_frame<'a>(
     };
     run.clock.add(Stage::Labels, testing);
     Ok(match verdict {
-        Ok(bbox) => Verdict::Accepted(Accepted {
+        Ok(bbox) => Verdict::Accepted(Box::new(Accepted {
             pending,
             images: Some(images),
             distortion,
             tau: Some(tau),
             bbox,
-        }),
+        })),
         Err(reason) => {
             redraw(run, &mut pending, reason)?;
-            Verdict::Redrawn(pending)
+            Verdict::Redrawn(Box::new(pending))
         }
     })
 }

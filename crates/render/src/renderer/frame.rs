@@ -16,7 +16,8 @@ impl Renderer {
         let plate_size = self.textures.backplate_size((self.width, self.height));
         validate_materials(frame, self.mesh.dressable, plate_size)?;
         self.mesh.pose(frame.vertices_cam);
-        self.garments.prepare(&self.gpu.device, frame.garments.as_ref());
+        self.garments
+            .prepare(&self.gpu.device, frame.garments.as_ref());
         let r = frame.camera_to_world;
         let rotation = frame.environment_rotation_deg.to_radians();
         Ok(FrameUniforms {

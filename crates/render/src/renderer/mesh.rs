@@ -120,32 +120,39 @@ impl GarmentBuffers {
         self.vertex_scratch.clear();
         self.index_scratch.clear();
         if let Some(g) = garments {
-            self.vertex_scratch.extend((0..g.positions.len()).map(|i| GarmentVertexGpu {
-                slot: u32::from(g.slots[i]),
-                position: g.positions[i],
-                normal: g.normals[i],
-                pattern: g.pattern[i],
-                occlusion: g.occlusion[i],
-            }));
+            self.vertex_scratch
+                .extend((0..g.positions.len()).map(|i| GarmentVertexGpu {
+                    slot: u32::from(g.slots[i]),
+                    position: g.positions[i],
+                    normal: g.normals[i],
+                    pattern: g.pattern[i],
+                    occlusion: g.occlusion[i],
+                }));
             self.index_scratch.extend(g.triangles.iter().flatten());
         }
         self.index_count = self.index_scratch.len() as u32;
         let vertex_bytes = size_of_val(self.vertex_scratch.as_slice()) as u64;
         if vertex_bytes > self.vertices.size() {
             let size = vertex_bytes.next_power_of_two();
-            self.vertices = garment_buffer(device, "garment vertices", size, wgpu::BufferUsages::VERTEX);
+            self.vertices =
+                garment_buffer(device, "garment vertices", size, wgpu::BufferUsages::VERTEX);
         }
         let index_bytes = size_of_val(self.index_scratch.as_slice()) as u64;
         if index_bytes > self.indices.size() {
             let size = index_bytes.next_power_of_two();
-            self.indices = garment_buffer(device, "garment indices", size, wgpu::BufferUsages::INDEX);
+            self.indices =
+                garment_buffer(device, "garment indices", size, wgpu::BufferUsages::INDEX);
         }
     }
 
     /// Queues the upload of the prepared garments ahead of the next submission.
     pub fn write(&self, queue: &wgpu::Queue) {
         if self.index_count > 0 {
-            queue.write_buffer(&self.vertices, 0, bytemuck::cast_slice(&self.vertex_scratch));
+            queue.write_buffer(
+                &self.vertices,
+                0,
+                bytemuck::cast_slice(&self.vertex_scratch),
+            );
             queue.write_buffer(&self.indices, 0, bytemuck::cast_slice(&self.index_scratch));
         }
     }

@@ -4,8 +4,8 @@ use super::bindings::SURFACE;
 use super::gpu_types::{Corner, GarmentVertexGpu, PosedCorner, ShadingCornerGpu, vertex_layout};
 use super::readback::Readables;
 use super::targets::{
-    DEPTH_FORMAT, MASK_FORMAT, PART_FORMAT, RGB_FORMAT, SURFACE_FORMAT, UV_FORMAT, Z_FORMAT, attachment,
-    sampled_attachment,
+    DEPTH_FORMAT, MASK_FORMAT, PART_FORMAT, RGB_FORMAT, SURFACE_FORMAT, UV_FORMAT, Z_FORMAT,
+    attachment, sampled_attachment,
 };
 
 /// The whole shader, kept next to the code that binds it. It holds the rule that no condition

@@ -378,7 +378,11 @@ fn validate_garments(g: &GarmentGeometry, clothing: Option<&clothing::Clothing>)
         ("garments.occlusion", g.occlusion.len()),
     ] {
         if len != n {
-            return invalid(field, format!("{n} entries (one per garment vertex)"), len.to_string());
+            return invalid(
+                field,
+                format!("{n} entries (one per garment vertex)"),
+                len.to_string(),
+            );
         }
     }
     if let Some((t, tri)) = g
@@ -399,9 +403,15 @@ fn validate_garments(g: &GarmentGeometry, clothing: Option<&clothing::Clothing>)
         .chain(g.normals)
         .position(|p| p.iter().any(|c| !c.is_finite()))
     {
-        return invalid("garments.positions", "finite values".into(), format!("entry {i}"));
+        return invalid(
+            "garments.positions",
+            "finite values".into(),
+            format!("entry {i}"),
+        );
     }
-    let worn = clothing.map_or([false; clothing::GARMENT_SLOTS], |c| c.slots().map(|s| s.is_some()));
+    let worn = clothing.map_or([false; clothing::GARMENT_SLOTS], |c| {
+        c.slots().map(|s| s.is_some())
+    });
     if let Some(&slot) = g
         .slots
         .iter()

@@ -1,0 +1,234 @@
+//! Outfits with geometry (`appearance.garments = "geometry"`): which top, bottom, hair style and
+//! footwear a sample wears, how each is cut and of what fabric, drawn from the sample's stream
+//! after everything the painted look draws, so `garments = "painted"` keeps its bytes.
+//!
+//! The painted outfit is kept and made to agree with the kinds (a jacket has long sleeves, boots
+//! rise up the shin, a dress is one fabric): it still colours the skin under each garment, so a
+//! gap between cloth and skin shows the same cloth, and its regions say where each garment sits.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use pdhuman_format::record::{FabricRecord, Garment, Outfit, WornGarment};
+use pdhuman_recipe::WardrobeMix;
+use pdhuman_render::srgb::srgb_to_linear;
+use pdhuman_wardrobe::{
+    BottomKind, Cut, FabricKind, Garments, HairCut, HairStyle, Named, ShoeKind, TopKind,
+};
+
+/// What a sample wears, as drawn.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WardrobeLook {
+    pub garments: Garments,
+    pub top_fabric: Option<FabricKind>,
+    pub bottom_fabric: Option<FabricKind>,
+}
+
+impl WardrobeLook {
+    /// The record's `appearance.garments`: each garment's type, mean ease and fabric.
+    pub fn worn(&self) -> Vec<WornGarment> {
+        let mut worn = Vec::new();
+        let record = |name: &str, cut: &Cut, fabric: Option<FabricKind>| WornGarment {
+            kind: name.to_owned(),
+            ease_m: f64::from(mean_ease(cut)),
+            fabric: fabric.map_or("cotton", FabricKind::name).to_owned(),
+        };
+        if let Some((kind, cut)) = &self.garments.top {
+            worn.push(record(kind.name(), cut, self.top_fabric));
+        }
+        if let Some((kind, cut)) = &self.garments.bottom {
+            worn.push(record(kind.name(), cut, self.bottom_fabric));
+        }
+        worn
+    }
+}
+
+/// How far a cut stands off the body on average: its ease, plus its flare, which grows with
+/// the square of the way to the hem (a third of it on average).
+pub fn mean_ease(cut: &Cut) -> f32 {
+    cut.ease_m + cut.flare_m / 3.0
+}
+
+/// Draws the wardrobe of one sample from `mix`, and makes the painted `outfit` and `hair`
+/// agree with it. `hair_drawn` is the painted hair as drawn, worn unless the style is bald.
+/// Always takes the same count of random numbers.
+pub fn draw_wardrobe(
+    rng: &mut ChaCha8Rng,
+    mix: &WardrobeMix,
+    outfit: &mut Option<Outfit>,
+    hair: &mut Option<Garment>,
+    hair_drawn: &Garment,
+) -> WardrobeLook {
+    let top_kind = mix.tops.pick(rng.random());
+    let bottom_kind = mix.bottoms.pick(rng.random());
+    let style = mix.hair.pick(rng.random());
+    let shoe_kind = mix.shoes.pick(rng.random());
+    let u: [f64; 12] = std::array::from_fn(|_| rng.random());
+    let lerp = |i: usize, range: [f64; 2]| (range[0] + (range[1] - range[0]) * u[i]) as f32;
+
+    let top_fabric = match top_kind {
+        TopKind::Jacket => {
+            [FabricKind::Denim, FabricKind::Leather, FabricKind::Cotton][(u[0] * 3.0) as usize % 3]
+        }
+        TopKind::LongSleeve if u[0] < 0.5 => FabricKind::Knit,
+        _ => FabricKind::Cotton,
+    };
+    let bottom_fabric = match bottom_kind {
+        BottomKind::Jeans => FabricKind::Denim,
+        BottomKind::Skirt if u[1] < 0.2 => FabricKind::Leather,
+        BottomKind::Skirt if u[1] < 0.5 => FabricKind::Knit,
+        BottomKind::Shorts if u[1] < 0.4 => FabricKind::Denim,
+        BottomKind::Dress => top_fabric,
+        _ => FabricKind::Cotton,
+    };
+    // (ease, flare, fold, thickness) ranges in metres.
+    let top_cut = match top_kind {
+        TopKind::TShirt => ([0.005, 0.02], [0.0, 0.01], [0.002, 0.006], [0.002, 0.003]),
+        TopKind::LongSleeve => ([0.003, 0.015], [0.0, 0.01], [0.003, 0.007], [0.002, 0.003]),
+        TopKind::LooseShirt => ([0.015, 0.035], [0.02, 0.05], [0.004, 0.01], [0.002, 0.003]),
+        TopKind::Jacket => ([0.02, 0.04], [0.005, 0.02], [0.004, 0.008], [0.006, 0.01]),
+    };
+    let bottom_cut = match bottom_kind {
+        BottomKind::Trousers => ([0.01, 0.03], [0.005, 0.02], [0.003, 0.008], [0.002, 0.004]),
+        BottomKind::Jeans => ([0.004, 0.012], [0.0, 0.008], [0.003, 0.006], [0.003, 0.004]),
+        BottomKind::Shorts => ([0.01, 0.025], [0.01, 0.03], [0.002, 0.005], [0.002, 0.004]),
+        BottomKind::Skirt | BottomKind::Dress => {
+            ([0.008, 0.02], [0.03, 0.12], [0.0, 0.0], [0.002, 0.004])
+        }
+    };
+    let cut = |ranges: ([f64; 2], [f64; 2], [f64; 2], [f64; 2]), first: usize| Cut {
+        ease_m: lerp(first, ranges.0),
+        flare_m: lerp(first + 1, ranges.1),
+        fold_m: lerp(first + 2, ranges.2),
+        thickness_m: lerp(first + 3, ranges.3),
+    };
+    let (top_cut, bottom_cut) = (cut(top_cut, 2), cut(bottom_cut, 6));
+    let dressed = outfit.is_some();
+    if let Some(outfit) = outfit.as_mut() {
+        fit_top(&mut outfit.top, top_kind, top_fabric, u[10], u[11]);
+        fit_bottom(&mut outfit.bottom, bottom_kind, bottom_fabric, u[10], u[11]);
+        if bottom_kind == BottomKind::Dress {
+            outfit.bottom.fabric = outfit.top.fabric.clone();
+        }
+        fit_shoes(outfit, shoe_kind, hair_drawn, u[10]);
+    }
+    *hair = (style != HairStyle::Bald).then(|| hair_drawn.clone());
+    let (volume, length) = match style {
+        HairStyle::Short => ([0.008, 0.015], [0.0, 0.0]),
+        HairStyle::Bob => ([0.015, 0.03], [-0.02, 0.04]),
+        HairStyle::Long => ([0.012, 0.025], [0.15, 0.35]),
+        HairStyle::Ponytail => ([0.006, 0.012], [0.15, 0.3]),
+        HairStyle::Bun | HairStyle::Bald => ([0.006, 0.012], [0.0, 0.0]),
+    };
+    let shod = dressed && shoe_kind != ShoeKind::Barefoot;
+    WardrobeLook {
+        garments: Garments {
+            top: dressed.then_some((top_kind, top_cut)),
+            bottom: dressed.then_some((bottom_kind, bottom_cut)),
+            hair: HairCut {
+                style,
+                volume_m: lerp(10, volume),
+                length_m: lerp(11, length),
+            },
+            shoes: if shod { shoe_kind } else { ShoeKind::Barefoot },
+            sole_m: lerp(0, [0.012, 0.028]),
+        },
+        top_fabric: dressed.then_some(top_fabric),
+        bottom_fabric: dressed.then_some(bottom_fabric),
+    }
+}
+
+fn set(garment: &mut Garment, key: &str, value: f64) {
+    garment.region.insert(key.to_owned(), value);
+}
+
+/// Sleeves as the kind has them: a T-shirt's to the upper arm, the others' to the wrist.
+fn fit_top(top: &mut Garment, kind: TopKind, fabric: FabricKind, u: f64, v: f64) {
+    let (sleeve_end, kind_name) = match kind {
+        TopKind::TShirt => (0.3 + 0.35 * u, "short_sleeve_top"),
+        _ => (1.85 + 0.15 * u, "long_sleeve_top"),
+    };
+    top.kind = kind_name.to_owned();
+    set(top, "sleeve_end", sleeve_end);
+    if kind == TopKind::Jacket {
+        // Jackets close higher at the neck and end lower.
+        set(top, "neck_drop_m", 0.04 * v);
+        set(top, "hem", 0.0);
+    }
+    dye(&mut top.fabric, fabric, v);
+}
+
+/// Hems as the kind has them (leg coordinate: 1 knee, 2 ankle).
+fn fit_bottom(bottom: &mut Garment, kind: BottomKind, fabric: FabricKind, u: f64, v: f64) {
+    let (hem, kind_name) = match kind {
+        BottomKind::Trousers | BottomKind::Jeans => (1.85 + 0.12 * u, "trousers"),
+        BottomKind::Shorts => (0.4 + 0.35 * u, "shorts"),
+        BottomKind::Skirt => (0.45 + 0.85 * u, "skirt"),
+        BottomKind::Dress => (0.7 + 0.9 * u, "skirt"),
+    };
+    bottom.kind = kind_name.to_owned();
+    set(bottom, "hem", hem);
+    dye(&mut bottom.fabric, fabric, v);
+}
+
+/// Shoes low or high as the kind has them, or none. Barefoot people keep no painted shoes.
+fn fit_shoes(outfit: &mut Outfit, kind: ShoeKind, hair: &Garment, u: f64) {
+    let top = match kind {
+        ShoeKind::Barefoot => {
+            outfit.shoes = None;
+            return;
+        }
+        ShoeKind::Sneakers => 1.9 + 0.35 * u,
+        ShoeKind::Boots => 1.35 + 0.3 * u,
+    };
+    let shoes = outfit.shoes.get_or_insert_with(|| Garment {
+        kind: "shoes".into(),
+        region: Default::default(),
+        // A shoe of the hair's dark palette colour when the painted draw went barefoot.
+        fabric: FabricRecord {
+            pattern: "solid".into(),
+            pattern_parameter: 0.0,
+            period_m: 0.2,
+            roughness: 0.5,
+            ..hair.fabric.clone()
+        },
+    });
+    set(shoes, "top", top);
+    if kind == ShoeKind::Boots {
+        shoes.fabric.roughness = 0.4 + 0.15 * u;
+    }
+}
+
+/// Denim is blue and mottled, leather dark and smooth, knit a fine melange; cotton keeps the
+/// drawn colour and pattern.
+fn dye(fabric: &mut FabricRecord, kind: FabricKind, u: f64) {
+    const DENIM: [[u8; 3]; 4] = [[59, 85, 120], [36, 46, 68], [122, 147, 176], [40, 40, 44]];
+    const LEATHER: [[u8; 3]; 4] = [[22, 20, 20], [70, 42, 26], [125, 82, 50], [80, 24, 28]];
+    let pick = |palette: &[[u8; 3]; 4]| palette[(u * 4.0) as usize % 4].map(srgb_to_linear);
+    match kind {
+        FabricKind::Cotton => {}
+        FabricKind::Denim => {
+            fabric.colour = pick(&DENIM);
+            fabric.accent = fabric.colour.map(|c| c * 0.65);
+            fabric.pattern = "noise".into();
+            fabric.period_m = 0.05 + 0.05 * u;
+            fabric.roughness = 0.85 + 0.1 * u;
+        }
+        FabricKind::Leather => {
+            fabric.colour = pick(&LEATHER);
+            fabric.accent = fabric.colour;
+            fabric.pattern = "solid".into();
+            fabric.pattern_parameter = 0.0;
+            fabric.roughness = 0.35 + 0.15 * u;
+        }
+        FabricKind::Knit => {
+            fabric.accent = fabric.colour.map(|c| c * 0.75);
+            fabric.pattern = "noise".into();
+            fabric.period_m = 0.02 + 0.03 * u;
+            fabric.roughness = 0.9 + 0.08 * u;
+        }
+    }
+    if fabric.pattern == "noise" && fabric.pattern_parameter == 0.0 {
+        fabric.pattern_parameter = (u * 65_536.0).floor();
+    }
+}
