@@ -14,6 +14,11 @@ pub fn srgb_to_linear(v: u8) -> f64 {
     }
 }
 
+/// The luminance Y of a linear-light sRGB colour (Rec. 709 primaries, D65).
+pub fn luminance(linear: [f64; 3]) -> f64 {
+    0.2126 * linear[0] + 0.7152 * linear[1] + 0.0722 * linear[2]
+}
+
 /// The nearest 8-bit sRGB encoding of linear-light value `l` (clamped to [0, 1]).
 pub fn linear_to_srgb(l: f64) -> u8 {
     let e = if l <= 0.0031308 {

@@ -188,6 +188,7 @@ fn load_file(path: &Path, id_prefix: &str) -> Result<Environment, EnvironmentErr
         id: format!("{id_prefix}/{file_name}"),
         sha256: hex::encode(hasher.finalize()),
         clamped_texels,
+        calibrated_exposure: map.calibrated_exposure(),
         map,
     })
 }

@@ -1,13 +1,15 @@
 //! Equirectangular HDR environment maps: a deterministic procedural set ([`procedural`]),
 //! loading `.exr`/`.hdr` files from a folder ([`load`], reduced while decoding by [`reduce`]), and
 //! the CPU-side preparation the renderer uploads: resampling to one size and a mip chain for rough
-//! reflections (here), and 9-coefficient spherical-harmonics irradiance ([`sh`]).
+//! reflections (here), 9-coefficient spherical-harmonics irradiance ([`sh`]), and the exposure
+//! each map is calibrated to from that irradiance ([`exposure`]).
 //!
 //! Direction convention (world frame, Y up): texel column u in [0,1) is the longitude, with the
 //! map's centre column looking along -Z and u increasing towards +X; row v in [0,1] runs from the
 //! zenith (+Y, top row) to the nadir. A rotation of the environment by `a` degrees about +Y turns
 //! the map so that what was seen along direction d is seen along `R_y(a) d`.
 
+mod exposure;
 mod load;
 mod procedural;
 mod reduce;
@@ -19,6 +21,7 @@ use std::path::{Path, PathBuf};
 
 use crate::background::BackgroundLibrary;
 
+pub use exposure::{CALIBRATED_EXPOSURE_RANGE, EXPOSURE_KEY};
 pub use load::EnvironmentError;
 
 /// The size the renderer resamples every environment to, so all fit one texture array. Files
@@ -45,6 +48,9 @@ pub struct Environment {
     pub sha256: String,
     /// Texels of the file that were negative, NaN or infinite and were read as 0.
     pub clamped_texels: u64,
+    /// The exposure this map is shown at before a sample's own variation
+    /// ([`EnvironmentMap::calibrated_exposure`]).
+    pub calibrated_exposure: f64,
     pub map: EnvironmentMap,
 }
 

@@ -43,6 +43,7 @@ pub(super) fn environments() -> Vec<Environment> {
                 id: format!("procedural/{name}-v1"),
                 sha256: hex::encode(hasher.finalize()),
                 clamped_texels: 0,
+                calibrated_exposure: map.calibrated_exposure(),
                 map,
             }
         })

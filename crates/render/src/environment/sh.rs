@@ -51,6 +51,19 @@ impl EnvironmentMap {
     }
 }
 
+/// The shader's reconstruction E(n) = sum c_i p_i(n) of [`EnvironmentMap::irradiance_sh`]'s
+/// coefficients at unit normal n, on the CPU (unclamped: the shader clamps it at 0).
+pub(crate) fn irradiance(coefficients: &[[f32; 3]; 9], n: [f64; 3]) -> [f64; 3] {
+    let basis = sh_basis(n);
+    let mut e = [0.0; 3];
+    for i in 0..9 {
+        for k in 0..3 {
+            e[k] += coefficients[i][k] as f64 * basis[i] / SH_CONSTANTS[i];
+        }
+    }
+    e
+}
+
 /// Normalisation constants of the real SH basis in the order of [`sh_basis`].
 const SH_CONSTANTS: [f64; 9] = [
     0.282_094_791_773_878_1,
@@ -90,18 +103,6 @@ fn sh_basis(d: [f64; 3]) -> [f64; 9] {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Evaluates the shader's reconstruction E(n) = sum c_i p_i(n) on the CPU.
-    fn irradiance(coefficients: &[[f32; 3]; 9], n: [f64; 3]) -> [f64; 3] {
-        let basis = sh_basis(n);
-        let mut e = [0.0; 3];
-        for i in 0..9 {
-            for k in 0..3 {
-                e[k] += coefficients[i][k] as f64 * basis[i] / SH_CONSTANTS[i];
-            }
-        }
-        e
-    }
 
     #[test]
     fn constant_sky_gives_pi_times_radiance_everywhere() {
