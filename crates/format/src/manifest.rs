@@ -66,6 +66,10 @@ pub struct AssetInfo {
     /// as 0 (lossy EXR compressions leave a few).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clamped_texels: Option<u64>,
+    /// Environments only: the exposure the map is calibrated to from its own light, around which
+    /// each sample's `appearance.exposure` varies (docs/SCENES.md, Exposure).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exposure_calibration: Option<f64>,
 }
 
 /// Which part of the index space a directory holds.

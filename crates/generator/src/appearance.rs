@@ -26,8 +26,9 @@ pub const SKIN_TONES: [[f64; 3]; 6] = [
     [0.13, 0.07, 0.045],
 ];
 
-/// Exposure range (linear factor), drawn log-uniformly.
-pub const EXPOSURE_RANGE: [f64; 2] = [0.6, 1.6];
+/// A sample's exposure variation around its map's calibrated exposure (a linear factor), drawn
+/// log-uniformly: 1.6x either way, about two thirds of a stop.
+pub const EXPOSURE_RANGE: [f64; 2] = [1.0 / 1.6, 1.6];
 /// Skin roughness range.
 pub const ROUGHNESS_RANGE: [f64; 2] = [0.45, 0.75];
 
@@ -105,6 +106,8 @@ pub struct Appearance {
     /// The environment that lights the body (and is the background without a photograph).
     pub environment: usize,
     pub environment_rotation_deg: f64,
+    /// The factor the environment's radiance is multiplied by before the tone curve. Drawn here
+    /// from [`EXPOSURE_RANGE`]; the generator multiplies in the map's calibrated exposure.
     pub exposure: f64,
     /// Where the skin tone sits on [`SKIN_TONES`]: 0 the lightest entry, 5 the darkest.
     pub skin_tone_position: f64,

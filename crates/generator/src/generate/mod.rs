@@ -273,12 +273,14 @@ fn initial_manifest(
                 id: e.id.clone(),
                 sha256: e.sha256.clone(),
                 clamped_texels: Some(e.clamped_texels),
+                exposure_calibration: Some(e.calibrated_exposure),
             })
             .chain(inputs.environments.backgrounds().iter().map(|b| AssetInfo {
                 kind: "background".into(),
                 id: b.id.clone(),
                 sha256: b.sha256.clone(),
                 clamped_texels: None,
+                exposure_calibration: None,
             }))
             .collect(),
         renderer: renderer.map(FrameRenderer::adapter_json),

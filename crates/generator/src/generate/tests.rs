@@ -278,7 +278,11 @@ fn a_frame_that_shows_no_body_is_redrawn_from_the_samples_own_stream() {
         assert_eq!(record.camera, CameraRecord::from(&redrawn.camera));
         assert_ne!(record.camera, CameraRecord::from(&first.camera));
         assert_eq!(record.body.betas, redrawn.betas);
-        assert_eq!(record.appearance.exposure, look.exposure);
+        let environment = fixture.environments.get(look.environment).unwrap();
+        assert_eq!(
+            record.appearance.exposure,
+            look.exposure * environment.calibrated_exposure
+        );
         assert_eq!(record.appearance.clothing, look.outfit);
         assert_eq!(record.rejections.get("empty_image"), Some(&1));
         // The one body pixel lies at half the pelvis depth; tau = T_z / that depth, 2 when T_z (SMPL's
