@@ -222,12 +222,15 @@ fn shards_merged_equal_the_single_run_and_mismatched_shards_are_refused() {
         &path_str(s0.path()),
         &path_str(other.path()),
     ]);
-    assert!(!refused.status.success());
+    assert_eq!(refused.status.code(), Some(2));
+    // The error names the field and both values; the recipe's own copy of the seed is not
+    // listed again.
+    let message = stderr(&refused);
     assert!(
-        stderr(&refused).contains("seed") || stderr(&refused).contains("recipe"),
-        "{}",
-        stderr(&refused)
+        message.contains("differ in seed") && message.contains("\n  seed: 0 vs 9"),
+        "{message}"
     );
+    assert!(!message.contains("recipe.seed"), "{message}");
     // Both halves of the same shard are not a whole either.
     let twice = run(&[
         "merge",
@@ -461,14 +464,31 @@ fn splits_built_one_after_another_equal_one_run_of_both() {
     generate_tiny(whole.path(), &[]);
     let stepwise = temp_dir();
     generate_tiny(stepwise.path(), &["--split", "test"]);
+    let recipe = recipe("ci-tiny.toml");
+    let dir = path_str(stepwise.path());
+    // A split added with another seed or count would not be the same dataset: refused, naming
+    // each difference with both values.
+    let before = tree_hashes(stepwise.path());
+    let mismatched = run(&[
+        "generate", "--recipe", &recipe, "--out", &dir, "--split", "train", "--seed", "7",
+        "--count", "3", "--quiet",
+    ]);
+    assert_eq!(mismatched.status.code(), Some(2));
+    let message = stderr(&mismatched);
+    for needle in [
+        "made with a different recipe and seed",
+        "\n  recipe.splits.train.count: 4 vs 3",
+        "\n  seed: 0 vs 7",
+    ] {
+        assert!(message.contains(needle), "{needle:?} in:\n{message}");
+    }
+    assert_eq!(tree_hashes(stepwise.path()), before);
     // The second split is new work: no --resume needed.
     generate_tiny(stepwise.path(), &["--split", "train"]);
     assert_same_tree(stepwise.path(), whole.path());
 
     // A split the directory already holds is only continued with --resume ...
     let before = tree_hashes(stepwise.path());
-    let recipe = recipe("ci-tiny.toml");
-    let dir = path_str(stepwise.path());
     let again = run(&[
         "generate", "--recipe", &recipe, "--out", &dir, "--split", "test", "--quiet",
     ]);
@@ -486,7 +506,8 @@ fn splits_built_one_after_another_equal_one_run_of_both() {
     ]);
     assert_eq!(other.status.code(), Some(2));
     assert!(
-        stderr(&other).contains("made with a different"),
+        stderr(&other).contains("made with a different seed")
+            && stderr(&other).contains("\n  seed: 0 vs 5"),
         "{}",
         stderr(&other)
     );

@@ -695,17 +695,86 @@ fn a_body_file_changed_between_runs_is_refused_on_resume() {
         "a refused resume changes nothing"
     );
 
-    // A valid model with different bytes: refused by its sha256 in dataset.json.
+    // A valid model with different bytes: refused by its sha256 in dataset.json, both named.
     std::fs::write(&body, &original).unwrap();
     let root = path_str(tmp.path());
     python(&format!(
         "import numpy as np\nd = dict(np.load({root:?} + '/body.npz'))\nd['v_template'] = d['v_template'] * 1.01\nnp.savez_compressed({root:?} + '/body.npz', **d)\n"
     ));
+    let sha = |bytes: &[u8]| {
+        use sha2::Digest;
+        hex::encode(sha2::Sha256::digest(bytes))
+    };
+    let difference = format!(
+        "\n  body.sha256: {:?} vs {:?}",
+        sha(&original),
+        sha(&std::fs::read(&body).unwrap())
+    );
     let out = run_with_backtrace(&resume.iter().map(String::as_str).collect::<Vec<_>>());
-    assert_refused(&out, "resume with another body", &["different body"]);
+    assert_refused(
+        &out,
+        "resume with another body",
+        &["made with a different body", &difference],
+    );
     assert_eq!(
         tree_hashes(&dir),
         before,
         "a refused resume changes nothing"
     );
+}
+
+#[test]
+fn a_resume_with_a_changed_recipe_names_each_difference_with_both_values() {
+    let tmp = temp_dir();
+    let camera = "[camera]\nfov_deg = [10, 140]\n";
+    let recipe = recipe_with(tmp.path(), "a.toml", camera);
+    let dir = path_str(&tmp.path().join("ds"));
+    let args = |recipe: &Path, extra: &[&str]| -> Vec<String> {
+        let mut args: Vec<String> = [
+            "generate",
+            "--recipe",
+            &path_str(recipe),
+            "--out",
+            &dir,
+            "--records-only",
+            "--quiet",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        args.extend(extra.iter().map(|s| s.to_string()));
+        args
+    };
+    run_ok(
+        &args(&recipe, &[])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    let before = tree_hashes(&tmp.path().join("ds"));
+
+    let changed = recipe_with(
+        tmp.path(),
+        "b.toml",
+        "[camera]\nfov_deg = [20, 100]\nnear_m = 0.02\n",
+    );
+    let out = run_with_backtrace(
+        &args(&changed, &["--resume", "--seed", "99"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    assert_refused(
+        &out,
+        "resume with another recipe",
+        &[
+            "made with a different recipe and seed",
+            "(the dataset there vs this run):",
+            "\n  recipe.camera.fov_deg: [10, 140] vs [20, 100]",
+            "\n  recipe.camera.near_m: 0.01 vs 0.02",
+            "\n  seed: 0 vs 99",
+        ],
+    );
+    assert!(!stderr(&out).contains("recipe.seed"), "{}", stderr(&out));
+    assert_eq!(tree_hashes(&tmp.path().join("ds")), before);
 }

@@ -12,6 +12,7 @@
 //! interrupted run never leaves a half-written file under its final name.
 
 pub mod against_paper;
+pub mod diff;
 mod exr_writer;
 pub mod files;
 pub mod finish;

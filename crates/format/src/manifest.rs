@@ -8,6 +8,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::diff::Differences;
 use crate::split::Split;
 
 /// Bumped when the layout or a field's meaning changes.
@@ -121,33 +122,41 @@ pub struct DatasetManifest {
     pub splits: BTreeMap<Split, SplitSummary>,
 }
 
-/// Why two manifests do not describe the same dataset.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Mismatch {
-    pub field: &'static str,
-}
+/// The top-level fields of `dataset.json` that make the bytes what they are: shard layout and
+/// progress are not part of a dataset's identity.
+const IDENTITY_FIELDS: [&str; 8] = [
+    "schema_version",
+    "generator",
+    "mode",
+    "recipe",
+    "seed",
+    "body",
+    "assets",
+    "renderer",
+];
 
 impl DatasetManifest {
-    /// The fields that make the bytes what they are: recipe, seed, body, assets, renderer, mode,
-    /// generator version. Shard layout and progress are not part of the identity.
-    pub fn identity_mismatch(&self, other: &DatasetManifest) -> Option<Mismatch> {
-        let checks: [(&'static str, bool); 8] = [
-            (
-                "schema_version",
-                self.schema_version == other.schema_version,
-            ),
-            ("generator", self.generator == other.generator),
-            ("mode", self.mode == other.mode),
-            ("recipe", self.recipe == other.recipe),
-            ("seed", self.seed == other.seed),
-            ("body", self.body == other.body),
-            ("assets", self.assets == other.assets),
-            ("renderer", self.renderer == other.renderer),
-        ];
-        checks
-            .into_iter()
-            .find(|(_, same)| !same)
-            .map(|(field, _)| Mismatch { field })
+    /// Every field of the identity (recipe, seed, body, assets, renderer, mode, generator and
+    /// schema versions) in which `other` differs from `self`, with both values; empty when
+    /// both describe the same dataset. The recipe's own `seed` is left out when it only repeats
+    /// a difference of `seed` (the `--seed` override sets both).
+    pub fn identity_differences(&self, other: &DatasetManifest) -> Differences {
+        let identity = |m: &DatasetManifest| {
+            let mut value = serde_json::to_value(m).expect("manifest fields are plain data");
+            if let serde_json::Value::Object(map) = &mut value {
+                map.retain(|key, _| IDENTITY_FIELDS.contains(&key.as_str()));
+            }
+            value
+        };
+        let mut found = crate::diff::differences("", &identity(self), &identity(other));
+        let seed = found.iter().find(|d| d.field == "seed").cloned();
+        found.retain(|d| {
+            !(d.field == "recipe.seed"
+                && seed
+                    .as_ref()
+                    .is_some_and(|s| (&s.left, &s.right) == (&d.left, &d.right)))
+        });
+        Differences(found)
     }
 
     /// Pretty JSON with a trailing newline.
@@ -192,4 +201,61 @@ pub enum ManifestError {
         path: String,
         source: serde_json::Error,
     },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn manifest(seed: u64) -> DatasetManifest {
+        DatasetManifest {
+            schema_version: SCHEMA_VERSION,
+            generator: GeneratorInfo::current(),
+            complete: true,
+            mode: "images".into(),
+            recipe: serde_json::json!({"seed": seed, "camera": {"fov_deg": [10.0, 140.0]}}),
+            seed,
+            body: BodyInfo {
+                kind: "open".into(),
+                file_name: "open_body.npz".into(),
+                sha256: "ab".repeat(32),
+                vertices: 13718,
+                landmarks: true,
+                extra_joints: true,
+                h36m_joints: true,
+            },
+            assets: Vec::new(),
+            renderer: None,
+            shard: None,
+            splits: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn identity_differences_name_each_field_and_ignore_progress() {
+        let a = manifest(1);
+        let mut b = manifest(1);
+        b.complete = false;
+        b.shard = Some(ShardInfo { index: 0, count: 2 });
+        assert!(a.identity_differences(&b).is_empty());
+
+        let mut c = manifest(99);
+        c.recipe["camera"]["fov_deg"] = serde_json::json!([20.0, 100.0]);
+        c.body.landmarks = false;
+        let found: Vec<String> = a
+            .identity_differences(&c)
+            .0
+            .iter()
+            .map(ToString::to_string)
+            .collect();
+        // The recipe's seed repeats the seed's difference and is not listed twice.
+        assert_eq!(
+            found,
+            [
+                "body.landmarks: true vs false",
+                "recipe.camera.fov_deg: [10, 140] vs [20, 100]",
+                "seed: 1 vs 99",
+            ]
+        );
+    }
 }

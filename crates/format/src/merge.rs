@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
 
+use crate::diff::{Difference, Differences};
 use crate::files::{self, FileError};
 use crate::finish::{FinishError, finish_dataset, read_records};
 use crate::layout;
@@ -26,12 +27,13 @@ pub enum MergeError {
     #[error("{dir} is an interrupted run; finish it with `pdhuman generate ... --resume` first")]
     Incomplete { dir: PathBuf },
     #[error(
-        "{dir} was made with a different {field} than {first}; only shards of one dataset can be merged"
+        "{dir} and {first} differ in {}; only shards of one dataset can be merged. What differs ({first} vs {dir}):{differences}",
+        differences.summary()
     )]
     Different {
         dir: PathBuf,
         first: PathBuf,
-        field: &'static str,
+        differences: Differences,
     },
     #[error("the shards do not cover the {split} split exactly once: {problem}")]
     Coverage { split: Split, problem: String },
@@ -64,16 +66,24 @@ pub fn merge(out: &Path, shards: &[PathBuf]) -> Result<DatasetManifest, MergeErr
     }
     let first = &manifests[0];
     for (dir, manifest) in shards.iter().zip(&manifests).skip(1) {
-        let different = |field| MergeError::Different {
-            dir: dir.clone(),
-            first: first_dir.clone(),
-            field,
-        };
-        if let Some(mismatch) = first.identity_mismatch(manifest) {
-            return Err(different(mismatch.field));
-        }
+        let mut differences = first.identity_differences(manifest);
         if manifest.splits.keys().ne(first.splits.keys()) {
-            return Err(different("split selection"));
+            let names = |m: &DatasetManifest| {
+                format!(
+                    "{:?}",
+                    m.splits.keys().map(|s| s.name()).collect::<Vec<_>>()
+                )
+            };
+            differences
+                .0
+                .push(Difference::new("splits", names(first), names(manifest)));
+        }
+        if !differences.is_empty() {
+            return Err(MergeError::Different {
+                dir: dir.clone(),
+                first: first_dir.clone(),
+                differences,
+            });
         }
     }
 

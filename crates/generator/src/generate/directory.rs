@@ -3,9 +3,10 @@
 use std::fs;
 use std::path::Path;
 
+use pdhuman_format::diff::Difference;
 use pdhuman_format::files;
 use pdhuman_format::layout;
-use pdhuman_format::manifest::DatasetManifest;
+use pdhuman_format::manifest::{DatasetManifest, ShardInfo};
 
 use super::{GenerateError, RunOptions};
 
@@ -44,16 +45,23 @@ pub(super) fn prepare_directory(
             dir: dir.to_path_buf(),
         });
     };
-    if let Some(mismatch) = existing.identity_mismatch(manifest) {
-        return Err(GenerateError::DifferentDataset {
-            dir: dir.to_path_buf(),
-            field: mismatch.field,
-        });
-    }
+    let mut differences = existing.identity_differences(manifest);
     if existing.shard != manifest.shard {
+        let shard = |s: Option<ShardInfo>| {
+            s.map_or("none (the whole dataset)".to_string(), |s| {
+                format!("{}/{}", s.index, s.count)
+            })
+        };
+        differences.0.push(Difference::new(
+            "shard",
+            shard(existing.shard),
+            shard(manifest.shard),
+        ));
+    }
+    if !differences.is_empty() {
         return Err(GenerateError::DifferentDataset {
             dir: dir.to_path_buf(),
-            field: "shard",
+            differences,
         });
     }
     let repeated = manifest

@@ -106,9 +106,13 @@ pub enum GenerateError {
     )]
     NotEmpty { dir: PathBuf },
     #[error(
-        "{dir} holds a pdhuman dataset made with a different {field}; choose another directory, or pass --force to overwrite it"
+        "{dir} holds a pdhuman dataset made with a different {}; choose another directory, or pass --force to overwrite it. What differs (the dataset there vs this run):{differences}",
+        differences.summary()
     )]
-    DifferentDataset { dir: PathBuf, field: &'static str },
+    DifferentDataset {
+        dir: PathBuf,
+        differences: pdhuman_format::diff::Differences,
+    },
     #[error(
         "{dir} already holds the {split} split of this dataset ({state}); pass --resume to continue or verify it, or --force to regenerate it"
     )]
