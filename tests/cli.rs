@@ -133,6 +133,57 @@ fn body_info_describes_the_open_body() {
 }
 
 #[test]
+fn a_split_that_does_not_exist_is_refused_with_the_choices() {
+    let tmp = temp_dir();
+    let dir = path_str(tmp.path());
+    let out = path_str(&tmp.path().join("out"));
+    for args in [
+        &["preview", &dir, "--out", &out, "--split", "val"][..],
+        &[
+            "export",
+            "webdataset",
+            &dir,
+            "--out",
+            &out,
+            "--split",
+            "val",
+        ],
+        &["export", "coco", &dir, "--out", &out, "--split", "val"],
+        &[
+            "export", "gltf", &dir, "00000001", "--out", &out, "--split", "val",
+        ],
+    ] {
+        assert_clear_error(
+            args,
+            &["'val'", "--split", "[possible values: train, test]"],
+        );
+    }
+    // A near miss gets a suggestion.
+    assert_clear_error(
+        &["preview", &dir, "--out", &out, "--split", "tset"],
+        &["'tset'", "'test'"],
+    );
+    // The split a gltf sample names must agree with --split (checked before the dataset is read).
+    assert_clear_error(
+        &[
+            "export",
+            "gltf",
+            &dir,
+            "test/00000001",
+            "--out",
+            &out,
+            "--split",
+            "train",
+        ],
+        &["test/00000001", "--split says train"],
+    );
+    assert_clear_error(
+        &["export", "gltf", &dir, "val/00000001", "--out", &out],
+        &["val/00000001", "\"val\""],
+    );
+}
+
+#[test]
 fn help_teaches_each_command() {
     for cmd in [
         &["generate"][..],

@@ -414,6 +414,18 @@ fn gltf_scene_holds_the_posed_body_and_the_exact_camera() {
         .forward(&params(record, "global_orient", "transl"))
         .unwrap();
 
+    // The sample as check and preview print it names its split, and gives the same scene.
+    let named = tmp.path().join("named.glb");
+    run_ok(&[
+        "export",
+        "gltf",
+        &path_str(root),
+        "test/00000002",
+        "--out",
+        &path_str(&named),
+    ]);
+    assert_eq!(std::fs::read(&named).unwrap(), std::fs::read(&out).unwrap());
+
     let (document, buffers, _) = gltf::import(&out).unwrap();
     let mesh = document.meshes().next().unwrap();
     let primitive = mesh.primitives().next().unwrap();

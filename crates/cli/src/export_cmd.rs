@@ -8,8 +8,10 @@ use clap::{Args, Subcommand};
 use pdhuman_body::BodyModel;
 use pdhuman_export::source::Dataset;
 use pdhuman_export::{coco, glb, webdataset};
+use pdhuman_format::Split;
 
 use crate::CacheArgs;
+use crate::split_arg::{sample_in_split, split_parser};
 
 #[derive(Subcommand, Debug)]
 #[command(after_long_help = "\
@@ -47,8 +49,8 @@ pub struct WebdatasetArgs {
     #[arg(long, value_name = "N", default_value_t = webdataset::DEFAULT_SHARD_SIZE)]
     shard_size: usize,
     /// Only these splits (repeatable) [default: all].
-    #[arg(long = "split", value_name = "S")]
-    splits: Vec<String>,
+    #[arg(long = "split", value_name = "S", value_parser = split_parser())]
+    splits: Vec<Split>,
 }
 
 #[derive(Args, Debug)]
@@ -65,8 +67,8 @@ pub struct CocoArgs {
     #[arg(long, value_name = "FILE.json")]
     out: PathBuf,
     /// Only these splits (repeatable) [default: all].
-    #[arg(long = "split", value_name = "S")]
-    splits: Vec<String>,
+    #[arg(long = "split", value_name = "S", value_parser = split_parser())]
+    splits: Vec<Split>,
 }
 
 #[derive(Args, Debug)]
@@ -75,19 +77,21 @@ The body is posed in the dataset's world frame (Y up, as glTF) with the record's
 parameters; the camera has the record's exact intrinsics (yfov from fy and the image height,
 aspectRatio W/H; the full K, R and t are in the camera's extras).
 
-Example:
-  pdhuman export gltf out/ci-tiny 00000002 --split test --out sample.glb")]
+Examples:
+  pdhuman export gltf out/ci-tiny 00000002 --split test --out sample.glb
+  pdhuman export gltf out/ci-tiny test/00000002 --out sample.glb")]
 pub struct GltfArgs {
     /// The dataset directory.
     dir: PathBuf,
-    /// The sample id (8 digits, e.g. 00000002).
-    id: String,
+    /// The sample: its id (8 digits, e.g. 00000002), or split/id as `check` and `preview` print
+    /// it (test/00000002).
+    sample: String,
     /// The .glb file to write.
     #[arg(long, value_name = "FILE.glb")]
     out: PathBuf,
-    /// The sample's split.
-    #[arg(long, value_name = "S", default_value = "train")]
-    split: String,
+    /// The sample's split [default: the one SAMPLE names, else train].
+    #[arg(long, value_name = "S", value_parser = split_parser())]
+    split: Option<Split>,
     /// The body model file, if not the one dataset.json names (the cache, for the open body).
     #[arg(long, value_name = "FILE")]
     body: Option<PathBuf>,
@@ -122,8 +126,9 @@ pub fn run(command: &ExportCommand) -> Result<ExitCode> {
             );
         }
         ExportCommand::Gltf(args) => {
+            let (split, id) = sample_in_split(&args.sample, args.split)?;
             let dataset = Dataset::open(&args.dir)?;
-            let record = dataset.record(&args.split, &args.id)?;
+            let record = dataset.record(split, &id)?;
             let body_path = match (&args.body, dataset.manifest.body.kind.as_str()) {
                 (Some(path), _) => path.clone(),
                 (None, "open") => crate::inputs::open_body_file(&args.cache)?,
@@ -138,10 +143,8 @@ pub fn run(command: &ExportCommand) -> Result<ExitCode> {
             glb::check_body(&dataset.manifest, &model)?;
             pdhuman_format::files::write_atomic(&args.out, &glb::sample_glb(&model, &record)?)?;
             eprintln!(
-                "{}: sample {}/{} with its camera",
-                args.out.display(),
-                args.split,
-                args.id
+                "{}: sample {split}/{id} with its camera",
+                args.out.display()
             );
         }
     }

@@ -14,6 +14,7 @@ mod export_cmd;
 mod generate_cmd;
 mod inputs;
 mod preview_cmd;
+mod split_arg;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

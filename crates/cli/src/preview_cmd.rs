@@ -7,6 +7,9 @@ use anyhow::Result;
 use clap::Args;
 use pdhuman_export::preview::{PreviewOptions, contact_sheet};
 use pdhuman_export::source::Dataset;
+use pdhuman_format::Split;
+
+use crate::split_arg::split_parser;
 
 #[derive(Args, Debug)]
 #[command(after_long_help = "\
@@ -28,8 +31,8 @@ pub struct PreviewArgs {
     #[arg(long, value_name = "N", default_value_t = 8)]
     count: usize,
     /// Which split.
-    #[arg(long, value_name = "S", default_value = "train")]
-    split: String,
+    #[arg(long, value_name = "S", value_parser = split_parser(), default_value = "train")]
+    split: Split,
     /// Tile width in pixels [default: the image width, at most 256].
     #[arg(long, value_name = "PX")]
     tile: Option<u32>,
@@ -38,7 +41,7 @@ pub struct PreviewArgs {
 pub fn run(args: &PreviewArgs) -> Result<ExitCode> {
     let dataset = Dataset::open(&args.dir)?;
     let options = PreviewOptions {
-        split: args.split.clone(),
+        split: args.split,
         count: args.count,
         tile_width: args.tile,
     };
@@ -49,7 +52,7 @@ pub fn run(args: &PreviewArgs) -> Result<ExitCode> {
         args.out.display(),
         sheet.width,
         sheet.height,
-        args.count.min(dataset.records(&args.split)?.len()),
+        args.count.min(dataset.records(args.split)?.len()),
         args.split
     );
     Ok(ExitCode::SUCCESS)

@@ -11,6 +11,7 @@
 
 use serde::Serialize;
 
+use pdhuman_format::Split;
 use pdhuman_format::humandata::record_tau;
 use pdhuman_format::record::SampleRecord;
 
@@ -104,7 +105,7 @@ pub struct Image {
     pub width: u32,
     pub height: u32,
     /// pdhuman's split and sample id, to find the record again.
-    pub split: String,
+    pub split: Split,
     pub sample_id: String,
 }
 
@@ -150,14 +151,14 @@ pub struct Category {
 
 /// Builds the COCO file for `splits` (all of the dataset's when empty); image and annotation ids
 /// count from 1 in split order, then index order.
-pub fn export_coco(dataset: &Dataset, splits: &[String]) -> Result<CocoFile, ExportError> {
+pub fn export_coco(dataset: &Dataset, splits: &[Split]) -> Result<CocoFile, ExportError> {
     let splits = if splits.is_empty() {
         dataset.splits()
     } else {
         splits.to_vec()
     };
     let (mut images, mut annotations) = (Vec::new(), Vec::new());
-    for split in &splits {
+    for &split in &splits {
         for record in dataset.records(split)? {
             let id = images.len() as u64 + 1;
             let segmentation = match record.files {
@@ -177,7 +178,7 @@ pub fn export_coco(dataset: &Dataset, splits: &[String]) -> Result<CocoFile, Exp
                 file_name,
                 width: record.image_size[0],
                 height: record.image_size[1],
-                split: split.clone(),
+                split,
                 sample_id: record.id.clone(),
             });
             annotations.push(annotation(id, &record, segmentation));

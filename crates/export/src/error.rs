@@ -14,16 +14,19 @@ pub enum ExportError {
     Records(#[from] pdhuman_format::finish::FinishError),
     #[error(transparent)]
     Stats(#[from] pdhuman_format::stats::StatsError),
-    #[error("{dir}: split {split:?} is not in this dataset (it has {available:?})")]
+    #[error(
+        "{dir}: the dataset has no {split} split (it holds {})",
+        split_names(available)
+    )]
     UnknownSplit {
         dir: PathBuf,
-        split: String,
-        available: Vec<String>,
+        split: pdhuman_format::Split,
+        available: Vec<pdhuman_format::Split>,
     },
     #[error("{dir}: split {split} has no sample {id:?} (ids are 8-digit indices, {count} samples)")]
     UnknownSample {
         dir: PathBuf,
-        split: String,
+        split: pdhuman_format::Split,
         id: String,
         count: usize,
     },
@@ -93,4 +96,14 @@ pub enum ExportError {
         id: String,
         source: pdhuman_body::BodyError,
     },
+}
+
+/// `train and test`, `test`, or `no split` for a message.
+fn split_names(splits: &[pdhuman_format::Split]) -> String {
+    let names: Vec<&str> = splits.iter().map(|s| s.name()).collect();
+    if names.is_empty() {
+        "no split".to_string()
+    } else {
+        names.join(" and ")
+    }
 }

@@ -101,12 +101,12 @@ fn mean(values: &[f64]) -> Option<f64> {
 pub fn write_plots(dataset: &Dataset, out_dir: &Path) -> Result<Vec<PathBuf>, ExportError> {
     let mut series = Vec::new();
     for split in dataset.splits() {
-        let records = dataset.records(&split)?;
-        let protocols = dataset.manifest.recipe["splits"][&split]["protocols"]
+        let records = dataset.records(split)?;
+        let protocols = dataset.manifest.recipe["splits"][split.name()]["protocols"]
             .as_array()
             .map(|v| v.iter().filter_map(serde_json::Value::as_f64).collect())
             .unwrap_or_default();
-        series.push(SplitSeries::from_records(&split, &records, protocols));
+        series.push(SplitSeries::from_records(split.name(), &records, protocols));
     }
     let mut written = Vec::new();
     let densities = drawn_densities(&dataset.manifest.recipe["camera"]);

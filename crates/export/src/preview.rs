@@ -10,6 +10,7 @@
 //! at the tile's scale, pixel for pixel.
 
 use pdhuman_body::SMPL_PARENTS;
+use pdhuman_format::Split;
 use pdhuman_format::humandata::record_tau;
 use pdhuman_format::record::SampleRecord;
 
@@ -117,7 +118,7 @@ impl SheetLayout {
 /// What to show.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct PreviewOptions {
-    pub split: String,
+    pub split: Split,
     /// The first `count` samples of the split (fewer if it holds fewer).
     pub count: usize,
     /// Tile width in pixels; `None`: the image width, at most 256.
@@ -140,7 +141,7 @@ pub fn contact_sheet(dataset: &Dataset, options: &PreviewOptions) -> Result<Canv
             found: "0".into(),
         });
     }
-    let records = dataset.records(&options.split)?;
+    let records = dataset.records(options.split)?;
     let shown: Vec<&SampleRecord> = records.iter().take(options.count).collect();
     let Some(first) = shown.first() else {
         return Err(ExportError::Option {

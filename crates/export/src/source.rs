@@ -28,36 +28,28 @@ impl Dataset {
     }
 
     /// The splits this directory holds, in generation order (train before test).
-    pub fn splits(&self) -> Vec<String> {
+    pub fn splits(&self) -> Vec<Split> {
         Split::ALL
-            .iter()
-            .filter(|s| self.manifest.splits.contains_key(*s))
-            .map(|s| s.to_string())
+            .into_iter()
+            .filter(|s| self.manifest.splits.contains_key(s))
             .collect()
     }
 
-    /// The split named `requested` if the dataset holds it, else an error listing the splits it
-    /// does hold.
-    pub fn check_split(&self, requested: &str) -> Result<Split, ExportError> {
-        requested
-            .parse()
-            .ok()
-            .filter(|split| self.manifest.splits.contains_key(split))
-            .ok_or_else(|| ExportError::UnknownSplit {
+    /// The records of `split`, in index order; an error listing the splits the dataset holds if
+    /// it does not hold this one.
+    pub fn records(&self, split: Split) -> Result<Vec<SampleRecord>, ExportError> {
+        if !self.manifest.splits.contains_key(&split) {
+            return Err(ExportError::UnknownSplit {
                 dir: self.root.clone(),
-                split: requested.to_string(),
+                split,
                 available: self.splits(),
-            })
-    }
-
-    /// The records of `split`, in index order.
-    pub fn records(&self, split: &str) -> Result<Vec<SampleRecord>, ExportError> {
-        let split = self.check_split(split)?;
+            });
+        }
         Ok(read_records(&self.root, split)?)
     }
 
     /// The record of sample `id` of `split`.
-    pub fn record(&self, split: &str, id: &str) -> Result<SampleRecord, ExportError> {
+    pub fn record(&self, split: Split, id: &str) -> Result<SampleRecord, ExportError> {
         let records = self.records(split)?;
         let count = records.len();
         records
@@ -65,7 +57,7 @@ impl Dataset {
             .find(|r| r.id == id)
             .ok_or_else(|| ExportError::UnknownSample {
                 dir: self.root.clone(),
-                split: split.to_string(),
+                split,
                 id: id.to_string(),
                 count,
             })

@@ -11,6 +11,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use pdhuman_format::Split;
 use pdhuman_format::files::sha256_hex;
 use pdhuman_format::layout::ImageKind;
 use pdhuman_format::record::SampleRecord;
@@ -31,7 +32,7 @@ pub struct Shard {
 /// Writes the shards of `splits` (all of the dataset's when empty) into `out_dir`.
 pub fn export_webdataset(
     dataset: &Dataset,
-    splits: &[String],
+    splits: &[Split],
     out_dir: &Path,
     shard_size: usize,
 ) -> Result<Vec<Shard>, ExportError> {
@@ -52,7 +53,7 @@ pub fn export_webdataset(
         source,
     })?;
     let mut shards = Vec::new();
-    for split in &splits {
+    for &split in &splits {
         let records = dataset.records(split)?;
         for (n, chunk) in records.chunks(shard_size).enumerate() {
             let path = out_dir.join(format!("{split}-{n:06}.tar"));
