@@ -7,9 +7,10 @@
 //! its users keep beside the model. A body file may carry its own (the open body does), under
 //! [`LANDMARKS_KEY`], [`EXTRA_KEY`] and [`H36M_KEY`]. Any other body has none of them.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use pdhuman_pyio::{NpyArray, NpzReader, Origin};
+use sha2::{Digest, Sha256};
 
 use crate::error::BodyError;
 use crate::file::{check_shape, floats, integers, nonzero_rows};
@@ -175,6 +176,24 @@ impl Regressor {
     }
 }
 
+/// A regressor file read from beside the model, and the sha256 of its bytes (which
+/// `dataset.json` records, since the keypoints depend on them).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RegressorFile {
+    pub path: PathBuf,
+    pub sha256: String,
+}
+
+impl RegressorFile {
+    /// The file name, as `dataset.json` names the file (it lies beside the model).
+    pub fn file_name(&self) -> String {
+        self.path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    }
+}
+
 /// Which of the keypoints beyond the 24 joints a body provides, and how.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct BodyKeypoints {
@@ -184,6 +203,9 @@ pub struct BodyKeypoints {
     pub extra: Option<Regressor>,
     /// `J_regressor_h36m`, [`H36M_JOINT_NAMES`] rows.
     pub h36m: Option<Regressor>,
+    /// The files beside the model that `extra` and `h36m` were read from ([`EXTRA_FILE`], then
+    /// [`H36M_FILE`]); empty when the body file carries its own keypoints or provides none.
+    pub regressor_files: Vec<RegressorFile>,
 }
 
 impl BodyKeypoints {
@@ -205,7 +227,7 @@ impl BodyKeypoints {
                 .unwrap_or_else(|| Path::new(""))
                 .join(name)
         };
-        let read = |name: &str, joints: usize| -> Result<Regressor, BodyError> {
+        let read = |name: &str, joints: usize| -> Result<(Regressor, RegressorFile), BodyError> {
             let path = beside(name);
             if !path.is_file() {
                 return Err(BodyError::MissingRegressor {
@@ -214,17 +236,29 @@ impl BodyKeypoints {
                 });
             }
             let shown = path.display().to_string();
-            let array = NpyArray::read_npy(&path).map_err(|source| BodyError::Array {
-                file: shown.clone(),
-                key: name.to_owned(),
-                source: Box::new(source),
+            let bytes = std::fs::read(&path).map_err(|source| BodyError::Read {
+                file: path.clone(),
+                source,
             })?;
-            Regressor::from_array(&shown, name, &array, joints, vertex_count)
+            let array =
+                NpyArray::from_npy_bytes(&bytes, &Origin::file(&path)).map_err(|source| {
+                    BodyError::Array {
+                        file: shown.clone(),
+                        key: name.to_owned(),
+                        source: Box::new(source),
+                    }
+                })?;
+            let regressor = Regressor::from_array(&shown, name, &array, joints, vertex_count)?;
+            let sha256 = hex::encode(Sha256::digest(&bytes));
+            Ok((regressor, RegressorFile { path, sha256 }))
         };
+        let (extra, extra_file) = read(EXTRA_FILE, NUM_EXTRA_JOINTS)?;
+        let (h36m, h36m_file) = read(H36M_FILE, NUM_H36M_JOINTS)?;
         Ok(Self {
             landmarks: Some(SMPL_LANDMARK_VERTICES),
-            extra: Some(read(EXTRA_FILE, NUM_EXTRA_JOINTS)?),
-            h36m: Some(read(H36M_FILE, NUM_H36M_JOINTS)?),
+            extra: Some(extra),
+            h36m: Some(h36m),
+            regressor_files: vec![extra_file, h36m_file],
         })
     }
 
@@ -297,6 +331,7 @@ impl BodyKeypoints {
         let extra = get(EXTRA_KEY)?;
         let h36m = get(H36M_KEY)?;
         Ok(Some(Self {
+            regressor_files: Vec::new(),
             landmarks: Some(landmarks),
             extra: Some(Regressor::from_array(
                 file,

@@ -5,6 +5,8 @@ use pdhuman_body::{
     BodyKeypoints, BodyModel, EXTRA_FILE, H36M_FILE, NUM_SMPL_54, SMPL_LANDMARK_VERTICES,
     SMPL_VERTEX_COUNT,
 };
+use sha2::Digest as _;
+
 use pdhuman_testkit::{
     smpl_format_body, smpl_format_extra_regressor, smpl_format_h36m_regressor, stick_figure,
     write_regressor_npy, write_smpl_npz,
@@ -40,6 +42,23 @@ fn a_smpl_topology_body_takes_smplx_ids_and_the_regressor_files_beside_it() {
 
     let keypoints = BodyKeypoints::load(&path, &model).unwrap();
     assert_eq!(keypoints.landmarks, Some(SMPL_LANDMARK_VERTICES));
+    // The files the keypoints depend on, with the sha256 of their bytes, for dataset.json.
+    let sha = |name: &str| {
+        let bytes = std::fs::read(dir.path().join(name)).unwrap();
+        hex::encode(sha2::Sha256::digest(bytes))
+    };
+    let files: Vec<(String, String)> = keypoints
+        .regressor_files
+        .iter()
+        .map(|f| (f.file_name(), f.sha256.clone()))
+        .collect();
+    assert_eq!(
+        files,
+        [
+            (EXTRA_FILE.to_string(), sha(EXTRA_FILE)),
+            (H36M_FILE.to_string(), sha(H36M_FILE)),
+        ]
+    );
     let posed = model.forward(&Default::default()).unwrap();
     let smpl_54 = keypoints.smpl_54(&posed.vertices, &posed.joints);
     assert_eq!(smpl_54.len(), NUM_SMPL_54);
@@ -98,6 +117,10 @@ fn a_body_file_carries_its_own_keypoints_or_none() {
     );
     let model = BodyModel::load(&own).unwrap();
     let keypoints = BodyKeypoints::load(&own, &model).unwrap();
+    assert!(
+        keypoints.regressor_files.is_empty(),
+        "the body file is the only file its own keypoints depend on"
+    );
     let posed = model.forward(&Default::default()).unwrap();
     let smpl_54 = keypoints.smpl_54(&posed.vertices, &posed.joints);
     assert_eq!(smpl_54[24 + 20], Some(posed.vertices[20]));

@@ -224,6 +224,7 @@ pub fn open_body_keypoints(anatomy: &TemplateAnatomy) -> Result<BodyKeypoints, O
     ];
     let vertex_count = anatomy.vertices.len();
     Ok(BodyKeypoints {
+        regressor_files: Vec::new(),
         landmarks: Some(landmarks),
         extra: Some(Regressor::new(
             ORIGIN,
