@@ -58,7 +58,7 @@ impl BodyInfo {
 }
 
 /// An input file or generated asset that the images depend on.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct AssetInfo {
     pub kind: String,
     pub id: String,

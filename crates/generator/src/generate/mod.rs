@@ -256,6 +256,7 @@ fn initial_manifest(
             (split, summary)
         })
         .collect();
+    let input_files = input_file_assets(inputs)?;
     Ok(DatasetManifest {
         schema_version: SCHEMA_VERSION,
         generator: GeneratorInfo::current(),
@@ -286,6 +287,7 @@ fn initial_manifest(
                 clamped_texels: None,
                 exposure_calibration: None,
             }))
+            .chain(input_files)
             .collect(),
         renderer: renderer.map(FrameRenderer::adapter_json),
         shard: (options.shard != Shard::WHOLE).then_some(ShardInfo {
@@ -294,6 +296,34 @@ fn initial_manifest(
         }),
         splits,
     })
+}
+
+/// The input files the labels depend on beyond the body model, with the sha256 of their bytes:
+/// the keypoint regressor files read from beside a SMPL body (by file name), then the motion
+/// files the recipe's `[pose]` names (by the path as written).
+fn input_file_assets(inputs: &Inputs) -> Result<Vec<AssetInfo>, GenerateError> {
+    let asset = |kind: &str, id: String, sha256: String| AssetInfo {
+        kind: kind.into(),
+        id,
+        sha256,
+        ..AssetInfo::default()
+    };
+    let mut assets: Vec<AssetInfo> = inputs
+        .keypoints
+        .regressor_files
+        .iter()
+        .map(|f| asset("keypoint_regressor", f.file_name(), f.sha256.clone()))
+        .collect();
+    for file in inputs.recipe.pose.motion_files() {
+        let path = inputs.recipe.base_dir.join(file);
+        let bytes = std::fs::read(&path).map_err(|source| GenerateError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let id = file.display().to_string();
+        assets.push(asset("motion_file", id, files::sha256_hex(&bytes)));
+    }
+    Ok(assets)
 }
 
 fn write_manifest(dir: &std::path::Path, manifest: &DatasetManifest) -> Result<(), GenerateError> {
