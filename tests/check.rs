@@ -112,13 +112,71 @@ fn a_generated_dataset_passes_every_check() {
         let (code, report) = check(tiny(), extra);
         assert_eq!(code, 0, "{report:#}");
         assert_eq!(report["failed"], 0);
-        assert_eq!(report["passed"], 9);
+        assert_eq!(report["passed"], 10);
         assert_eq!(report["samples_checked"], 8);
     }
     let dir = path_str(tiny());
     let text = String::from_utf8(run(&["check", dir.as_str()]).stdout).unwrap();
-    assert_eq!(text.lines().last(), Some("9 passed, 0 failed"), "{text}");
+    assert_eq!(text.lines().last(), Some("10 passed, 0 failed"), "{text}");
     assert_eq!(text.lines().filter(|l| l.contains(" passed, ")).count(), 1);
+    let (_, report) = check(tiny(), &[]);
+    assert_one_short_line_per_check(&text, &report);
+}
+
+/// The text report: a header, one line per check of the JSON report (in its order, each at most
+/// 160 characters, counts without exponents), then the totals.
+fn assert_one_short_line_per_check(text: &str, report: &Value) {
+    let names: Vec<&str> = report["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), names.len() + 2, "{text}");
+    for (line, name) in lines[1..=names.len()].iter().zip(&names) {
+        assert!(line.starts_with(&format!("{name} ")), "{name}: {line}");
+        assert!(
+            line.chars().count() <= 160,
+            "{} characters: {line}",
+            line.chars().count()
+        );
+        let chars: Vec<char> = line.chars().collect();
+        let exponent = chars
+            .windows(3)
+            .any(|w| w[0].is_ascii_digit() && w[1] == 'e' && w[2].is_ascii_digit());
+        assert!(!exponent, "a count in scientific notation: {line}");
+    }
+}
+
+#[test]
+fn a_failing_check_names_its_worst_item_on_its_one_line() {
+    let tmp = copy();
+    for (split, index, shift) in [("train", 1, 1.0), ("test", 3, 4.0)] {
+        edit_record(tmp.path(), split, index, |r| {
+            let cx = r["camera"]["K"][0][2].as_f64().unwrap();
+            r["camera"]["K"][0][2] = Value::from(cx + shift);
+        });
+    }
+    let dir = path_str(tmp.path());
+    let out = run(&["check", dir.as_str()]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let (_, report) = check(tmp.path(), &[]);
+    assert_one_short_line_per_check(&text, &report);
+    let camera = text.lines().find(|l| l.starts_with("camera ")).unwrap();
+    assert!(
+        camera.contains("FAIL 2 of 8 samples failed; worst: test/00000003 ")
+            && camera.ends_with("; 1 more failed: --json"),
+        "{camera}"
+    );
+    // The JSON report lists every failed sample.
+    let failures = result(&report, "camera")["failures"].as_array().unwrap();
+    let samples: Vec<&str> = failures
+        .iter()
+        .map(|f| f["sample"].as_str().unwrap())
+        .collect();
+    assert_eq!(samples, ["test/00000003", "train/00000001"]);
 }
 
 #[test]
@@ -133,7 +191,7 @@ fn records_only_datasets_skip_the_image_checks_and_pass_the_others() {
             "{name} is skipped"
         );
     }
-    assert_eq!(report["passed"], 7);
+    assert_eq!(report["passed"], 8);
 }
 
 #[test]
@@ -448,4 +506,114 @@ fn a_moved_landmark_and_a_dropped_extra_joint_fail_the_body_check() {
     let (code, report) = check(tmp.path(), &[]);
     assert_eq!(code, 1);
     assert_eq!(result(&report, "body")["failed"], 2, "{report:#}");
+}
+
+/// The provenance check's result in a report.
+fn provenance(report: &Value) -> &Value {
+    result(report, "provenance")
+}
+
+#[test]
+fn a_landmark_flag_that_the_body_does_not_match_fails_the_provenance_check() {
+    let tmp = copy();
+    let path = tmp.path().join("dataset.json");
+    let mut manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(
+        manifest["body"]["landmarks"], true,
+        "the open body has SMPL's landmarks"
+    );
+    manifest["body"]["landmarks"] = Value::from(false);
+    std::fs::write(&path, serde_json::to_string_pretty(&manifest).unwrap()).unwrap();
+    let (code, report) = check(tmp.path(), &[]);
+    assert_eq!(code, 1);
+    let c = provenance(&report);
+    assert_eq!(c["failed"], 1, "{c:#}");
+    assert_eq!(
+        c["worst"]["what"],
+        "body model provides landmarks vs dataset.json body.landmarks"
+    );
+    assert_eq!(
+        (&c["worst"]["value"], &c["worst"]["expected"]),
+        (&Value::from("true"), &Value::from("false"))
+    );
+}
+
+#[test]
+fn a_changed_motion_file_fails_the_provenance_check_when_the_recipe_is_given() {
+    let tmp = temp_dir();
+    let motions = tmp.path().join("motions");
+    std::fs::create_dir(&motions).unwrap();
+    let motion = motions.join("walk.npz");
+    python(&format!(
+        "import numpy as np\np = np.zeros((3, 72))\nnp.savez({:?}, poses=p, mocap_framerate=np.array(30.0))",
+        path_str(&motion)
+    ));
+    let text = "name = \"walk\"\n[image]\nwidth = 64\nheight = 64\n\
+                [appearance]\nenvironments = \"procedural\"\n\
+                [pose]\n[[pose.sources]]\nkind = \"amass\"\nfiles = [\"motions/walk.npz\"]\nstride = 1\n";
+    let recipe_file = tmp.path().join("walk.toml");
+    std::fs::write(&recipe_file, text).unwrap();
+    let data = tmp.path().join("ds");
+    run_ok(&[
+        "generate",
+        "--recipe",
+        &path_str(&recipe_file),
+        "--out",
+        &path_str(&data),
+        "--records-only",
+        "--count",
+        "2",
+        "--quiet",
+    ]);
+    // dataset.json records the motion file by the path the recipe wrote, with its sha256.
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("dataset.json")).unwrap()).unwrap();
+    let recorded: Vec<&Value> = manifest["assets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|a| a["kind"] == "motion_file")
+        .collect();
+    let sha = python(&format!(
+        "import hashlib\nprint(hashlib.sha256(open({:?}, 'rb').read()).hexdigest())",
+        path_str(&motion)
+    ));
+    assert_eq!(recorded.len(), 1, "{manifest:#}");
+    assert_eq!(recorded[0]["id"], "motions/walk.npz");
+    assert_eq!(recorded[0]["sha256"], sha.trim());
+
+    // Without the recipe the relative path cannot be found: not compared, and the report says so.
+    let (code, report) = check(&data, &[]);
+    assert_eq!(code, 0, "{report:#}");
+    let c = provenance(&report);
+    assert_eq!(c["stats"][0]["name"], "input files not found");
+    assert_eq!(c["stats"][0]["value"], 1);
+    assert!(
+        c["notes"][0].as_str().unwrap().contains("motions/walk.npz"),
+        "{c:#}"
+    );
+    let recipe_arg = path_str(&recipe_file);
+    let (code, report) = check(&data, &["--recipe", &recipe_arg]);
+    assert_eq!(code, 0, "{report:#}");
+    assert_eq!(
+        provenance(&report)["passed"],
+        2,
+        "the body and the motion file"
+    );
+
+    // One changed byte: the provenance check fails and names the file.
+    let mut bytes = std::fs::read(&motion).unwrap();
+    let last = bytes.len() - 1;
+    bytes[last] ^= 1;
+    std::fs::write(&motion, &bytes).unwrap();
+    let (code, report) = check(&data, &["--recipe", &recipe_arg]);
+    assert_eq!(code, 1);
+    let c = provenance(&report);
+    assert_eq!(c["failed"], 1, "{c:#}");
+    assert_eq!(c["worst"]["sample"], path_str(&motions.join("walk.npz")));
+    assert_eq!(
+        c["worst"]["what"],
+        "motion_file motions/walk.npz sha256 vs dataset.json assets"
+    );
 }

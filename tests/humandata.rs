@@ -53,9 +53,10 @@ fn humandata_counts(dir: &Path, extra: &[&str], may_fail: &[&str]) -> (i32, Valu
     (code, humandata.clone())
 }
 
+/// The per-file joint counts, which the JSON report holds in the check's `details`.
 fn assert_counts(humandata: &Value, file: &str, smpl_54: f64, h36m: f64) {
     let stat = |name: String| {
-        humandata["stats"]
+        humandata["details"]
             .as_array()
             .unwrap()
             .iter()
@@ -154,6 +155,74 @@ fn zolly_gets_every_joint_and_its_t_z_from_a_smpl_format_body() {
     let (_, humandata) = humandata_counts(&data, &["--body", &body_arg], &["zolly_parity"]);
     assert_eq!(humandata["failed"], 0, "{humandata:#}");
     assert_counts(&humandata, "pdhuman_train.npz", 54.0, 17.0);
+
+    // dataset.json records both regressor files by name with their sha256, and the provenance
+    // check compares them with the files beside the body.
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("dataset.json")).unwrap()).unwrap();
+    let regressors: Vec<(&str, &str)> = manifest["assets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|a| a["kind"] == "keypoint_regressor")
+        .map(|a| (a["id"].as_str().unwrap(), a["sha256"].as_str().unwrap()))
+        .collect();
+    let sha = |name: &str| {
+        use sha2::Digest;
+        hex::encode(sha2::Sha256::digest(
+            std::fs::read(body_dir.join(name)).unwrap(),
+        ))
+    };
+    assert_eq!(
+        regressors,
+        [
+            (
+                "J_regressor_extra.npy",
+                sha("J_regressor_extra.npy").as_str()
+            ),
+            ("J_regressor_h36m.npy", sha("J_regressor_h36m.npy").as_str()),
+        ]
+    );
+    let provenance = |report: &Value| {
+        report["checks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["name"] == "provenance")
+            .unwrap()
+            .clone()
+    };
+    let data_arg = path_str(&data);
+    let check = |what: &str| -> Value {
+        let out = run(&[
+            "check",
+            &data_arg,
+            "--json",
+            "--body",
+            &body_arg,
+            "--samples",
+            "1",
+        ]);
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{what}: {e}"))
+    };
+    assert_eq!(provenance(&check("the files as made"))["failed"], 0);
+    // Another valid H36M regressor (its first joint moved to the next vertex): refused by its
+    // sha256, the file named.
+    let mut moved = smpl_format_h36m_regressor();
+    for entry in &mut moved[0] {
+        entry.0 = (entry.0 + 1) % vertices as u32;
+    }
+    write_regressor_npy(&body_dir, "J_regressor_h36m.npy", &moved, vertices);
+    let c = provenance(&check("a changed regressor"));
+    assert_eq!(c["failed"], 1, "{c:#}");
+    assert_eq!(
+        c["worst"]["sample"],
+        path_str(&body_dir.join("J_regressor_h36m.npy"))
+    );
+    assert_eq!(
+        c["worst"]["what"],
+        "keypoint_regressor J_regressor_h36m.npy sha256 vs dataset.json assets"
+    );
 }
 
 #[test]

@@ -23,6 +23,20 @@ pub struct BodyInfo {
     pub sha256: String,
     /// The mesh's vertex count.
     pub vertices: u64,
+    /// Whether the body provides SMPL's 21 vertex landmarks, the 9 extra joints and the 17 H36M
+    /// joints (the landmark flags; the records and HumanData follow them).
+    pub landmarks: bool,
+    pub extra_joints: bool,
+    pub h36m_joints: bool,
+}
+
+/// An input file or generated asset `dataset.json` lists, with the sha256 of its bytes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AssetRef {
+    /// `environment`, `background`, `keypoint_regressor`, `motion`, ...
+    pub kind: String,
+    pub id: String,
+    pub sha256: String,
 }
 
 /// One split as `dataset.json` and its recipe describe it.
@@ -52,6 +66,10 @@ pub struct Manifest {
     pub distance_range_m: [f64; 2],
     pub near_m: f64,
     pub splits: Vec<SplitInfo>,
+    pub assets: Vec<AssetRef>,
+    /// The recipe's `appearance.environments`: `default`, `procedural` or a folder as written
+    /// (relative to the recipe's directory).
+    pub environments: String,
 }
 
 impl Manifest {
@@ -112,6 +130,18 @@ impl Manifest {
                 })
             })
             .collect::<Result<Vec<_>, SchemaError>>()?;
+        let assets = root
+            .get("assets")
+            .items()?
+            .iter()
+            .map(|asset| {
+                Ok(AssetRef {
+                    kind: asset.get("kind").str()?.to_string(),
+                    id: asset.get("id").str()?.to_string(),
+                    sha256: asset.get("sha256").str()?.to_string(),
+                })
+            })
+            .collect::<Result<Vec<_>, SchemaError>>()?;
         Ok(Manifest {
             complete: root.get("complete").bool()?,
             has_images,
@@ -120,6 +150,9 @@ impl Manifest {
                 file_name: body.get("file_name").str()?.to_string(),
                 sha256: body.get("sha256").str()?.to_string(),
                 vertices: body.get("vertices").u64()?,
+                landmarks: body.get("landmarks").bool()?,
+                extra_joints: body.get("extra_joints").bool()?,
+                h36m_joints: body.get("h36m_joints").bool()?,
             },
             image_size: [
                 image.get("width").u64()? as u32,
@@ -130,6 +163,12 @@ impl Manifest {
             distance_range_m: support(&camera.get("distance_m"))?,
             near_m: camera.get("near_m").f64()?,
             splits,
+            assets,
+            environments: recipe
+                .get("appearance")
+                .get("environments")
+                .str()?
+                .to_string(),
         })
     }
 }

@@ -3,6 +3,10 @@
 //! Every comparison is scored as `error / tolerance`: above 1 it fails. Each check keeps its worst
 //! score, so a passing check still shows how close it came, and a failing one names the sample,
 //! pixel, value and expectation that failed worst.
+//!
+//! The text form is for a person: one line per check of at most [`MAX_LINE_CHARS`] characters,
+//! counts as integers, numbers shortened, and the worst item. The JSON form holds the rest:
+//! every failed item's worst finding, per-file statistics and notes on what was not compared.
 
 use std::fmt::Write as _;
 
@@ -187,11 +191,57 @@ impl Probe {
     }
 }
 
+/// The longest line the text report prints for a check.
+pub const MAX_LINE_CHARS: usize = 160;
+
+/// Where a line says the rest of its check is.
+const MORE_IN_JSON: &str = "; more in --json";
+
+/// Characters of a line kept for its worst item before statistics are added (a passing check's
+/// closest call is left out when less room is left).
+const MIN_WORST_CHARS: usize = 50;
+
+/// Failed items whose findings the JSON report lists per check; the counts cover all of them.
+pub const MAX_FAILURES_LISTED: usize = 1000;
+
 /// A statistic a check reports beside its counts (Zolly parity's mean and worst differences).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Stat {
     pub name: String,
-    pub value: f64,
+    pub value: StatValue,
+}
+
+impl Stat {
+    pub fn count(name: impl Into<String>, value: u64) -> Self {
+        Stat {
+            name: name.into(),
+            value: StatValue::Count(value),
+        }
+    }
+
+    pub fn number(name: impl Into<String>, value: f64) -> Self {
+        Stat {
+            name: name.into(),
+            value: StatValue::Number(value),
+        }
+    }
+}
+
+/// A count (printed as an integer) or a measured number; either is a plain JSON number.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum StatValue {
+    Count(u64),
+    Number(f64),
+}
+
+impl std::fmt::Display for StatValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StatValue::Count(n) => write!(f, "{n}"),
+            StatValue::Number(x) => f.write_str(&short_number(*x)),
+        }
+    }
 }
 
 /// One check over the whole dataset.
@@ -205,7 +255,14 @@ pub struct CheckResult {
     /// Why the check did not run, when it did not.
     pub skipped: Option<String>,
     pub worst: Option<Finding>,
+    /// Statistics the text report prints on the check's line.
     pub stats: Vec<Stat>,
+    /// Statistics per file or item, in the JSON report only.
+    pub details: Vec<Stat>,
+    /// The worst finding of every failed item, in item order (at most [`MAX_FAILURES_LISTED`]).
+    pub failures: Vec<Finding>,
+    /// What was not compared and why, in the JSON report only.
+    pub notes: Vec<String>,
 }
 
 impl CheckResult {
@@ -218,6 +275,9 @@ impl CheckResult {
             skipped: None,
             worst: None,
             stats: Vec::new(),
+            details: Vec::new(),
+            failures: Vec::new(),
+            notes: Vec::new(),
         }
     }
 
@@ -232,6 +292,11 @@ impl CheckResult {
     pub fn add(&mut self, probe: Probe) {
         if probe.failed {
             self.failed += 1;
+            if let Some(finding) = &probe.worst
+                && self.failures.len() < MAX_FAILURES_LISTED
+            {
+                self.failures.push(finding.clone());
+            }
         } else {
             self.passed += 1;
         }
@@ -248,6 +313,140 @@ impl CheckResult {
     pub fn ok(&self) -> bool {
         self.failed == 0
     }
+
+    /// The check's line of the text report: name, verdict, counts, the statistics that fit, the
+    /// worst (or, passing, the closest) item shortened to fit, and where the rest is.
+    fn line(&self, width: usize) -> String {
+        let mut head = format!("{:<width$}", self.name);
+        if let Some(reason) = &self.skipped {
+            head.push_str(&format!("skipped ({reason})"));
+            return truncate(&head, MAX_LINE_CHARS);
+        }
+        let total = self.passed + self.failed;
+        if self.ok() {
+            head.push_str(&format!("ok   {total} {}", self.unit));
+        } else {
+            head.push_str(&format!(
+                "FAIL {} of {total} {} failed",
+                self.failed, self.unit
+            ));
+        }
+        let more = self.failed.saturating_sub(1);
+        let mut tail = if more > 0 {
+            format!("; {more} more failed: --json")
+        } else if !self.details.is_empty() || !self.notes.is_empty() {
+            MORE_IN_JSON.to_string()
+        } else {
+            String::new()
+        };
+        // A failing check always names its worst item (shortened to fit); a passing one names
+        // its closest call when there is one (an exact match is none) and room is left.
+        let worst = self
+            .worst
+            .as_ref()
+            .filter(|w| !self.ok() || w.score != Some(0.0))
+            .map(|w| {
+                let label = if self.ok() { "closest" } else { "worst" };
+                let mut text = format!("; {label}: {}", w.sample);
+                if let Some([col, row]) = w.pixel {
+                    text.push_str(&format!(" pixel ({col}, {row})"));
+                }
+                text.push_str(&format!(" {} = {}", w.what, short_numbers(&w.value)));
+                if !w.expected.is_empty() {
+                    text.push_str(&format!(", expected {}", short_numbers(&w.expected)));
+                }
+                text
+            });
+        let reserved = match &worst {
+            Some(w) if !self.ok() => chars(w).min(MIN_WORST_CHARS),
+            _ => 0,
+        };
+        // Statistics in order while they fit; the JSON report has them all.
+        let tail_room = chars(&tail).max(chars(MORE_IN_JSON));
+        let mut fixed = head;
+        for s in &self.stats {
+            let part = format!("; {} {}", s.name, s.value);
+            if chars(&fixed) + chars(&part) + reserved + tail_room > MAX_LINE_CHARS {
+                if tail.is_empty() {
+                    tail = MORE_IN_JSON.to_string();
+                }
+                break;
+            }
+            fixed.push_str(&part);
+        }
+        if let Some(worst) = worst {
+            let room = MAX_LINE_CHARS.saturating_sub(chars(&fixed) + chars(&tail));
+            if !self.ok() || room >= MIN_WORST_CHARS.min(chars(&worst)) {
+                fixed.push_str(&truncate(&worst, room));
+            }
+        }
+        fixed.push_str(&tail);
+        fixed
+    }
+}
+
+fn chars(text: &str) -> usize {
+    text.chars().count()
+}
+
+/// `text`, or its first characters and `...` when it is longer than `max` characters.
+fn truncate(text: &str, max: usize) -> String {
+    if chars(text) <= max {
+        return text.to_string();
+    }
+    if max < 3 {
+        return String::new();
+    }
+    let mut short: String = text.chars().take(max - 3).collect();
+    short.push_str("...");
+    short
+}
+
+/// A number with at most six significant digits: plain from 0.001 to a million, else in
+/// scientific notation (`5.55e-16`).
+fn short_number(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 {
+        return x.to_string();
+    }
+    let magnitude = x.abs().log10().floor();
+    if (-3.0..6.0).contains(&magnitude) {
+        let decimals = (5.0 - magnitude).max(0.0) as usize;
+        let text = format!("{x:.decimals$}");
+        let text = if text.contains('.') {
+            text.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            &text
+        };
+        text.to_string()
+    } else {
+        let text = format!("{x:.2e}");
+        match text.split_once('e') {
+            Some((mantissa, exponent)) => {
+                let mantissa = mantissa.trim_end_matches('0').trim_end_matches('.');
+                format!("{mantissa}e{exponent}")
+            }
+            None => text,
+        }
+    }
+}
+
+/// `text` with every decimal number in it (a word with a `.` or an exponent, brackets and commas
+/// around it kept) shortened by [`short_number`]; ids and integers stay as they are.
+fn short_numbers(text: &str) -> String {
+    text.split(' ')
+        .map(|word| {
+            let core = word.trim_start_matches(['[', '(']);
+            let lead = &word[..word.len() - core.len()];
+            let core = core.trim_end_matches([',', ']', ')', ';']);
+            let rest = &word[lead.len() + core.len()..];
+            let decimal = core.contains(['.', 'e', 'E']);
+            match core.parse::<f64>() {
+                Ok(x) if decimal && x.is_finite() => format!("{lead}{}{rest}", short_number(x)),
+                _ => word.to_string(),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The checker's verdict on a dataset.
@@ -288,7 +487,8 @@ impl Report {
         self.failed == 0
     }
 
-    /// One line per check, then `N passed, M failed`.
+    /// A header, one line per check (at most [`MAX_LINE_CHARS`] characters), then
+    /// `N passed, M failed`.
     pub fn to_text(&self) -> String {
         let mut out = String::new();
         let mode = if self.full {
@@ -304,31 +504,7 @@ impl Report {
         // One column wider than the longest name, so every name stays apart from its verdict.
         let width = self.checks.iter().map(|c| c.name.len()).max().unwrap_or(0) + 1;
         for c in &self.checks {
-            let _ = write!(out, "{:<width$}", c.name);
-            if let Some(reason) = &c.skipped {
-                let _ = writeln!(out, "skipped ({reason})");
-                continue;
-            }
-            let verdict = if c.ok() { "ok  " } else { "FAIL" };
-            let _ = write!(
-                out,
-                "{verdict} {:>6} passed {:>6} failed {}",
-                c.passed, c.failed, c.unit
-            );
-            for s in &c.stats {
-                let _ = write!(out, "; {} {:.3e}", s.name, s.value);
-            }
-            if let Some(w) = &c.worst {
-                let label = if c.ok() { "closest" } else { "worst" };
-                let _ = write!(out, "; {label}: {}", w.sample);
-                if let Some([col, row]) = w.pixel {
-                    let _ = write!(out, " pixel ({col}, {row})");
-                }
-                let _ = write!(out, " {} = {}", w.what, w.value);
-                if !w.expected.is_empty() {
-                    let _ = write!(out, ", expected {}", w.expected);
-                }
-            }
+            out.push_str(&c.line(width));
             out.push('\n');
         }
         let _ = writeln!(out, "{} passed, {} failed", self.passed, self.failed);
@@ -399,6 +575,76 @@ mod tests {
         let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
         assert_eq!(json["failed"], 1);
         assert_eq!(json["checks"][1]["worst"]["sample"], "test/00000002");
+    }
+
+    #[test]
+    fn numbers_are_shortened_to_six_significant_digits_and_ids_kept() {
+        assert_eq!(short_number(0.2761822265350072), "0.276182");
+        assert_eq!(short_number(319.3906525281224), "319.391");
+        assert_eq!(short_number(-0.44940173528410926), "-0.449402");
+        assert_eq!(short_number(5.551115123125783e-16), "5.55e-16");
+        assert_eq!(short_number(1e-9), "1e-9");
+        assert_eq!(short_number(54.0), "54");
+        assert_eq!(
+            short_numbers("0.27616846561431885 ± 2.761822265350072e-5 at [0.8376584649085999, 1]"),
+            "0.276168 ± 2.76e-5 at [0.837658, 1]"
+        );
+        assert_eq!(
+            short_numbers("train/00000002 pixel (51, 90)"),
+            "train/00000002 pixel (51, 90)"
+        );
+        assert_eq!(StatValue::Count(3589).to_string(), "3589");
+        assert_eq!(StatValue::Number(0.0084301).to_string(), "0.0084301");
+    }
+
+    #[test]
+    fn a_line_fits_160_characters_with_its_worst_item_and_a_pointer_to_json() {
+        let mut c = CheckResult::new("zolly_parity", "samples");
+        for i in 0..3 {
+            let mut p = Probe::new(format!("train/0000000{i}"));
+            p.close(
+                &format!(
+                    "a long description of what was compared, {}",
+                    "x".repeat(150)
+                ),
+                Some([52, 68]),
+                0.006557377049180328 * f64::from(i + 2),
+                0.0,
+                1e-3,
+            );
+            c.add(p);
+        }
+        c.stats = vec![
+            Stat::number("mean |d_zolly - d_ours|", 0.008430123),
+            Stat::count("interior crop pixels", 3589),
+        ];
+        let line = c.line(17);
+        assert!(line.chars().count() <= MAX_LINE_CHARS, "{line}");
+        assert!(
+            line.starts_with(
+                "zolly_parity     FAIL 3 of 3 samples failed; mean |d_zolly - d_ours| 0.00843012; \
+                 worst: train/00000002 pixel (52, 68) a long"
+            ),
+            "{line}"
+        );
+        assert!(line.ends_with("...; 2 more failed: --json"), "{line}");
+
+        let json: serde_json::Value = serde_json::to_value(&c).unwrap();
+        assert_eq!(json["failures"].as_array().unwrap().len(), 3);
+        assert_eq!(json["failures"][2]["sample"], "train/00000002");
+        assert_eq!(json["stats"][1]["value"], 3589);
+
+        // A passing check: its counts as integers; per-file details only in the JSON report.
+        let mut files = CheckResult::new("humandata", "files");
+        files.add(Probe::new("humandata/pdhuman_train.npz"));
+        files.stats = vec![Stat::count("smpl_54 joints (of 54)", 54)];
+        files.details = (0..14)
+            .map(|i| Stat::count(format!("file {i} smpl_54 joints of 54"), 54))
+            .collect();
+        assert_eq!(
+            files.line(17),
+            "humandata        ok   1 files; smpl_54 joints (of 54) 54; more in --json"
+        );
     }
 
     #[test]

@@ -1,13 +1,13 @@
 //! `pdhuman check` and `pdhuman dollyzoom`: the independent checker's commands.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use pdhuman_body::BodyModel;
 use pdhuman_check::dollyzoom::{dolly_zoom_table, to_text};
-use pdhuman_check::{CheckOptions, Dataset, check_dataset};
+use pdhuman_check::{CheckOptions, Dataset, InputDirs, check_dataset};
 
 use crate::CacheArgs;
 use crate::inputs::non_smpl_body_warning;
@@ -16,12 +16,17 @@ use crate::inputs::non_smpl_body_warning;
 #[command(after_long_help = "\
 Every label is recomputed independently of the renderer: the forward pass from the recorded SMPL
 parameters, projection with the recorded K, a CPU ray cast of the posed mesh through pixel centres,
-and Zolly's own 56x56 crop targets. Exit code 0 only when every check passed.
+and Zolly's own 56x56 crop targets. The files the labels depend on (the body model, the keypoint
+regressors beside a SMPL body, environment maps and motion files) are compared with the sha256
+that dataset.json records, where they are found. Exit code 0 only when every check passed.
+
+One line per check: its verdict, counts, and the worst item (or, passing, the closest to its
+tolerance). --json gives every failed item, per-file statistics and what was not compared.
 
 Examples:
   pdhuman check out/ci-tiny
   pdhuman check /data/pdhuman --samples 500 --json > check.json
-  pdhuman check /data/pdhuman --body SMPL_NEUTRAL.npz --full")]
+  pdhuman check /data/pdhuman --body SMPL_NEUTRAL.npz --recipe manifests/pdhuman.toml --full")]
 pub struct CheckArgs {
     /// The dataset directory.
     pub dir: PathBuf,
@@ -37,6 +42,10 @@ pub struct CheckArgs {
     /// The body model file, if not where dataset.json says (the cache, for the open body).
     #[arg(long, value_name = "FILE")]
     pub body: Option<PathBuf>,
+    /// The recipe the dataset was made from: its relative paths (an environment folder, motion
+    /// files) resolve against its directory, so those files' sha256 are compared too.
+    #[arg(long, value_name = "FILE")]
+    pub recipe: Option<PathBuf>,
     #[command(flatten)]
     pub cache: CacheArgs,
 }
@@ -87,7 +96,27 @@ pub fn run_check(args: &CheckArgs) -> Result<ExitCode> {
     if let Some(warning) = non_smpl_body_warning(&body.file_name, body.vertices as usize) {
         eprintln!("{warning}");
     }
-    let report = check_dataset(&dataset, &body_path, options)?;
+    if let Some(recipe) = args.recipe.as_ref().filter(|r| !r.is_file()) {
+        bail!(
+            "--recipe {}: no such file (the recipe the dataset was made from)",
+            recipe.display()
+        );
+    }
+    let cache = args.cache.dir();
+    let inputs = InputDirs {
+        recipe_dir: args
+            .recipe
+            .as_ref()
+            .map(|recipe| recipe.parent().unwrap_or(Path::new("")).to_path_buf()),
+        asset_sets: pdhuman_assets::all_sets()
+            .into_iter()
+            .map(|set| {
+                let dir = set.install_dir(&cache);
+                (set.name, dir)
+            })
+            .collect(),
+    };
+    let report = check_dataset(&dataset, &body_path, &inputs, options)?;
     if args.json {
         println!("{}", report.to_json());
     } else {

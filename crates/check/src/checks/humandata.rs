@@ -44,6 +44,7 @@ pub fn check_humandata(
     splits: &[SplitRecords],
     expect: &HumanDataExpectations,
 ) {
+    let mut fewest: Option<[usize; 2]> = None;
     for split in splits {
         let name = &split.info.name;
         let all: Vec<&Record> = split.records.iter().collect();
@@ -58,17 +59,29 @@ pub fn check_humandata(
             let mut p = Probe::new(file.clone());
             let counts = check_file(&mut p, &root.join(&file), &file, name, &rows, expect);
             if let Some([smpl_54, h36m]) = counts {
-                result.stats.push(Stat {
-                    name: format!("{file} smpl_54 joints of {SMPL_54}"),
-                    value: smpl_54 as f64,
-                });
-                result.stats.push(Stat {
-                    name: format!("{file} h36m joints of {H36M}"),
-                    value: h36m as f64,
-                });
+                result.details.push(Stat::count(
+                    format!("{file} smpl_54 joints of {SMPL_54}"),
+                    smpl_54 as u64,
+                ));
+                result.details.push(Stat::count(
+                    format!("{file} h36m joints of {H36M}"),
+                    h36m as u64,
+                ));
+                let [a, b] = fewest.unwrap_or([smpl_54, h36m]);
+                fewest = Some([a.min(smpl_54), b.min(h36m)]);
             }
             result.add(p);
         }
+    }
+    // The line shows the fewest joints any file provides; the JSON report has every file's.
+    if let Some([smpl_54, h36m]) = fewest {
+        result.stats.push(Stat::count(
+            format!("smpl_54 joints (of {SMPL_54})"),
+            smpl_54 as u64,
+        ));
+        result
+            .stats
+            .push(Stat::count(format!("h36m joints (of {H36M})"), h36m as u64));
     }
 }
 

@@ -8,6 +8,7 @@ mod humandata;
 mod keypoints;
 pub mod pixels;
 mod protocols;
+pub mod provenance;
 pub mod zolly;
 
 mod weak;
@@ -19,6 +20,7 @@ use rayon::prelude::*;
 
 pub use humandata::{H36M_HUMAN_DATA, SMPL_54_HUMAN_DATA};
 pub use pixels::Labels;
+pub use provenance::InputDirs;
 pub use zolly::ZollyStats;
 
 use crate::dataset::{Dataset, IMAGE_KINDS, Record, SplitRecords};
@@ -59,10 +61,12 @@ struct SampleOutcome {
     zolly_stats: ZollyStats,
 }
 
-/// Checks a dataset against the body model file at `body_path`.
+/// Checks a dataset against the body model file at `body_path` and the input files `inputs`
+/// locates.
 pub fn check_dataset(
     dataset: &Dataset,
     body_path: &Path,
+    inputs: &InputDirs,
     options: CheckOptions,
 ) -> Result<Report, CheckError> {
     let body_bytes = std::fs::read(body_path).map_err(|source| CheckError::Io {
@@ -79,15 +83,19 @@ pub fn check_dataset(
     })?;
     let manifest = &dataset.manifest;
 
-    let mut schema = CheckResult::new("schema", "items");
-    let mut body_file = Probe::new(body_path.display().to_string());
-    body_file.equal(
-        "body model sha256 vs dataset.json body.sha256",
-        None,
-        sha256_hex(&body_bytes),
-        manifest.body.sha256.clone(),
+    let mut provenance = CheckResult::new("provenance", "files");
+    provenance::check_provenance(
+        &mut provenance,
+        manifest,
+        &provenance::BodyFile {
+            path: body_path,
+            bytes: &body_bytes,
+            model: &model,
+            keypoints: &keypoints,
+        },
+        inputs,
     );
-    schema.add(body_file);
+    let mut schema = CheckResult::new("schema", "items");
     for split in &dataset.splits {
         check_listing(&mut schema, split, dataset);
     }
@@ -147,22 +155,10 @@ pub fn check_dataset(
             totals.sum_abs_distortion_diff / totals.compared as f64
         };
         zolly.stats = vec![
-            Stat {
-                name: "mean |d_zolly - d_ours|".into(),
-                value: mean,
-            },
-            Stat {
-                name: "worst |d_zolly - d_ours|".into(),
-                value: totals.max_abs_distortion_diff,
-            },
-            Stat {
-                name: "interior crop pixels".into(),
-                value: totals.compared as f64,
-            },
-            Stat {
-                name: "mask disagreements".into(),
-                value: totals.mask_disagreements as f64,
-            },
+            Stat::number("mean |d_zolly - d_ours|", mean),
+            Stat::number("worst |d_zolly - d_ours|", totals.max_abs_distortion_diff),
+            Stat::count("interior crop pixels", totals.compared as u64),
+            Stat::count("mask disagreements", totals.mask_disagreements as u64),
         ];
     }
     let mut protocol_check = CheckResult::new("protocols", "files");
@@ -180,6 +176,7 @@ pub fn check_dataset(
     );
 
     let checks = vec![
+        provenance,
         schema,
         camera,
         body,
