@@ -1,12 +1,13 @@
 //! Variety of the default recipe: 500 records-only training samples of `manifests/pdhuman.toml`
 //! use many library poses inside their joint limits, skin from light to dark, every garment type
-//! and every environment; and the same sample id always looks the same.
+//! and every environment; the same sample id always looks the same; and every one of PolyHaven's
+//! CC0 maps, at its calibrated exposure, shows the body at about one brightness.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
 use pdhuman_format::record::{GARMENT_TYPES, PATTERNS};
-use pdhuman_generator::appearance::SKIN_TONES;
+use pdhuman_generator::appearance::{EXPOSURE_RANGE, SKIN_TONES};
 use pdhuman_pose::{BODY_LIMITS, JOINT_NAMES};
 use serde_json::Value;
 
@@ -211,4 +212,137 @@ fn a_sample_id_always_looks_the_same() {
         assert_eq!(a[7][key], b[7][key], "{key} of sample 7 differs");
     }
     assert_ne!(a[7]["appearance"], a[8]["appearance"]);
+}
+
+/// Rendered samples per map in the exposure test, and their width and height.
+const EXPOSURE_SAMPLES: usize = 32;
+const EXPOSURE_SIZE: u32 = 128;
+/// The band every map's median body luminance must lie in, and the largest ratio of the brightest
+/// map's to the darkest's (docs/SCENES.md, Exposure).
+const BODY_LUMINANCE_BAND: [f64; 2] = [0.25, 0.5];
+const MAX_MAP_SPREAD: f64 = 1.6;
+
+/// Median of a non-empty list.
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    0.5 * (values[(n - 1) / 2] + values[n / 2])
+}
+
+/// The median luminance (Rec. 709 weights on the sRGB-encoded values, 0 to 1) of a sample's
+/// body pixels, the pixels its IUV image gives a part.
+fn body_median_luminance(root: &Path, record: &Value) -> f64 {
+    let file = |kind: &str| root.join(record["files"][kind]["path"].as_str().unwrap());
+    let rgb = image::open(file("rgb")).unwrap().into_rgb8();
+    let iuv = image::open(file("iuv")).unwrap().into_rgb16();
+    let luminance: Vec<f64> = rgb
+        .pixels()
+        .zip(iuv.pixels())
+        .filter(|(_, label)| label[0] > 0)
+        .map(|(p, _)| {
+            (0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2])) / 255.0
+        })
+        .collect();
+    assert!(
+        !luminance.is_empty(),
+        "a sample without body pixels: {record}"
+    );
+    median(luminance)
+}
+
+/// Each of PolyHaven's 8 CC0 maps lights the same 32 rendered training samples of the default
+/// recipe (a folder holding that map alone, so every draw but the map is the same): the body's
+/// median luminance lies in [`BODY_LUMINANCE_BAND`] under every map, and the brightest map's is at
+/// most [`MAX_MAP_SPREAD`] times the darkest's (0.30 under sunset to 0.36 under night, 1.18x,
+/// when written; before the maps were calibrated 0.13 under night to 0.39 under interior, 2.9x).
+/// `dataset.json` gives each map's calibration, and every sample's exposure varies around it
+/// within the drawn range.
+#[test]
+fn every_cc0_map_shows_the_body_at_about_one_brightness() {
+    let cache = pdhuman_openbody::default_cache_dir();
+    let set = pdhuman_assets::polyhaven_blender_data();
+    let Some(folder) = pdhuman_assets::installed(&set, &cache).unwrap() else {
+        panic!(
+            "PolyHaven's CC0 maps are not installed in {}: run `pdhuman assets fetch` (or .ci/setup)",
+            cache.display()
+        );
+    };
+    let mut maps: Vec<_> = std::fs::read_dir(&folder)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "exr"))
+        .collect();
+    maps.sort();
+    assert_eq!(maps.len(), 8, "{maps:?}");
+
+    let recipe = std::fs::read_to_string(recipe("pdhuman.toml")).unwrap();
+    let mut medians = BTreeMap::new();
+    for map in &maps {
+        let name = map.file_name().unwrap().to_string_lossy().into_owned();
+        let dir = temp_dir();
+        let one_map = dir.path().join("maps");
+        std::fs::create_dir(&one_map).unwrap();
+        std::os::unix::fs::symlink(map, one_map.join(&name)).unwrap();
+        let size = EXPOSURE_SIZE.to_string();
+        let this_recipe = recipe
+            .replace(
+                "environments = \"default\"",
+                &format!("environments = \"{}\"", one_map.display()),
+            )
+            .replace("width = 512", &format!("width = {size}"))
+            .replace("height = 512", &format!("height = {size}"));
+        let recipe_path = dir.path().join("recipe.toml");
+        std::fs::write(&recipe_path, this_recipe).unwrap();
+        let out = dir.path().join("out");
+        run_ok(&[
+            "generate",
+            "--recipe",
+            &path_str(&recipe_path),
+            "--out",
+            &path_str(&out),
+            "--split",
+            "train",
+            "--count",
+            &EXPOSURE_SAMPLES.to_string(),
+            "--quiet",
+        ]);
+
+        let manifest: Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("dataset.json")).unwrap())
+                .unwrap();
+        let environment = &manifest["assets"][0];
+        assert_eq!(environment["id"], format!("file/{name}"), "{manifest}");
+        let calibration = environment["exposure_calibration"].as_f64().unwrap();
+        let samples = records(&out, "train");
+        assert_eq!(samples.len(), EXPOSURE_SAMPLES);
+        let mut luminance = Vec::new();
+        for record in &samples {
+            let variation = record["appearance"]["exposure"].as_f64().unwrap() / calibration;
+            assert!(
+                (EXPOSURE_RANGE[0] * (1.0 - 1e-12)..=EXPOSURE_RANGE[1] * (1.0 + 1e-12))
+                    .contains(&variation),
+                "{name}: exposure {} around the calibration {calibration}",
+                record["appearance"]["exposure"]
+            );
+            luminance.push(body_median_luminance(&out, record));
+        }
+        medians.insert(name, (median(luminance), calibration));
+    }
+
+    let report = format!("{medians:.3?}");
+    for (name, (luminance, _)) in &medians {
+        assert!(
+            (BODY_LUMINANCE_BAND[0]..=BODY_LUMINANCE_BAND[1]).contains(luminance),
+            "{name}: median body luminance {luminance:.3} outside {BODY_LUMINANCE_BAND:?}; all (median, calibration): {report}"
+        );
+    }
+    let body = medians.values().map(|m| m.0);
+    let (darkest, brightest) = (
+        body.clone().fold(f64::INFINITY, f64::min),
+        body.fold(0.0, f64::max),
+    );
+    assert!(
+        brightest <= MAX_MAP_SPREAD * darkest,
+        "brightest {brightest:.3} over darkest {darkest:.3} is above {MAX_MAP_SPREAD}: {report}"
+    );
 }
