@@ -1,12 +1,10 @@
-//! `pdhuman check` and `pdhuman dollyzoom`: the independent checker's commands.
+//! `pdhuman check`: the independent checker's command.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Args;
-use pdhuman_body::BodyModel;
-use pdhuman_check::dollyzoom::{dolly_zoom_table, to_text};
 use pdhuman_check::{CheckOptions, Dataset, InputDirs, check_dataset};
 
 use crate::CacheArgs;
@@ -46,27 +44,6 @@ pub struct CheckArgs {
     /// files) resolve against its directory, so those files' sha256 are compared too.
     #[arg(long, value_name = "FILE")]
     pub recipe: Option<PathBuf>,
-    #[command(flatten)]
-    pub cache: CacheArgs,
-}
-
-#[derive(Args, Debug)]
-#[command(after_long_help = "\
-Examples:
-  pdhuman dollyzoom
-  pdhuman dollyzoom --body SMPL_NEUTRAL.npz --json > dollyzoom.json
-
-The body stands with its arms lowered and is seen from the front at T_z from 0.5 m to 20 m, the
-focal length growing with T_z so the body keeps its size in a 224x224 image (a dolly zoom). Each
-row gives tau (ray cast) and the mean weak-perspective error of the 24 joints in pixels, beside
-the Zolly paper's supplementary table.")]
-pub struct DollyzoomArgs {
-    /// A SMPL-format body model instead of the open body.
-    #[arg(long, value_name = "FILE")]
-    pub body: Option<PathBuf>,
-    /// Print the table as JSON.
-    #[arg(long)]
-    pub json: bool,
     #[command(flatten)]
     pub cache: CacheArgs,
 }
@@ -127,21 +104,4 @@ pub fn run_check(args: &CheckArgs) -> Result<ExitCode> {
     } else {
         ExitCode::from(1)
     })
-}
-
-/// Prints the dolly-zoom table for `--body FILE` or the open body.
-pub fn run_dollyzoom(args: &DollyzoomArgs) -> Result<ExitCode> {
-    let path = match &args.body {
-        Some(path) => path.clone(),
-        None => crate::inputs::open_body_file(&args.cache)?,
-    };
-    let model = BodyModel::load(&path)
-        .with_context(|| format!("loading the body model {}", path.display()))?;
-    let rows = dolly_zoom_table(&model)?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
-    } else {
-        print!("{}", to_text(&rows));
-    }
-    Ok(ExitCode::SUCCESS)
 }

@@ -88,7 +88,10 @@ fn print_pose_stats(dir: &std::path::Path) -> Result<()> {
             continue;
         }
         let stats = pdhuman_format::stats::poses::pose_stats(&records);
-        print!("{}", pdhuman_format::stats::poses::render_pose_stats(split.name(), &stats));
+        print!(
+            "{}",
+            pdhuman_format::stats::poses::render_pose_stats(split.name(), &stats)
+        );
     }
     Ok(())
 }

@@ -57,6 +57,21 @@ pub fn load_environments(
     Ok(loaded.library)
 }
 
+/// The recipe's pose sources; prints on stderr (unless `quiet`) when a default clip source falls
+/// back to the library.
+pub fn load_poses(
+    recipe: &Recipe,
+    cache: &CacheArgs,
+    quiet: bool,
+) -> Result<pdhuman_generator::poses::RecipePoses> {
+    let poses = pdhuman_generator::poses::recipe_poses(recipe, &cache.dir())
+        .context("loading the recipe's pose sources")?;
+    if let (Some(note), false) = (&poses.fallback_note, quiet) {
+        eprintln!("{note}");
+    }
+    Ok(poses)
+}
+
 /// Prints one progress line per stage of a long set-up step.
 pub fn report_stage(stage: &str) {
     eprintln!("{stage}");

@@ -10,6 +10,7 @@ mod body_cmd;
 mod check_cmd;
 mod cpu_time;
 mod dataset_cmd;
+mod dollyzoom_cmd;
 mod export_cmd;
 mod generate_cmd;
 mod inputs;
@@ -48,8 +49,9 @@ enum Command {
     Stats(dataset_cmd::StatsArgs),
     /// Prove every label of a dataset right with an independent CPU reference.
     Check(check_cmd::CheckArgs),
-    /// Reproduce the paper's dolly-zoom table (tau and weak-perspective error against T_z).
-    Dollyzoom(check_cmd::DollyzoomArgs),
+    /// Reproduce the paper's dolly-zoom table (mean tau and weak-perspective error against T_z)
+    /// over a pose set, or on one standing body.
+    Dollyzoom(dollyzoom_cmd::DollyzoomArgs),
     /// Build, inspect or locate body models.
     #[command(subcommand)]
     Body(body_cmd::BodyCommand),
@@ -58,7 +60,7 @@ enum Command {
     /// Export a dataset as WebDataset shards, COCO keypoints or a sample's glTF scene.
     #[command(subcommand)]
     Export(export_cmd::ExportCommand),
-    /// Install or list the asset sets in the cache (PolyHaven's CC0 HDRIs).
+    /// Install or list the asset sets in the cache (PolyHaven's CC0 HDRIs, DeepMimic's clips).
     #[command(subcommand)]
     Assets(assets_cmd::AssetsCommand),
 }
@@ -101,7 +103,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => dataset_cmd::run_merge(&args),
         Command::Stats(args) => dataset_cmd::run_stats(&args),
         Command::Check(args) => check_cmd::run_check(&args),
-        Command::Dollyzoom(args) => check_cmd::run_dollyzoom(&args),
+        Command::Dollyzoom(args) => dollyzoom_cmd::run(&args),
         Command::Body(command) => body_cmd::run(&command),
         Command::Preview(args) => preview_cmd::run(&args),
         Command::Export(command) => export_cmd::run(&command),

@@ -71,6 +71,9 @@ pub struct AssetInfo {
     /// each sample's `appearance.exposure` varies (docs/SCENES.md, Exposure).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exposure_calibration: Option<f64>,
+    /// Motion clips: the licence of the set they come from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub license: Option<String>,
 }
 
 /// Which part of the index space a directory holds.

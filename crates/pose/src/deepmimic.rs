@@ -128,7 +128,7 @@ pub fn parse_deepmimic(text: &str, file: &Path) -> Result<DeepMimicClip, PoseErr
         })?;
         for (q, start) in QUATERNIONS {
             let norm = frame[start..start + 4].iter().map(|c| c * c).sum::<f64>();
-            if !(norm > 1e-6) {
+            if norm.is_nan() || norm <= 1e-6 {
                 return Err(invalid(
                     format!("Frames[{i}][{start}..{}] ({q})", start + 4),
                     "a non-zero quaternion (w, x, y, z)",
@@ -442,7 +442,7 @@ mod tests {
                 let l = |j| local(pose, j);
                 use SmplJoint::*;
                 let mut numbers = vec![1.0 / 60.0, 0.0, 0.9, 0.0];
-                let mut quat = |numbers: &mut Vec<f64>, r: Mat3| {
+                let quat = |numbers: &mut Vec<f64>, r: Mat3| {
                     numbers.extend(to_quaternion(&to_humanoid(&r)));
                 };
                 quat(&mut numbers, from_axis_angle(pose.global_orient));
@@ -694,10 +694,7 @@ mod tests {
         );
         let mut zero = rest_frame(0.9);
         zero[12] = 0.0;
-        let text = format!(
-            "{{\"Frames\": [{:?}]}}",
-            zero.iter().map(|v| *v).collect::<Vec<f64>>()
-        );
+        let text = format!("{{\"Frames\": [{:?}]}}", zero.to_vec());
         let message = parse_deepmimic(&text, file).unwrap_err().to_string();
         assert!(
             message.contains("neck") && message.contains("non-zero"),
