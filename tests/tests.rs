@@ -5,6 +5,7 @@ mod appearance;
 mod check;
 mod cli;
 mod export;
+mod garments;
 mod generate;
 mod humandata;
 mod robustness;

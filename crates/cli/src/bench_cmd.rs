@@ -22,7 +22,8 @@ use pdhuman_render::{Antialiasing, FrameInput};
 use crate::CacheArgs;
 use crate::bench_quality;
 use crate::cpu_time::CpuTimes;
-use crate::inputs::{load_body, load_environments};
+use crate::inputs::{load_body, load_environments, load_poses};
+use pdhuman_generator::garment_report;
 
 #[derive(Args, Debug)]
 #[command(after_long_help = "\
@@ -31,6 +32,7 @@ Examples:
   pdhuman bench --count 1000 --size 256
   pdhuman bench --antialiasing none           # the RGB image without antialiasing
   pdhuman bench --quality 8 --frames 30       # none, fxaa and msaa4 against a 16x reference
+  pdhuman bench --garments 1000               # what 1,000 people wear, and how deep it sits in them
   LP_NUM_THREADS=1 RAYON_NUM_THREADS=1 pdhuman bench   # compare thread splits
 
 The machine's load average is printed with the figures: on a shared machine, compare runs made
@@ -55,6 +57,15 @@ pub struct BenchArgs {
     /// drawn from the recipe, with each mode's render frames/s.
     #[arg(long, value_name = "N")]
     quality: Option<u64>,
+    /// Instead of the end-to-end run: dress N sampled people (no rendering) and report what they
+    /// wear, their garment meshes, the CPU time to dress and pose them, and how deep garment
+    /// vertices sit inside the posed body by a winding-number test, apart for self-intersecting
+    /// poses.
+    #[arg(long, value_name = "N")]
+    garments: Option<u64>,
+    /// Garment vertices per person that get the inside test (with --garments).
+    #[arg(long, value_name = "N", default_value_t = 300)]
+    test_points: usize,
     /// Frames for the isolated renderer figures.
     #[arg(long, value_name = "N", default_value_t = 60)]
     frames: u32,
@@ -89,8 +100,9 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
 
     let body = load_body(&recipe, None, &args.cache)?;
     let environments = load_environments(&recipe, &args.cache, false)?;
-    let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
-        .context("loading the recipe's pose sources")?;
+    let poses = load_poses(&recipe, &args.cache, false)?;
+    let topology = scene::mesh_topology(&body.model);
+    let wardrobe = scene::wardrobe(&recipe, &body.model, &topology)?;
     let inputs = Inputs {
         recipe: &recipe,
         model: &body.model,
@@ -98,7 +110,20 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         body: body.info.clone(),
         poses: &poses,
         environments: &environments,
+        wardrobe: wardrobe.as_ref(),
     };
+    if let Some(count) = args.garments {
+        let Some(wardrobe) = &wardrobe else {
+            bail!(
+                "--garments: {} has garments = \"painted\"; there is no geometry to measure",
+                args.recipe.display()
+            );
+        };
+        let started = Instant::now();
+        let report = garment_report::measure_garments(&inputs, wardrobe, count, args.test_points)?;
+        print_garment_report(&report, started.elapsed().as_secs_f64());
+        return Ok(ExitCode::SUCCESS);
+    }
     let posed = standing_body(&body.model)?;
     let standing = standing_frame(&posed, args.size);
     if args.quality.is_some() {
@@ -108,7 +133,7 @@ pub fn run(args: &BenchArgs) -> Result<ExitCode> {
         println!("load average after: {}", load_average());
         return Ok(ExitCode::SUCCESS);
     }
-    let mut renderer = scene::open_renderer(&recipe, &body.model, &environments)?;
+    let mut renderer = scene::open_renderer(&recipe, &body.model, &topology, &environments)?;
 
     println!(
         "machine: {} CPUs, load average {}",
@@ -348,4 +373,47 @@ fn peak_memory() -> String {
                 .map(|l| l["VmHWM:".len()..].trim().to_string())
         })
         .unwrap_or_else(|| "unknown".into())
+}
+
+fn print_garment_report(r: &garment_report::GarmentReport, seconds: f64) {
+    println!("{} people dressed and tested in {seconds:.1} s", r.samples);
+    for (category, kinds) in &r.worn {
+        let shares: Vec<String> = kinds
+            .iter()
+            .map(|(kind, n)| {
+                format!(
+                    "{kind} {:.1} %",
+                    100.0 * *n as f64 / r.samples.max(1) as f64
+                )
+            })
+            .collect();
+        println!("  {category:<8} {}", shares.join(", "));
+    }
+    println!(
+        "garment mesh: {:.0} vertices, {:.0} triangles on average; dress {:.2} ms, pose {:.2} ms CPU per person; push-out moved {:.2} % of the vertices",
+        r.mean_vertices,
+        r.mean_triangles,
+        r.dress_ms,
+        r.pose_ms,
+        100.0 * r.pushed_share
+    );
+    for (name, c) in [
+        ("poses without self-intersection", &r.clean),
+        ("self-intersecting poses", &r.self_intersecting),
+    ] {
+        println!("{name}: {}", c.poses);
+        for (class, p) in [
+            ("tops, trousers, shoes", &c.garments),
+            ("skirts and dresses", &c.skirts),
+            ("hair", &c.hair),
+        ] {
+            println!(
+                "  {class:<22} {:>8} vertices tested, {:>6} inside ({:.3} %), deepest {:.1} mm",
+                p.tested,
+                p.inside,
+                100.0 * p.inside as f64 / p.tested.max(1) as f64,
+                1e3 * p.max_depth_m
+            );
+        }
+    }
 }

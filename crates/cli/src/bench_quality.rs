@@ -36,12 +36,13 @@ impl QualityProbe {
         model: &pdhuman_body::BodyModel,
         env: &EnvironmentLibrary,
     ) -> Result<Self> {
+        let topology = scene::mesh_topology(model);
         let open = |antialiasing, factor: u32| {
             let mut recipe = recipe.clone();
             recipe.image.antialiasing = antialiasing;
             recipe.image.width *= factor;
             recipe.image.height *= factor;
-            scene::open_renderer(&recipe, model, env)
+            scene::open_renderer(&recipe, model, &topology, env)
         };
         let modes = [Antialiasing::None, Antialiasing::Fxaa, Antialiasing::Msaa4]
             .into_iter()

@@ -12,7 +12,7 @@ use pdhuman_generator::scene;
 use pdhuman_recipe::Recipe;
 
 use crate::CacheArgs;
-use crate::inputs::{load_body, load_environments, non_smpl_body_warning};
+use crate::inputs::{load_body, load_environments, load_poses, non_smpl_body_warning};
 
 #[derive(Args, Debug)]
 #[command(after_long_help = "\
@@ -113,12 +113,20 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
         eprintln!("{warning}");
     }
     let environments = environments?;
-    let poses = pdhuman_pose::PoseSampler::load(&recipe.pose, &recipe.base_dir)
-        .context("loading the recipe's pose sources")?;
-    let mut renderer = if args.records_only {
-        None
+    let poses = load_poses(&recipe, &args.cache, args.quiet)?;
+    let (mut renderer, wardrobe) = if args.records_only {
+        (None, None)
     } else {
-        Some(scene::open_renderer(&recipe, &body.model, &environments)?)
+        let topology = scene::mesh_topology(&body.model);
+        (
+            Some(scene::open_renderer(
+                &recipe,
+                &body.model,
+                &topology,
+                &environments,
+            )?),
+            scene::wardrobe(&recipe, &body.model, &topology)?,
+        )
     };
     let inputs = Inputs {
         recipe: &recipe,
@@ -127,6 +135,7 @@ pub fn run(args: &GenerateArgs) -> Result<ExitCode> {
         body: body.info,
         poses: &poses,
         environments: &environments,
+        wardrobe: wardrobe.as_ref(),
     };
     let options = RunOptions {
         out_dir: args.out.clone(),

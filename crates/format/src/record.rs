@@ -133,6 +133,29 @@ pub struct AppearanceRecord {
     pub clothing: Option<Outfit>,
     /// Hair painted on the scalp; `None` is bald.
     pub hair: Option<Garment>,
+    /// What the person wears with geometry (`appearance.garments = "geometry"`): the top and the
+    /// bottom; absent for painted outfits.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub garments: Option<Vec<WornGarment>>,
+    /// The hair's style with geometry (`short`, `bob`, `long`, `ponytail`, `bun` or `bald`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hair_style: Option<String>,
+    /// Footwear with geometry: `sneakers`, `boots` or `barefoot`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shoes: Option<String>,
+}
+
+/// A garment with geometry as recorded: `appearance.garments[i]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WornGarment {
+    /// `t_shirt`, `long_sleeve`, `loose_shirt`, `jacket`, `trousers`, `jeans`, `shorts`,
+    /// `skirt` or `dress`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// How far it stands off the body on average, metres.
+    pub ease_m: f64,
+    /// `cotton`, `denim`, `knit` or `leather`.
+    pub fabric: String,
 }
 
 /// A top, a bottom and maybe shoes: `appearance.clothing`.

@@ -9,6 +9,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use pdhuman_format::record::{FabricRecord, Garment, Outfit};
+use pdhuman_recipe::WardrobeMix;
+
+use crate::dressing::{WardrobeLook, draw_wardrobe};
 use pdhuman_render::srgb::srgb_to_linear;
 use pdhuman_render::{
     Backplate, BackplateView, Bottom, Clothing, Fabric, Hair, Pattern, Shoes, Top,
@@ -91,13 +94,15 @@ const SHOE_COLOURS: [[u8; 3]; 7] = [
 
 /// What the recipe allows a draw to use.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AppearanceSettings {
+pub struct AppearanceSettings<'a> {
     pub environment_count: usize,
     /// Background photographs available (0: always the environment).
     pub background_count: usize,
     /// Probability of a photograph when there are any.
     pub background_probability: f64,
     pub clothing: bool,
+    /// The mix garments with geometry are drawn from; `None` paints the outfit only.
+    pub wardrobe: Option<&'a WardrobeMix>,
 }
 
 /// One sample's appearance.
@@ -117,6 +122,8 @@ pub struct Appearance {
     pub outfit: Option<Outfit>,
     /// Short hair painted on the scalp (type `hair`, region `hairline_m`); `None` is bald.
     pub hair: Option<Garment>,
+    /// The outfit's garments, hair and shoes with geometry; `None` for painted outfits.
+    pub wardrobe: Option<WardrobeLook>,
 }
 
 /// A background photograph and the part of it the frame shows.
@@ -171,6 +178,12 @@ pub fn draw_appearance(rng: &mut ChaCha8Rng, settings: &AppearanceSettings) -> A
         region: region(&[("hairline_m", hairline_m)]),
         fabric: hair_fabric,
     };
+    let mut outfit = settings.clothing.then_some(outfit);
+    let mut worn_hair = (!bald).then(|| hair.clone());
+    // After every draw of the painted look, so `garments = "painted"` keeps its bytes.
+    let wardrobe = settings
+        .wardrobe
+        .map(|mix| draw_wardrobe(rng, mix, &mut outfit, &mut worn_hair, &hair));
     Appearance {
         environment,
         environment_rotation_deg,
@@ -179,8 +192,9 @@ pub fn draw_appearance(rng: &mut ChaCha8Rng, settings: &AppearanceSettings) -> A
         skin_tone,
         roughness,
         background,
-        outfit: settings.clothing.then_some(outfit),
-        hair: (!bald).then_some(hair),
+        outfit,
+        hair: worn_hair,
+        wardrobe,
     }
 }
 
@@ -418,6 +432,7 @@ mod tests {
         background_count: 0,
         background_probability: 1.0,
         clothing: true,
+        wardrobe: None,
     };
 
     fn draws(settings: &AppearanceSettings, n: usize) -> Vec<Appearance> {

@@ -232,3 +232,170 @@ fn dye(fabric: &mut FabricRecord, kind: FabricKind, u: f64) {
         fabric.pattern_parameter = (u * 65_536.0).floor();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::appearance::{AppearanceSettings, draw_appearance};
+    use crate::scene::{mesh_topology, wardrobe};
+    use glam::{DMat3, DVec3, Vec3};
+    use pdhuman_body::{BodyModel, NUM_BODY_JOINTS, SmplParams};
+    use pdhuman_recipe::Recipe;
+    use pdhuman_wardrobe::Wardrobe;
+    use rand::SeedableRng;
+
+    /// The SMPL-format test body (SMPL's vertex count, boxes for limbs) and its wardrobe.
+    fn body() -> (BodyModel, Wardrobe) {
+        let model =
+            BodyModel::from_parts("smpl-format", pdhuman_testkit::smpl_format_body(10)).unwrap();
+        let recipe = Recipe::from_str("name = \"w\"", "w.toml").unwrap();
+        let topology = mesh_topology(&model);
+        let wardrobe = wardrobe(&recipe, &model, &topology).unwrap().unwrap();
+        (model, wardrobe)
+    }
+
+    /// The appearance of draw `seed` under the default wardrobe mix.
+    fn look(seed: u64) -> crate::appearance::Appearance {
+        let recipe = Recipe::from_str("name = \"w\"", "w.toml").unwrap();
+        let settings = AppearanceSettings {
+            environment_count: 1,
+            background_count: 0,
+            background_probability: 0.0,
+            clothing: true,
+            wardrobe: Some(&recipe.appearance.wardrobe),
+        };
+        draw_appearance(&mut ChaCha8Rng::seed_from_u64(seed), &settings)
+    }
+
+    /// The garments of `mesh` on the body posed by `params`.
+    fn dressed(
+        wardrobe: &Wardrobe,
+        mesh: &pdhuman_wardrobe::GarmentMesh,
+        model: &BodyModel,
+        params: &SmplParams,
+    ) -> pdhuman_wardrobe::PosedGarments {
+        let body = model.forward(params).unwrap();
+        let vertices: Vec<[f32; 3]> = body.vertices.iter().map(|p| p.map(|c| c as f32)).collect();
+        mesh.pose(
+            wardrobe,
+            &vertices,
+            &body.joints.map(|j| j.map(|c| c as f32)),
+        )
+    }
+
+    fn rest() -> SmplParams {
+        SmplParams {
+            betas: vec![0.0; 10],
+            global_orient: [0.0; 3],
+            body_pose: [[0.0; 3]; NUM_BODY_JOINTS - 1],
+            transl: [0.0; 3],
+        }
+    }
+
+    #[test]
+    fn every_kind_dresses_the_smpl_format_body() {
+        let (_, wardrobe) = body();
+        let mut seen = std::collections::BTreeSet::new();
+        for seed in 0..200 {
+            let a = look(seed);
+            let (Some(painted), Some(w)) = (a.clothing(), &a.wardrobe) else {
+                continue;
+            };
+            let mesh = wardrobe.dress(&painted, &w.garments);
+            for piece in &mesh.pieces {
+                seen.insert(piece.name);
+                assert!(piece.vertices > 0, "seed {seed}: {piece:?}");
+            }
+            let top = w.garments.top.map(|t| t.0.name());
+            assert_eq!(
+                mesh.pieces.iter().any(|p| Some(p.name) == top),
+                top.is_some(),
+                "seed {seed}"
+            );
+        }
+        for kind in TopKind::ALL
+            .iter()
+            .map(|k| k.name())
+            .chain(BottomKind::ALL.iter().map(|k| k.name()))
+            .chain([
+                "sneakers", "boots", "short", "bob", "long", "ponytail", "bun",
+            ])
+        {
+            assert!(seen.contains(kind), "{kind} never built; built: {seen:?}");
+        }
+    }
+
+    /// Bound to the skin in local frames, garments move rigidly with a rigidly moved body: the
+    /// posed mesh is the rest mesh under the same rotation and translation.
+    #[test]
+    fn garments_follow_a_rigid_motion_of_the_body_exactly() {
+        let (model, wardrobe) = body();
+        let a = look(7);
+        let mesh = wardrobe.dress(&a.clothing().unwrap(), &a.wardrobe.unwrap().garments);
+        let params = rest();
+        let at_rest = dressed(&wardrobe, &mesh, &model, &params);
+        let turned = SmplParams {
+            global_orient: [0.3, -1.1, 0.4],
+            transl: [0.5, -0.2, 2.0],
+            ..params.clone()
+        };
+        let moved = dressed(&wardrobe, &mesh, &model, &turned);
+        let r = DMat3::from_axis_angle(
+            DVec3::new(0.3, -1.1, 0.4).normalize(),
+            DVec3::new(0.3, -1.1, 0.4).length(),
+        );
+        let root = DVec3::from(model.forward(&params).unwrap().joints[0]);
+        let mut worst = 0.0f64;
+        for (p, q) in at_rest.positions.iter().zip(&moved.positions) {
+            let expected =
+                r * (Vec3::from(*p).as_dvec3() - root) + root + DVec3::new(0.5, -0.2, 2.0);
+            worst = worst.max((expected - Vec3::from(*q).as_dvec3()).length());
+        }
+        assert!(
+            worst < 2e-5,
+            "largest departure from the rigid motion: {worst} m"
+        );
+    }
+
+    /// Legs spread wide stretch a skirt between them but do not tear it: no edge of the skirt
+    /// grows beyond a few times its rest length, where a skirt copied from the nearest leg
+    /// would open a gap as wide as the legs are apart.
+    #[test]
+    fn a_skirt_stretches_between_spread_legs_without_tearing() {
+        let (model, wardrobe) = body();
+        let seed = (0..500)
+            .find(|&s| {
+                look(s)
+                    .wardrobe
+                    .is_some_and(|w| w.garments.bottom.is_some_and(|b| b.0 == BottomKind::Skirt))
+            })
+            .unwrap();
+        let a = look(seed);
+        let mesh = wardrobe.dress(&a.clothing().unwrap(), &a.wardrobe.unwrap().garments);
+        let params = rest();
+        let mut spread = params.clone();
+        // Hips abducted 45 degrees each way about the body's forward axis.
+        spread.body_pose[0] = [0.0, 0.0, 0.8];
+        spread.body_pose[1] = [0.0, 0.0, -0.8];
+        let after = dressed(&wardrobe, &mesh, &model, &spread);
+        // The longest skirt edge against the gap between the knees, which a skirt torn between the
+        // legs would show as one edge.
+        let mut longest = 0.0f32;
+        for t in mesh.triangles() {
+            for k in 0..3 {
+                let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+                if mesh.slots()[a] == pdhuman_wardrobe::SLOT_BOTTOM {
+                    longest = longest.max(
+                        Vec3::from(after.positions[a]).distance(Vec3::from(after.positions[b])),
+                    );
+                }
+            }
+        }
+        let joints = model.forward(&spread).unwrap().joints;
+        let knees = DVec3::from(joints[4]).distance(DVec3::from(joints[5])) as f32;
+        assert!(
+            longest < 0.25 * knees,
+            "longest skirt edge {longest} m with the knees {knees} m apart"
+        );
+    }
+}

@@ -5,9 +5,12 @@
 //! `dataset.json`; see [`seed::sample_seed`].
 
 pub mod appearance;
+pub mod dressing;
+pub mod garment_report;
 pub mod generate;
 pub mod labels;
 pub mod occlusion;
+pub mod poses;
 pub mod progress;
 pub mod sample;
 pub mod scene;

@@ -54,6 +54,8 @@ pub fn wardrobe(
         corners: &topology.corner_garments,
         joints: &joints,
         occlusion: &topology.vertex_occlusion,
+        triangle_parts: &topology.triangle_parts,
+        parents: model.parents(),
     })
     .map(Some)
 }

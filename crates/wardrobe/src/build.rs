@@ -9,8 +9,13 @@ use pdhuman_render::{Clothing, GarmentCorner};
 
 use crate::kinds::{BottomKind, Cut, Garments, HairStyle, Named, ShoeKind, TopKind};
 use crate::{
-    HEAD, LEFT_HIP, NECK, RIGHT_HIP, SLOT_BOTTOM, SLOT_HAIR, SLOT_SHOES, SLOT_TOP, Wardrobe, Zone,
+    HEAD, LEFT_HIP, NECK, RIGHT_HIP, SLOT_BOTTOM, SLOT_HAIR, SLOT_SHOES, SLOT_TOP, Wardrobe,
 };
+
+/// The nearest-skin push-out's reach for surfaces of rings (skirts, long hair, ponytails,
+/// buns): none. They stand centimetres off the skin, where the nearest vertex's normal says little
+/// about inside and outside; only the limbs' capsules push them.
+const RING_REACH_M: f32 = 0.0;
 
 /// Body anchors a garment vertex may blend.
 pub(crate) const MAX_ANCHORS: usize = 3;
@@ -29,13 +34,22 @@ pub(crate) struct Binding {
     pub reach_m: f32,
 }
 
-/// One garment as recorded: its type, slot and how far it stands off the skin on average.
+impl Binding {
+    /// The body vertex that weighs most.
+    pub fn dominant_anchor(&self) -> u32 {
+        let k = (0..MAX_ANCHORS)
+            .max_by(|&i, &j| self.weights[i].total_cmp(&self.weights[j]).then(j.cmp(&i)))
+            .unwrap_or(0);
+        self.anchors[k]
+    }
+}
+
+/// One garment of a mesh: its type, slot and how many of the mesh's vertices it has.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Piece {
     pub name: &'static str,
     pub slot: u8,
-    /// Mean distance of its vertices from the rest skin, metres.
-    pub mean_ease_m: f32,
+    pub vertices: usize,
 }
 
 /// One outfit's garments, bound to the body: what [`GarmentMesh::pose`] turns into a frame's
@@ -159,34 +173,31 @@ impl<'w> Builder<'w> {
             fold_m: 0.0,
             reach_m,
         };
+        let anchors = &anchors[..anchors.len().min(MAX_ANCHORS)];
         let total: f32 = anchors.iter().map(|a| a.1).sum();
-        for (k, &(a, wt)) in anchors.iter().take(MAX_ANCHORS).enumerate() {
+        for (k, &(a, wt)) in anchors.iter().enumerate() {
             let [t, bt, n] = self.w.frame(&self.w.rest, &self.w.rest_normals, a as usize);
             let d = p - self.w.rest[a as usize];
             b.anchors[k] = a;
-            b.weights[k] = wt / total;
+            // Weights that vanish (a skirt's waist at its hem, with no leg found there) mean
+            // equal shares.
+            b.weights[k] = if total > 0.0 {
+                wt / total
+            } else {
+                1.0 / anchors.len() as f32
+            };
             b.offsets[k] = Vec3::new(d.dot(t), d.dot(bt), d.dot(n));
         }
         b
     }
 
-    /// The mean distance from the skin of the vertices added since `first`.
+    /// Records the vertices added since `first` as one garment.
     fn finish_piece(&mut self, name: &'static str, slot: u8, first: usize) {
-        let w = self.w;
-        let bindings = &self.mesh.bindings[first..];
-        let mean = bindings
-            .iter()
-            .map(|b| {
-                let a = b.anchors[0] as usize;
-                let p = w.evaluate(&w.rest, &w.rest_normals, b);
-                (p - w.rest[a]).dot(w.rest_normals[a]) + b.fold_m * 0.5
-            })
-            .sum::<f32>()
-            / bindings.len().max(1) as f32;
+        let vertices = self.mesh.bindings.len() - first;
         self.mesh.pieces.push(Piece {
             name,
             slot,
-            mean_ease_m: mean,
+            vertices,
         });
     }
 
@@ -202,79 +213,61 @@ impl<'w> Builder<'w> {
         cuff: impl Fn(&GarmentCorner) -> f32,
     ) {
         let w = self.w;
-        // Shell vertices are (body vertex, pattern coordinates): a seam of the pattern is a seam
-        // of the garment, as on sewn clothing.
-        let mut index: HashMap<(u32, [u32; 2]), u32> = HashMap::new();
-        let mut edges: HashMap<(u32, u32), (u32, u32, usize)> = HashMap::new();
-        let mut edge_count: HashMap<(u32, u32), u32> = HashMap::new();
-        for (t, (triangle, corners)) in w.triangles.iter().zip(&w.corners).enumerate() {
-            if !corners.iter().all(&covers) {
-                continue;
-            }
-            let mut ids = [0u32; 3];
-            for k in 0..3 {
-                let v = triangle[k];
-                let c = &corners[k];
-                let key = (v, c.pattern.map(f32::to_bits));
-                ids[k] = match index.get(&key) {
-                    Some(&i) => i,
-                    None => {
-                        let d = offset(c, v as usize);
-                        let p = w.rest[v as usize] + w.rest_normals[v as usize] * d;
-                        let mut b = self.bind(p, &[(v, 1.0)], 0.03);
-                        b.fold_m = cut.fold_m * fold_weight(c) * fold_wave(c.pattern, slot as f32);
-                        let i = self.push(b, slot, c.pattern);
-                        index.insert(key, i);
-                        i
-                    }
-                };
-            }
-            self.mesh.triangles.push(ids);
-            for k in 0..3 {
-                let (a, b) = (triangle[k], triangle[(k + 1) % 3]);
-                let key = (a.min(b), a.max(b));
-                *edge_count.entry(key).or_default() += 1;
-                edges.insert(key, (ids[k], ids[(k + 1) % 3], t));
-            }
-        }
-        // Open edges, in a fixed order so the mesh does not depend on hashing.
-        let mut open: Vec<_> = edge_count
-            .iter()
-            .filter(|&(_, &n)| n == 1)
-            .map(|(key, _)| edges[key])
-            .collect();
-        open.sort_unstable_by_key(|&(a, b, _)| (a, b));
-        let mut band: HashMap<u32, (u32, u32)> = HashMap::new();
-        for (a, b, t) in open {
-            let [ra, rb] = [a, b].map(|i| {
-                *band.entry(i).or_insert_with(|| {
-                    let base = self.mesh.bindings[i as usize];
-                    let corner = w.corners[t]
-                        .iter()
-                        .zip(w.triangles[t])
-                        .find(|(_, v)| *v == base.anchors[0])
-                        .map(|(c, _)| *c)
-                        .unwrap_or_default();
-                    let thick = cut.thickness_m * cuff(&corner);
-                    let (pattern, slot) =
-                        (self.mesh.pattern[i as usize], self.mesh.slots[i as usize]);
-                    let mut outer = base;
-                    outer.offsets[0].z += thick;
-                    let mut inner = base;
-                    inner.offsets[0].z = (inner.offsets[0].z - thick).max(0.001);
-                    (
-                        self.push(outer, slot, pattern),
-                        self.push(inner, slot, pattern),
-                    )
-                })
+        let selected: Vec<bool> = w.corners.iter().map(|c| c.iter().all(&covers)).collect();
+        // Shell vertex of each distinct corner. Offsets and folds come from the vertex's own
+        // coordinates, not the corner's, so both sides of a pattern seam meet.
+        let mut shell = vec![u32::MAX; w.corner_count];
+        for t in (0..w.triangles.len()).filter(|&t| selected[t]) {
+            let ids = std::array::from_fn(|k| {
+                let id = w.corner_ids[t][k] as usize;
+                if shell[id] == u32::MAX {
+                    let v = w.triangles[t][k];
+                    let c = &w.vertex_corner[v as usize];
+                    let d = offset(c, v as usize);
+                    let p = w.rest[v as usize] + w.rest_normals[v as usize] * d;
+                    let mut b = self.bind(p, &[(v, 1.0)], 0.02);
+                    b.fold_m = cut.fold_m * fold_weight(c) * fold_wave(c.pattern, f32::from(slot));
+                    shell[id] = self.push(b, slot, w.corners[t][k].pattern);
+                }
+                shell[id]
             });
-            self.mesh.triangles.push([ra.0, rb.0, rb.1]);
-            self.mesh.triangles.push([ra.0, rb.1, ra.1]);
+            self.mesh.triangles.push(ids);
+        }
+        // A band of the cloth's thickness along every open edge (the hem, cuffs, the collar), in
+        // triangle order, so the mesh does not depend on hashing.
+        let mut band: HashMap<u32, (u32, u32)> = HashMap::new();
+        for t in (0..w.triangles.len()).filter(|&t| selected[t]) {
+            for k in 0..3 {
+                let across = w.across[t][k];
+                if across != crate::NO_TRIANGLE && selected[across as usize] {
+                    continue;
+                }
+                let thick = cut.thickness_m * cuff(&w.corners[t][k]);
+                let [ra, rb] = [k, (k + 1) % 3].map(|c| {
+                    let i = shell[w.corner_ids[t][c] as usize];
+                    *band.entry(i).or_insert_with(|| {
+                        let base = self.mesh.bindings[i as usize];
+                        let (pattern, slot) =
+                            (self.mesh.pattern[i as usize], self.mesh.slots[i as usize]);
+                        let mut outer = base;
+                        outer.offsets[0].z += thick;
+                        let mut inner = base;
+                        inner.offsets[0].z = (inner.offsets[0].z - thick).max(0.001);
+                        (
+                            self.push(outer, slot, pattern),
+                            self.push(inner, slot, pattern),
+                        )
+                    })
+                });
+                self.mesh.triangles.push([ra.0, rb.0, rb.1]);
+                self.mesh.triangles.push([ra.0, rb.1, ra.1]);
+            }
         }
     }
 
     /// The support of the body's cross-section at height `y` (within `band` metres) in direction
-    /// `dir` about `centre`: the farthest of `vertices`, and which vertex that is.
+    /// `dir` about `centre`: the farthest of `vertices` (sorted by rest height), and which vertex
+    /// that is.
     fn support(
         &self,
         vertices: &[u32],
@@ -283,9 +276,9 @@ impl<'w> Builder<'w> {
         centre: Vec3,
         dir: Vec3,
     ) -> Option<(f32, u32)> {
-        vertices
+        self.w
+            .band(vertices, y, band)
             .iter()
-            .filter(|&&v| (self.w.rest[v as usize].y - y).abs() <= band)
             .map(|&v| {
                 let p = self.w.rest[v as usize] - centre;
                 (Vec3::new(p.x, 0.0, p.z).dot(dir), v)
@@ -293,11 +286,13 @@ impl<'w> Builder<'w> {
             .max_by(|a, b| a.0.total_cmp(&b.0))
     }
 
-    /// Vertices of one zone, optionally one side of the body (x > 0: the body's left).
-    fn zone_vertices(&self, keep: impl Fn(Zone, Vec3) -> bool) -> Vec<u32> {
-        (0..self.w.rest.len() as u32)
-            .filter(|&v| keep(self.w.zone(v as usize), self.w.rest[v as usize]))
-            .collect()
+    /// The torso zone's vertices above and below 2 cm over the neck joint (the head, and the
+    /// rest of the trunk), sorted by rest height.
+    fn head_and_trunk(&self) -> (&'w [u32], &'w [u32]) {
+        let w = self.w;
+        let split = w.joints[NECK].y + 0.02;
+        let at = w.torso.partition_point(|&v| w.rest[v as usize].y <= split);
+        (&w.torso[at..], &w.torso[..at])
     }
 
     /// A surface of rings: `rings[i][j]` rest points with their bindings, joined ring to ring;
@@ -332,10 +327,7 @@ impl<'w> Builder<'w> {
         let centre = (w.joints[LEFT_HIP] + w.joints[RIGHT_HIP]) * 0.5;
         let y_top = w.torso_level(waist);
         let y_hem = w.leg_height(hem);
-        let torso = self.zone_vertices(|z, _| z == Zone::Torso);
-        let left = self.zone_vertices(|z, p| z == Zone::Leg && p.x > centre.x);
-        let right = self.zone_vertices(|z, p| z == Zone::Leg && p.x <= centre.x);
-        let all: Vec<u32> = torso.iter().chain(&left).chain(&right).copied().collect();
+        let (torso, left, right, all) = (&w.torso, &w.left_leg, &w.right_leg, &w.trunk_and_legs);
         const ANGLES: usize = 48;
         const RINGS: usize = 12;
         let mut rings = Vec::with_capacity(RINGS + 1);
@@ -343,7 +335,7 @@ impl<'w> Builder<'w> {
         let waist_anchor: Vec<Option<u32>> = (0..ANGLES)
             .map(|j| {
                 let dir = direction(j as f32 / ANGLES as f32 * TAU);
-                self.support(&torso, y_top, 0.03, centre, dir).map(|s| s.1)
+                self.support(torso, y_top, 0.03, centre, dir).map(|s| s.1)
             })
             .collect();
         for i in 0..=RINGS {
@@ -354,7 +346,7 @@ impl<'w> Builder<'w> {
                 let theta = j as f32 / ANGLES as f32 * TAU;
                 let dir = direction(theta);
                 let radius = self
-                    .support(&all, y, 0.025, centre, dir)
+                    .support(all, y, 0.025, centre, dir)
                     .map_or(last_radius[j], |s| s.0.max(0.02));
                 // The hem hangs from the widest cross-section above it, not into the knees.
                 let radius = radius.max(last_radius[j] * (1.0 - 0.15 * s));
@@ -376,9 +368,15 @@ impl<'w> Builder<'w> {
                     }
                 }
                 if anchors.is_empty() {
-                    continue;
+                    // A coarse mesh (the boxes of a test body) may have no vertex near this
+                    // height: the nearest vertex of the trunk and legs holds the point.
+                    let nearest = all.iter().min_by(|&&u, &&v| {
+                        let d = |v: u32| w.rest[v as usize].distance_squared(p);
+                        d(u).total_cmp(&d(v)).then(u.cmp(&v))
+                    });
+                    anchors.extend(nearest.map(|&v| (v, 1.0)));
                 }
-                let b = self.bind(p, &anchors, 0.08);
+                let b = self.bind(p, &anchors, RING_REACH_M);
                 ring.push((b, [theta * 0.15, y]));
             }
             if ring.len() == ANGLES {
@@ -409,8 +407,7 @@ impl<'w> Builder<'w> {
         let w = self.w;
         let neck = w.joints[NECK];
         let centre = w.joints[HEAD];
-        let head: Vec<u32> = self.zone_vertices(|z, p| z == Zone::Torso && p.y > neck.y + 0.02);
-        let torso: Vec<u32> = self.zone_vertices(|z, p| z == Zone::Torso && p.y <= neck.y + 0.02);
+        let (head, torso) = self.head_and_trunk();
         let y_top = neck.y + hairline_m + 0.02;
         let y_end = neck.y - length_m;
         const ANGLES: usize = 28;
@@ -426,11 +423,11 @@ impl<'w> Builder<'w> {
             for j in 0..ANGLES {
                 let theta = open + (TAU - 2.0 * open) * j as f32 / (ANGLES - 1) as f32;
                 let dir = direction(theta);
-                let on_head = self.support(&head, y.max(neck.y + 0.03), 0.04, centre, dir);
+                let on_head = self.support(head, y.max(neck.y + 0.03), 0.04, centre, dir);
                 let mut radius = on_head.map_or(0.08, |s| s.0);
                 let below_neck = y < neck.y;
                 let on_torso = if below_neck {
-                    self.support(&torso, y, 0.03, centre, dir)
+                    self.support(torso, y, 0.03, centre, dir)
                 } else {
                     None
                 };
@@ -449,7 +446,7 @@ impl<'w> Builder<'w> {
                 if anchors.is_empty() {
                     continue;
                 }
-                ring.push((self.bind(p, &anchors, 0.06), [theta * 0.1, y]));
+                ring.push((self.bind(p, &anchors, RING_REACH_M), [theta * 0.1, y]));
             }
             if ring.len() == ANGLES {
                 rings.push(ring);
@@ -463,9 +460,9 @@ impl<'w> Builder<'w> {
     fn back_of_head(&self, y_above_neck: f32) -> Option<(Vec3, u32)> {
         let w = self.w;
         let neck = w.joints[NECK];
-        let head: Vec<u32> = self.zone_vertices(|z, p| z == Zone::Torso && p.y > neck.y + 0.02);
+        let (head, _) = self.head_and_trunk();
         let centre = w.joints[HEAD];
-        self.support(&head, neck.y + y_above_neck, 0.03, centre, Vec3::NEG_Z)
+        self.support(head, neck.y + y_above_neck, 0.03, centre, Vec3::NEG_Z)
             .map(|(_, v)| (w.rest[v as usize], v))
     }
 
@@ -487,7 +484,10 @@ impl<'w> Builder<'w> {
                 .map(|j| {
                     let a = j as f32 / SIDES as f32 * TAU;
                     let p = centre + Vec3::new(a.cos() * radius, 0.0, a.sin() * radius);
-                    (self.bind(p, &[(anchor, 1.0)], 0.06), [a * 0.02, p.y])
+                    (
+                        self.bind(p, &[(anchor, 1.0)], RING_REACH_M),
+                        [a * 0.02, p.y],
+                    )
                 })
                 .collect();
             rings.push(ring);
@@ -513,7 +513,7 @@ impl<'w> Builder<'w> {
                         let d = Vec3::new(phi.sin() * a.cos(), phi.cos(), phi.sin() * a.sin());
                         let p = centre + d * radius;
                         (
-                            self.bind(p, &[(anchor, 1.0)], 0.06),
+                            self.bind(p, &[(anchor, 1.0)], RING_REACH_M),
                             [a * radius, phi * radius],
                         )
                     })

@@ -24,6 +24,7 @@
 //! never into the label targets.
 
 mod build;
+mod capsules;
 pub mod inside;
 mod kinds;
 mod pose;
@@ -34,6 +35,9 @@ pub use kinds::{
 };
 pub use pose::PosedGarments;
 
+use std::collections::HashMap;
+
+use capsules::Capsule;
 use glam::Vec3;
 use pdhuman_render::GarmentCorner;
 
@@ -68,6 +72,10 @@ pub struct RestBody<'a> {
     pub joints: &'a [[f32; 3]; 24],
     /// Ambient occlusion per vertex (1: open sky), or empty.
     pub occlusion: &'a [f32],
+    /// Each triangle's SMPL part (1..=24: its joint plus one), as the IUV labels have it.
+    pub triangle_parts: &'a [u8],
+    /// The kinematic tree: each joint's parent.
+    pub parents: &'a [Option<usize>; 24],
 }
 
 /// Why a body cannot be dressed.
@@ -122,7 +130,28 @@ pub struct Wardrobe {
     inward_winding: bool,
     /// The rest skin area around each vertex, against which posing measures compression.
     rest_areas: Vec<f32>,
+    /// The joint whose part each vertex belongs to (its first triangle's).
+    vertex_joint: Vec<u8>,
+    /// The limbs as capsules between posed joints, which push out garment vertices that a pose
+    /// buries deep in another limb, beyond the reach of the nearest-vertex test.
+    capsules: Vec<Capsule>,
+    parents: [Option<usize>; 24],
+    /// Each triangle corner's distinct (vertex, pattern coordinates) id: garment shells split
+    /// where the pattern does, as sewn clothing has a seam there.
+    corner_ids: Vec<[u32; 3]>,
+    corner_count: usize,
+    /// The triangle across each triangle's edge k (corners k and k + 1), or [`NO_TRIANGLE`].
+    across: Vec<[u32; 3]>,
+    /// Vertices of the torso zone (pelvis to head), of each leg, and of the torso and both legs
+    /// together, each sorted by rest height for cross-section queries.
+    pub(crate) torso: Vec<u32>,
+    pub(crate) left_leg: Vec<u32>,
+    pub(crate) right_leg: Vec<u32>,
+    pub(crate) trunk_and_legs: Vec<u32>,
 }
+
+/// No triangle across an edge (an open edge of the body mesh).
+const NO_TRIANGLE: u32 = u32::MAX;
 
 impl Wardrobe {
     pub fn new(body: RestBody) -> Result<Self, WardrobeError> {
@@ -137,6 +166,18 @@ impl Wardrobe {
                 "corners",
                 format!("{} (one per triangle)", body.triangles.len()),
                 body.corners.len().to_string(),
+            ));
+        }
+        if body.triangle_parts.len() != body.triangles.len()
+            || body.triangle_parts.iter().any(|&p| !(1..=24).contains(&p))
+        {
+            return Err(invalid(
+                "triangle_parts",
+                format!(
+                    "{} parts in 1..=24 (one per triangle)",
+                    body.triangles.len()
+                ),
+                format!("{} entries", body.triangle_parts.len()),
             ));
         }
         if !body.occlusion.is_empty() && body.occlusion.len() != n {
@@ -169,14 +210,30 @@ impl Wardrobe {
         let rest_normals = normals.iter().map(|&m| Vec3::from(m) * sign).collect();
         let mut neighbour: Vec<u32> = (0..n as u32).collect();
         let mut vertex_corner = vec![GarmentCorner::default(); n];
+        let mut vertex_joint = vec![0u8; n];
         let mut seen = vec![false; n];
-        for (triangle, corners) in body.triangles.iter().zip(body.corners) {
+        for ((triangle, corners), part) in body
+            .triangles
+            .iter()
+            .zip(body.corners)
+            .zip(body.triangle_parts)
+        {
             for k in 0..3 {
                 let v = triangle[k] as usize;
+                // The farthest neighbour fixes the tangent best (and a neighbour at the same
+                // spot, as a duplicated vertex is, not at all).
+                for other in [triangle[(k + 1) % 3], triangle[(k + 2) % 3]] {
+                    let far = |u: u32| {
+                        Vec3::from(body.vertices[u as usize]).distance(Vec3::from(body.vertices[v]))
+                    };
+                    if far(other) > far(neighbour[v]) {
+                        neighbour[v] = other;
+                    }
+                }
                 if !seen[v] {
                     seen[v] = true;
-                    neighbour[v] = triangle[(k + 1) % 3];
                     vertex_corner[v] = corners[k];
+                    vertex_joint[v] = part - 1;
                 }
             }
         }
@@ -197,13 +254,106 @@ impl Wardrobe {
             sole_y,
             inward_winding,
             rest_areas: Vec::new(),
+            capsules: Vec::new(),
+            vertex_joint,
+            parents: *body.parents,
+            corner_ids: Vec::new(),
+            corner_count: 0,
+            across: Vec::new(),
+            torso: Vec::new(),
+            left_leg: Vec::new(),
+            right_leg: Vec::new(),
+            trunk_and_legs: Vec::new(),
         };
         wardrobe.rest_areas = wardrobe.vertex_areas(&wardrobe.rest);
+        wardrobe.capsules = Capsule::fit(
+            &wardrobe.rest,
+            &wardrobe.vertex_joint,
+            body.joints,
+            body.parents,
+        );
+        wardrobe.index_corners();
+        wardrobe.sort_zones();
         Ok(wardrobe)
+    }
+
+    /// The distinct corners and the triangles across each edge.
+    fn index_corners(&mut self) {
+        let mut ids: HashMap<(u32, [u32; 2]), u32> = HashMap::new();
+        let mut edges: HashMap<(u32, u32), Vec<(usize, usize)>> = HashMap::new();
+        self.corner_ids = Vec::with_capacity(self.triangles.len());
+        for (t, (triangle, corners)) in self.triangles.iter().zip(&self.corners).enumerate() {
+            let mut corner_ids = [0; 3];
+            for k in 0..3 {
+                let key = (triangle[k], corners[k].pattern.map(f32::to_bits));
+                let next = ids.len() as u32;
+                corner_ids[k] = *ids.entry(key).or_insert(next);
+                let (a, b) = (triangle[k], triangle[(k + 1) % 3]);
+                edges.entry((a.min(b), a.max(b))).or_default().push((t, k));
+            }
+            self.corner_ids.push(corner_ids);
+        }
+        self.corner_count = ids.len();
+        self.across = vec![[NO_TRIANGLE; 3]; self.triangles.len()];
+        for sides in edges.values() {
+            if let [(t, k), (u, l)] = sides[..] {
+                self.across[t][k] = u as u32;
+                self.across[u][l] = t as u32;
+            }
+        }
+    }
+
+    fn sort_zones(&mut self) {
+        let centre_x = (self.joints[LEFT_HIP].x + self.joints[RIGHT_HIP].x) * 0.5;
+        let sorted = |keep: &dyn Fn(Zone, Vec3) -> bool| {
+            // Only vertices with skin around them: a vertex of degenerate triangles has no normal
+            // to carry a garment's offset.
+            let mut v: Vec<u32> = (0..self.rest.len() as u32)
+                .filter(|&v| self.rest_areas[v as usize] > 1e-10)
+                .filter(|&v| keep(self.zone(v as usize), self.rest[v as usize]))
+                .collect();
+            v.sort_by(|&a, &b| {
+                self.rest[a as usize]
+                    .y
+                    .total_cmp(&self.rest[b as usize].y)
+                    .then(a.cmp(&b))
+            });
+            v
+        };
+        let sets = [
+            sorted(&|z, _| z == Zone::Torso),
+            sorted(&|z, p| z == Zone::Leg && p.x > centre_x),
+            sorted(&|z, p| z == Zone::Leg && p.x <= centre_x),
+            sorted(&|z, _| z != Zone::Arm),
+        ];
+        [
+            self.torso,
+            self.left_leg,
+            self.right_leg,
+            self.trunk_and_legs,
+        ] = sets;
+    }
+
+    /// The vertices of `sorted` (by rest height) within `band` of height `y`.
+    pub(crate) fn band<'s>(&self, sorted: &'s [u32], y: f32, band: f32) -> &'s [u32] {
+        let height = |v: &u32| self.rest[*v as usize].y;
+        let start = sorted.partition_point(|v| height(v) < y - band);
+        let end = sorted.partition_point(|v| height(v) <= y + band);
+        &sorted[start..end.max(start)]
     }
 
     pub fn vertex_count(&self) -> usize {
         self.rest.len()
+    }
+
+    /// Whether garment vertices over joint `a`'s part may lie in joint `b`'s capsule: the same
+    /// limb, a parent and child (cloth over a joint covers both), or two parts of the trunk.
+    fn related(&self, a: usize, b: usize) -> bool {
+        const TRUNK: [usize; 7] = [0, 3, 6, 9, 12, 13, 14];
+        a == b
+            || self.parents[a] == Some(b)
+            || self.parents[b] == Some(a)
+            || (TRUNK.contains(&a) && TRUNK.contains(&b))
     }
 
     fn zone(&self, v: usize) -> Zone {

@@ -54,9 +54,16 @@ impl Wardrobe {
 }
 
 impl GarmentMesh {
-    /// The garments on the body posed at `body` (the same frame as the result: world or camera).
-    pub fn pose(&self, wardrobe: &Wardrobe, body: &[[f32; 3]]) -> PosedGarments {
+    /// The garments on the body posed at `body` with its 24 joints at `joints` (the same frame
+    /// as the result: world or camera).
+    pub fn pose(
+        &self,
+        wardrobe: &Wardrobe,
+        body: &[[f32; 3]],
+        joints: &[[f32; 3]; 24],
+    ) -> PosedGarments {
         let positions: Vec<Vec3> = body.iter().map(|&p| Vec3::from(p)).collect();
+        let joints = joints.map(Vec3::from);
         let normals = wardrobe.normals(body);
         let areas = wardrobe.vertex_areas(&positions);
         let grid = VertexGrid::new(&positions, GRID_CELL_M);
@@ -71,13 +78,33 @@ impl GarmentMesh {
                     (1.0 - areas[a] / wardrobe.rest_areas[a].max(1e-12)).clamp(0.0, 0.5) * 2.0;
                 let mut p = wardrobe.evaluate(&positions, &normals, b)
                     + normals[a] * b.fold_m * (0.4 + 1.2 * squeezed);
-                if let Some(v) = grid.nearest(&positions, p, b.reach_m) {
+                // Out of other limbs first (however deep), then off the nearest skin.
+                let own = usize::from(wardrobe.vertex_joint[b.dominant_anchor() as usize]);
+                let mut moved = false;
+                for capsule in &wardrobe.capsules {
+                    if wardrobe.related(own, capsule.joint) {
+                        continue;
+                    }
+                    if let Some(out) = capsule.push_out(p, &joints, PUSH_OUT_MARGIN_M) {
+                        p = out;
+                        moved = true;
+                    }
+                }
+                // Under the nearest skin, or under the nearest skin of another part (a thigh
+                // folded onto the belly buries the cloth there in its own flesh).
+                let other_part = |v: usize| usize::from(wardrobe.vertex_joint[v]) != own;
+                for v in grid
+                    .nearest(&positions, p, b.reach_m, other_part)
+                    .into_iter()
+                    .flatten()
+                {
                     let height = (p - positions[v]).dot(normals[v]);
                     if height < PUSH_OUT_MARGIN_M {
                         p += normals[v] * (PUSH_OUT_MARGIN_M - height);
-                        pushed += 1;
+                        moved = true;
                     }
                 }
+                pushed += usize::from(moved);
                 p.to_array()
             })
             .collect();
@@ -108,8 +135,9 @@ impl GarmentMesh {
     }
 }
 
-/// Side of the push-out grid's cells: about the open body's vertex spacing times three.
-const GRID_CELL_M: f32 = 0.03;
+/// Side of the push-out grid's cells: more than twice a shell's reach, so a shell vertex's query
+/// looks into at most 2x2x2 cells.
+const GRID_CELL_M: f32 = 0.04;
 
 /// The posed body's vertices binned in a uniform grid, for nearest-vertex queries.
 struct VertexGrid {
@@ -167,28 +195,44 @@ impl VertexGrid {
         (clamp(2) * self.dims[1] + clamp(1)) * self.dims[0] + clamp(0)
     }
 
-    /// The nearest vertex within `reach` of `p`, if any.
-    fn nearest(&self, positions: &[Vec3], p: Vec3, reach: f32) -> Option<usize> {
-        let r = (reach / self.cell).ceil() as i64;
-        let c = self.coordinates(p);
-        let mut best: Option<(f32, usize)> = None;
-        for z in (c[2] - r).max(0)..=(c[2] + r).min(self.dims[2] as i64 - 1) {
-            for y in (c[1] - r).max(0)..=(c[1] + r).min(self.dims[1] as i64 - 1) {
-                for x in (c[0] - r).max(0)..=(c[0] + r).min(self.dims[0] as i64 - 1) {
-                    let cell = (z as usize * self.dims[1] + y as usize) * self.dims[0] + x as usize;
-                    let range = self.starts[cell] as usize..self.starts[cell + 1] as usize;
-                    for &v in &self.vertices[range] {
-                        let d = positions[v as usize].distance_squared(p);
-                        if d <= reach * reach
-                            && best.is_none_or(|(bd, bv)| (d, v as usize) < (bd, bv))
-                        {
-                            best = Some((d, v as usize));
+    /// The nearest vertex within `reach` of `p`, and the nearest among those `other` accepts,
+    /// if any (the lowest index among equals).
+    fn nearest(
+        &self,
+        positions: &[Vec3],
+        p: Vec3,
+        reach: f32,
+        other: impl Fn(usize) -> bool,
+    ) -> [Option<usize>; 2] {
+        let [lo, hi] = [p - reach, p + reach].map(|q| self.coordinates(q));
+        let range = |k: usize| lo[k].max(0)..=hi[k].min(self.dims[k] as i64 - 1);
+        let mut best: [Option<(f32, usize)>; 2] = [None; 2];
+        let offer = |slot: &mut Option<(f32, usize)>, d: f32, v: usize| {
+            if slot.is_none_or(|(bd, bv)| (d, v) < (bd, bv)) {
+                *slot = Some((d, v));
+            }
+        };
+        for z in range(2) {
+            for y in range(1) {
+                let row = (z as usize * self.dims[1] + y as usize) * self.dims[0];
+                for x in range(0) {
+                    let cell = row + x as usize;
+                    let cell_vertices = self.starts[cell] as usize..self.starts[cell + 1] as usize;
+                    for &v in &self.vertices[cell_vertices] {
+                        let v = v as usize;
+                        let d = positions[v].distance_squared(p);
+                        if d > reach * reach {
+                            continue;
+                        }
+                        offer(&mut best[0], d, v);
+                        if other(v) {
+                            offer(&mut best[1], d, v);
                         }
                     }
                 }
             }
         }
-        best.map(|(_, v)| v)
+        best.map(|b| b.map(|(_, v)| v))
     }
 }
 
@@ -219,7 +263,16 @@ mod tests {
                 .filter(|&(d, _)| d <= 0.1 * 0.1)
                 .min_by(|a, b| a.partial_cmp(b).unwrap())
                 .map(|(_, v)| v);
-            assert_eq!(grid.nearest(&positions, p, 0.1), brute, "query {i}");
+            let [nearest, even] = grid.nearest(&positions, p, 0.1, |v| v % 2 == 0);
+            assert_eq!(nearest, brute, "query {i}");
+            let brute_even = positions
+                .iter()
+                .enumerate()
+                .filter(|&(v, q)| v % 2 == 0 && q.distance_squared(p) <= 0.1 * 0.1)
+                .map(|(v, q)| (q.distance_squared(p), v))
+                .min_by(|a, b| a.partial_cmp(b).unwrap())
+                .map(|(_, v)| v);
+            assert_eq!(even, brute_even, "query {i}");
         }
     }
 }

@@ -194,7 +194,8 @@ fn draw_look(
                 .iter()
                 .map(|p| p.map(|c| c as f32))
                 .collect();
-            let posed = mesh.pose(wardrobe, &body);
+            let joints = draw.joints_cam.map(|j| j.map(|c| c as f32));
+            let posed = mesh.pose(wardrobe, &body, &joints);
             Some(Dressed { mesh, posed })
         }
         _ => None,

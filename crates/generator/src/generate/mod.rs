@@ -43,6 +43,7 @@ use pdhuman_format::manifest::{
 use pdhuman_format::{Split, finish};
 use pdhuman_recipe::{Recipe, SplitSpec};
 use pdhuman_render::{EnvironmentLibrary, ImageFilter};
+use pdhuman_wardrobe::Wardrobe;
 
 use crate::progress::ProgressMode;
 use crate::sample::{DrawError, PoseProvider};
@@ -67,6 +68,9 @@ pub struct Inputs<'a> {
     pub body: BodyInfo,
     pub poses: &'a dyn PoseProvider,
     pub environments: &'a EnvironmentLibrary,
+    /// Dresses rendered samples in garments with geometry; `None` paints outfits only (the
+    /// recipe's `garments = "painted"`, or records only).
+    pub wardrobe: Option<&'a Wardrobe>,
 }
 
 /// `--shard K/N`: this run makes the K-th of N contiguous index ranges of every split.
@@ -279,6 +283,7 @@ fn initial_manifest(
                 sha256: e.sha256.clone(),
                 clamped_texels: Some(e.clamped_texels),
                 exposure_calibration: Some(e.calibrated_exposure),
+                license: None,
             })
             .chain(inputs.environments.backgrounds().iter().map(|b| AssetInfo {
                 kind: "background".into(),
@@ -286,6 +291,15 @@ fn initial_manifest(
                 sha256: b.sha256.clone(),
                 clamped_texels: None,
                 exposure_calibration: None,
+                license: None,
+            }))
+            .chain(inputs.poses.motion_assets().iter().map(|m| AssetInfo {
+                kind: "motion".into(),
+                id: m.id.clone(),
+                sha256: m.sha256.clone(),
+                clamped_texels: None,
+                exposure_calibration: None,
+                license: m.license.clone(),
             }))
             .chain(input_files)
             .collect(),

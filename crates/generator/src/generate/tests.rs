@@ -20,6 +20,7 @@ use crate::progress::ProgressMode;
 use crate::sample::tests::skeleton_model;
 use crate::sample::{Draw, DrawSettings, DrawnPose, PoseProvider, Rejection, SampleStream};
 use crate::seed::sample_seed;
+use pdhuman_recipe::GarmentStyle;
 
 /// The rest pose, never self-intersecting.
 struct RestPose;
@@ -193,6 +194,7 @@ impl Fixture {
             },
             poses: &RestPose,
             environments: &self.environments,
+            wardrobe: None,
         }
     }
 
@@ -232,6 +234,8 @@ impl Fixture {
             background_count: 0,
             background_probability: 1.0,
             clothing: true,
+            wardrobe: (recipe.appearance.garments == GarmentStyle::Geometry)
+                .then_some(&recipe.appearance.wardrobe),
         };
         let seed = sample_seed(recipe.seed, Split::Train, index);
         let mut stream = SampleStream::new(&self.model, &cameras, &RestPose, &settings, seed);

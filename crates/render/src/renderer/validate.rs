@@ -308,57 +308,6 @@ pub(super) fn validate_frame(
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn mesh_validation_names_the_field() {
-        let mesh = MeshTopology {
-            vertex_count: 3,
-            triangles: vec![[0, 1, 2]],
-            corner_uvs: vec![[[0.0; 2]; 3]],
-            triangle_parts: vec![25],
-            corner_garments: Vec::new(),
-            vertex_occlusion: Vec::new(),
-        };
-        let err = validate_mesh(&mesh).unwrap_err().to_string();
-        assert!(
-            err.contains("triangle_parts") && err.contains("25"),
-            "{err}"
-        );
-        let mesh = MeshTopology {
-            triangles: vec![[0, 1, 3]],
-            triangle_parts: vec![1],
-            ..mesh
-        };
-        let err = validate_mesh(&mesh).unwrap_err().to_string();
-        assert!(
-            err.contains("vertex_count 3") && err.contains("[0, 1, 3]"),
-            "{err}"
-        );
-        let occluded = |vertex_occlusion: Vec<f32>| {
-            let mesh = MeshTopology {
-                triangles: vec![[0, 1, 2]],
-                triangle_parts: vec![1],
-                vertex_occlusion,
-                ..mesh.clone()
-            };
-            validate_mesh(&mesh).unwrap_err().to_string()
-        };
-        let err = occluded(vec![1.0; 2]);
-        assert!(
-            err.contains("vertex_occlusion") && err.contains("3 entries"),
-            "{err}"
-        );
-        let err = occluded(vec![1.0, f32::NAN, 0.5]);
-        assert!(
-            err.contains("vertex_occlusion") && err.contains("vertex 1"),
-            "{err}"
-        );
-    }
-}
-
 /// A frame's garment meshes: one entry per vertex in every attribute, triangles on those
 /// vertices, finite positions, and only slots the frame's clothing fills (the slot's fabric
 /// and tile come from it).
@@ -424,4 +373,55 @@ fn validate_garments(g: &GarmentGeometry, clothing: Option<&clothing::Clothing>)
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mesh_validation_names_the_field() {
+        let mesh = MeshTopology {
+            vertex_count: 3,
+            triangles: vec![[0, 1, 2]],
+            corner_uvs: vec![[[0.0; 2]; 3]],
+            triangle_parts: vec![25],
+            corner_garments: Vec::new(),
+            vertex_occlusion: Vec::new(),
+        };
+        let err = validate_mesh(&mesh).unwrap_err().to_string();
+        assert!(
+            err.contains("triangle_parts") && err.contains("25"),
+            "{err}"
+        );
+        let mesh = MeshTopology {
+            triangles: vec![[0, 1, 3]],
+            triangle_parts: vec![1],
+            ..mesh
+        };
+        let err = validate_mesh(&mesh).unwrap_err().to_string();
+        assert!(
+            err.contains("vertex_count 3") && err.contains("[0, 1, 3]"),
+            "{err}"
+        );
+        let occluded = |vertex_occlusion: Vec<f32>| {
+            let mesh = MeshTopology {
+                triangles: vec![[0, 1, 2]],
+                triangle_parts: vec![1],
+                vertex_occlusion,
+                ..mesh.clone()
+            };
+            validate_mesh(&mesh).unwrap_err().to_string()
+        };
+        let err = occluded(vec![1.0; 2]);
+        assert!(
+            err.contains("vertex_occlusion") && err.contains("3 entries"),
+            "{err}"
+        );
+        let err = occluded(vec![1.0, f32::NAN, 0.5]);
+        assert!(
+            err.contains("vertex_occlusion") && err.contains("vertex 1"),
+            "{err}"
+        );
+    }
 }
