@@ -90,15 +90,21 @@ fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
     let records = generate_records(dir.path(), COUNT);
     assert_eq!(records.len(), COUNT);
 
-    // Poses: at least 40 distinct library poses, each joint inside its limits.
+    // Poses: at least 40 distinct library poses, each joint inside its limits, and about a
+    // quarter captured motion (the recipe's weights 3 : 1) when the clips are installed.
     let mut poses = BTreeSet::new();
+    let mut captured = 0;
     for r in &records {
         let source = r["body"]["pose_source"].as_str().unwrap();
+        if source.starts_with("deepmimic:") {
+            captured += 1;
+            continue;
+        }
         let name = source
             .strip_prefix("library:")
             .and_then(|s| s.split('#').next());
         poses.insert(
-            name.unwrap_or_else(|| panic!("not a library pose: {source}"))
+            name.unwrap_or_else(|| panic!("neither a library pose nor a clip: {source}"))
                 .to_string(),
         );
         for (slot, joint) in r["body"]["body_pose"]
@@ -122,6 +128,22 @@ fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
         "only {} library poses: {poses:?}",
         poses.len()
     );
+    // The clips are in use when dataset.json lists them (without them the library serves alone).
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("dataset.json")).unwrap())
+            .unwrap();
+    let clips = manifest["assets"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|a| a["kind"] == "motion");
+    assert_eq!(clips, captured > 0, "motion assets listed: {clips}, captured poses: {captured}");
+    if clips {
+        assert!(
+            (0.2..0.3).contains(&(captured as f64 / COUNT as f64)),
+            "{captured} of {COUNT} poses captured"
+        );
+    }
 
     // Skin from light to dark: both ends of the palette are reached within a tenth of a step.
     let positions: Vec<f64> = records
