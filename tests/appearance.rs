@@ -137,7 +137,11 @@ fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
         .unwrap()
         .iter()
         .any(|a| a["kind"] == "motion");
-    assert_eq!(clips, captured > 0, "motion assets listed: {clips}, captured poses: {captured}");
+    assert_eq!(
+        clips,
+        captured > 0,
+        "motion assets listed: {clips}, captured poses: {captured}"
+    );
     if clips {
         assert!(
             (0.2..0.3).contains(&(captured as f64 / COUNT as f64)),
