@@ -13,8 +13,22 @@ use pdhuman_format::record::{FabricRecord, Garment, Outfit, WornGarment};
 use pdhuman_recipe::WardrobeMix;
 use pdhuman_render::srgb::srgb_to_linear;
 use pdhuman_wardrobe::{
-    BottomKind, Cut, FabricKind, Garments, HairCut, HairStyle, Named, ShoeKind, TopKind,
+    BottomKind, Cut, FabricKind, GarmentMesh, Garments, HairCut, HairStyle, Named, PosedGarments,
+    ShoeKind, TopKind, Wardrobe,
 };
+
+use crate::sample::Draw;
+
+/// The garments of `mesh` on a draw's posed body, in its camera frame.
+pub fn pose_on_draw(mesh: &GarmentMesh, wardrobe: &Wardrobe, draw: &Draw) -> PosedGarments {
+    let body: Vec<[f32; 3]> = draw
+        .vertices_cam
+        .iter()
+        .map(|p| p.map(|c| c as f32))
+        .collect();
+    let joints = draw.joints_cam.map(|j| j.map(|c| c as f32));
+    mesh.pose(wardrobe, &body, &joints)
+}
 
 /// What a sample wears, as drawn.
 #[derive(Debug, Clone, PartialEq)]
@@ -241,7 +255,6 @@ mod tests {
     use glam::{DMat3, DVec3, Vec3};
     use pdhuman_body::{BodyModel, NUM_BODY_JOINTS, SmplParams};
     use pdhuman_recipe::Recipe;
-    use pdhuman_wardrobe::Wardrobe;
     use rand::SeedableRng;
 
     /// The SMPL-format test body (SMPL's vertex count, boxes for limbs) and its wardrobe.
@@ -270,10 +283,10 @@ mod tests {
     /// The garments of `mesh` on the body posed by `params`.
     fn dressed(
         wardrobe: &Wardrobe,
-        mesh: &pdhuman_wardrobe::GarmentMesh,
+        mesh: &GarmentMesh,
         model: &BodyModel,
         params: &SmplParams,
-    ) -> pdhuman_wardrobe::PosedGarments {
+    ) -> PosedGarments {
         let body = model.forward(params).unwrap();
         let vertices: Vec<[f32; 3]> = body.vertices.iter().map(|p| p.map(|c| c as f32)).collect();
         mesh.pose(

@@ -16,6 +16,7 @@ use pdhuman_wardrobe::{Named, SLOT_BOTTOM, SLOT_HAIR, Wardrobe};
 use rayon::prelude::*;
 
 use crate::appearance::{AppearanceSettings, draw_appearance};
+use crate::dressing::pose_on_draw;
 use crate::generate::Inputs;
 use crate::sample::{DrawError, DrawSettings, SampleStream};
 use crate::seed::sample_seed;
@@ -86,16 +87,7 @@ pub fn measure_garments(
 ) -> Result<GarmentReport, DrawError> {
     let recipe = inputs.recipe;
     let cameras = CameraSampler::new(&recipe.camera.ranges)?;
-    let settings = DrawSettings {
-        width: recipe.image.width,
-        height: recipe.image.height,
-        betas_std: recipe.body.betas_std,
-        betas_clip: recipe.body.betas_clip,
-        near_m: recipe.camera.near_m,
-        min_visible_fraction: recipe.camera.min_visible_fraction,
-        tau_min: recipe.splits.train.tau_min,
-        tau_max: recipe.splits.train.tau_max,
-    };
+    let settings = DrawSettings::of(recipe, &recipe.splits.train);
     let spec = &recipe.appearance;
     let look = AppearanceSettings {
         environment_count: inputs.environments.len(),
@@ -139,16 +131,14 @@ pub fn measure_garments(
             let started = Instant::now();
             let mesh = wardrobe.dress(&painted, g);
             let dressed = Instant::now();
-            let body: Vec<[f32; 3]> = draw
-                .vertices_cam
-                .iter()
-                .map(|p| p.map(|c| c as f32))
-                .collect();
-            let joints = draw.joints_cam.map(|j| j.map(|c| c as f32));
-            let posed = mesh.pose(wardrobe, &body, &joints);
+            let posed = pose_on_draw(&mesh, wardrobe, &draw);
             let dress_ms = (dressed - started).as_secs_f64() * 1e3;
             let pose_ms = dressed.elapsed().as_secs_f64() * 1e3;
-            let body: Vec<Vec3> = body.iter().map(|&p| Vec3::from(p)).collect();
+            let body: Vec<Vec3> = draw
+                .vertices_cam
+                .iter()
+                .map(|p| Vec3::from(p.map(|c| c as f32)))
+                .collect();
             let skirt = g.bottom.is_some_and(|b| b.0.is_skirt());
             let mut classes = Classes::default();
             let step = (posed.positions.len() / points.max(1)).max(1);

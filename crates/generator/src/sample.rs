@@ -88,6 +88,22 @@ pub struct DrawSettings {
     pub tau_max: f64,
 }
 
+impl DrawSettings {
+    /// The settings of the split `spec` of `recipe`.
+    pub fn of(recipe: &pdhuman_recipe::Recipe, spec: &pdhuman_recipe::SplitSpec) -> Self {
+        DrawSettings {
+            width: recipe.image.width,
+            height: recipe.image.height,
+            betas_std: recipe.body.betas_std,
+            betas_clip: recipe.body.betas_clip,
+            near_m: recipe.camera.near_m,
+            min_visible_fraction: recipe.camera.min_visible_fraction,
+            tau_min: spec.tau_min,
+            tau_max: spec.tau_max,
+        }
+    }
+}
+
 /// Why a draw was rejected; the names are the keys of the `rejections` counts in records and
 /// in `dataset.json`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]

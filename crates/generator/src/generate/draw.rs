@@ -9,6 +9,7 @@ use pdhuman_wardrobe::{GarmentMesh, PosedGarments};
 use rayon::prelude::*;
 
 use crate::appearance::{Appearance, AppearanceSettings, draw_appearance};
+use crate::dressing::pose_on_draw;
 use crate::sample::{Draw, Rejection, SampleStream};
 use crate::seed::sample_seed;
 
@@ -189,13 +190,7 @@ fn draw_look(
     let garments = match (inputs.wardrobe, &appearance.wardrobe, &painted) {
         (Some(wardrobe), Some(look), Some(painted)) => {
             let mesh = wardrobe.dress(painted, &look.garments);
-            let body: Vec<[f32; 3]> = draw
-                .vertices_cam
-                .iter()
-                .map(|p| p.map(|c| c as f32))
-                .collect();
-            let joints = draw.joints_cam.map(|j| j.map(|c| c as f32));
-            let posed = mesh.pose(wardrobe, &body, &joints);
+            let posed = pose_on_draw(&mesh, wardrobe, draw);
             Some(Dressed { mesh, posed })
         }
         _ => None,

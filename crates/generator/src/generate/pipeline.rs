@@ -50,16 +50,7 @@ impl<'a> SplitRun<'a> {
     ) -> Self {
         let recipe = inputs.recipe;
         let spec = super::split_spec(recipe, split);
-        let settings = DrawSettings {
-            width: recipe.image.width,
-            height: recipe.image.height,
-            betas_std: recipe.body.betas_std,
-            betas_clip: recipe.body.betas_clip,
-            near_m: recipe.camera.near_m,
-            min_visible_fraction: recipe.camera.min_visible_fraction,
-            tau_min: spec.tau_min,
-            tau_max: spec.tau_max,
-        };
+        let settings = DrawSettings::of(recipe, spec);
         SplitRun {
             inputs,
             cameras,
