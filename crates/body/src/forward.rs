@@ -190,6 +190,11 @@ impl BodyModel {
             .collect())
     }
 
+    /// The template's joints (zero shape, rest pose): `J_regressor · v_template`.
+    pub fn template_joints(&self) -> [[f64; 3]; NUM_BODY_JOINTS] {
+        self.regress_joints(&self.v_template)
+    }
+
     /// Rest-pose joint locations for a shape: `J_regressor · v_shaped`.
     pub fn rest_joints(&self, betas: &[f64]) -> Result<[[f64; 3]; NUM_BODY_JOINTS], BodyError> {
         Ok(self.rest_shape(betas)?.joints)

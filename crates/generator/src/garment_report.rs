@@ -11,7 +11,7 @@ use pdhuman_camera::CameraSampler;
 use pdhuman_format::Split;
 use pdhuman_pose::{ADULT_HEIGHT_M, intersects_itself};
 use pdhuman_recipe::GarmentStyle;
-use pdhuman_wardrobe::inside::penetration;
+use pdhuman_wardrobe::inside::{Penetration, penetration};
 use pdhuman_wardrobe::{Named, SLOT_BOTTOM, SLOT_HAIR, Wardrobe};
 use rayon::prelude::*;
 
@@ -21,29 +21,13 @@ use crate::generate::Inputs;
 use crate::sample::{DrawError, DrawSettings, SampleStream};
 use crate::seed::sample_seed;
 
-/// Penetration of one class of garment vertices over many poses.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ClassPenetration {
-    pub tested: usize,
-    pub inside: usize,
-    pub max_depth_m: f32,
-}
-
-impl ClassPenetration {
-    fn add(&mut self, tested: usize, inside: usize, max_depth_m: f32) {
-        self.tested += tested;
-        self.inside += inside;
-        self.max_depth_m = self.max_depth_m.max(max_depth_m);
-    }
-}
-
 /// Penetration by class: tops, trousers and shoes; skirts and dresses; hair.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Classes {
     pub poses: usize,
-    pub garments: ClassPenetration,
-    pub skirts: ClassPenetration,
-    pub hair: ClassPenetration,
+    pub garments: Penetration,
+    pub skirts: Penetration,
+    pub hair: Penetration,
 }
 
 /// The report of [`measure_garments`].
@@ -149,7 +133,7 @@ pub fn measure_garments(
                     SLOT_BOTTOM if skirt => &mut classes.skirts,
                     _ => &mut classes.garments,
                 };
-                class.add(result.tested, result.inside, result.max_depth_m);
+                class.add(result);
             }
             let self_intersecting = intersects_itself(&draw.joints_cam, height, 0.02);
             Ok(Some(One {
@@ -196,7 +180,7 @@ pub fn measure_garments(
             (&mut into.skirts, one.classes.skirts),
             (&mut into.hair, one.classes.hair),
         ] {
-            total.add(class.tested, class.inside, class.max_depth_m);
+            total.add(class);
         }
     }
     let n = report.samples.max(1) as f64;

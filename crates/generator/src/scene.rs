@@ -47,7 +47,7 @@ pub fn wardrobe(
         .iter()
         .map(|p| p.map(|c| c as f32))
         .collect();
-    let joints = rest_joints(model).map(|j| j.map(|c| c as f32));
+    let joints = model.template_joints().map(|j| j.map(|c| c as f32));
     Wardrobe::new(RestBody {
         vertices: &vertices,
         triangles: &topology.triangles,
@@ -58,20 +58,6 @@ pub fn wardrobe(
         parents: model.parents(),
     })
     .map(Some)
-}
-
-/// The template's joints, regressed at rest.
-fn rest_joints(model: &BodyModel) -> [[f64; 3]; NUM_BODY_JOINTS] {
-    let template = model.v_template();
-    std::array::from_fn(|j| {
-        let mut location = [0.0; 3];
-        for &(vertex, weight) in model.j_regressor_row(j) {
-            for k in 0..3 {
-                location[k] += weight * template[vertex as usize][k];
-            }
-        }
-        location
-    })
 }
 
 /// The mesh as the renderer draws it: faces, per-corner UVs (zero when the model has none),
@@ -138,7 +124,7 @@ pub fn garment_zone(part: u8) -> GarmentZone {
 /// open body and for any SMPL-topology file. See docs/CLOTHING.md for the definitions.
 pub fn garment_corners(model: &BodyModel, triangle_parts: &[u8]) -> Vec<[GarmentCorner; 3]> {
     let template = model.v_template();
-    let joints = rest_joints(model);
+    let joints = model.template_joints();
     let sole_y = template.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min);
     let frame = BodyFrame { joints, sole_y };
     model

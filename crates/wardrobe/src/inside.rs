@@ -75,6 +75,15 @@ pub struct Penetration {
     pub max_depth_m: f32,
 }
 
+impl Penetration {
+    /// Both results together, as of one test of all their points.
+    pub fn add(&mut self, other: Penetration) {
+        self.tested += other.tested;
+        self.inside += other.inside;
+        self.max_depth_m = self.max_depth_m.max(other.max_depth_m);
+    }
+}
+
 /// How deep `points` sit inside the body `positions`/`triangles`.
 pub fn penetration(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) -> Penetration {
     let mut result = Penetration {
@@ -136,6 +145,19 @@ mod tests {
         );
         assert_eq!((p.tested, p.inside), (2, 1));
         assert!((p.max_depth_m - 0.1).abs() < 1e-6, "{p:?}");
+        // Results add up as one test of all the points would.
+        let mut sum = penetration(&v, &t, &[Vec3::new(0.4, 0.1, -0.2)]);
+        sum.add(penetration(
+            &v,
+            &t,
+            &[Vec3::new(0.7, 0.0, 0.0), Vec3::new(0.0, 0.45, 0.0)],
+        ));
+        let all = [
+            Vec3::new(0.4, 0.1, -0.2),
+            Vec3::new(0.7, 0.0, 0.0),
+            Vec3::new(0.0, 0.45, 0.0),
+        ];
+        assert_eq!(sum, penetration(&v, &t, &all));
         // Outside, the distance is to the face, an edge or a corner.
         assert!((distance_to_mesh(Vec3::new(0.5, 0.5, 1.5), &v, &t) - 1.0).abs() < 1e-6);
         assert!((distance_to_mesh(Vec3::new(1.5, 1.5, 0.0), &v, &t) - 2f32.sqrt()).abs() < 1e-6);

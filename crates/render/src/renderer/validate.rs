@@ -346,17 +346,17 @@ fn validate_garments(g: &GarmentGeometry, clothing: Option<&clothing::Clothing>)
             format!("triangle {t} = {tri:?}"),
         );
     }
-    if let Some(i) = g
-        .positions
-        .iter()
-        .chain(g.normals)
-        .position(|p| p.iter().any(|c| !c.is_finite()))
-    {
-        return invalid(
-            "garments.positions",
-            "finite values".into(),
-            format!("entry {i}"),
-        );
+    for (field, values) in [
+        ("garments.positions", g.positions),
+        ("garments.normals", g.normals),
+    ] {
+        if let Some(i) = values.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
+            return invalid(
+                field,
+                "finite values".into(),
+                format!("entry {i} = {:?}", values[i]),
+            );
+        }
     }
     let worn = clothing.map_or([false; clothing::GARMENT_SLOTS], |c| {
         c.slots().map(|s| s.is_some())
@@ -378,6 +378,69 @@ fn validate_garments(g: &GarmentGeometry, clothing: Option<&clothing::Clothing>)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn garment_validation_names_the_field_and_the_entry() {
+        let positions = [[0.0, 0.0, 1.0]; 3];
+        let normals = [[0.0, 0.0, -1.0]; 3];
+        let mut broken = normals;
+        broken[1][2] = f32::NAN;
+        let triangles = [[0, 1, 2]];
+        let hair = clothing::Hair {
+            hairline_m: 0.1,
+            fabric: clothing::Fabric {
+                base: [0.1; 3],
+                accent: [0.1; 3],
+                pattern: clothing::Pattern::Solid,
+                period_m: 0.1,
+                roughness: 0.5,
+            },
+        };
+        let worn = clothing::Clothing {
+            hair: Some(hair),
+            ..Default::default()
+        };
+        let check = |g: &GarmentGeometry| match validate_garments(g, Some(&worn)) {
+            Err(RenderError::InvalidFrame { field, found, .. }) => format!("{field}: {found}"),
+            other => format!("{other:?}"),
+        };
+        let good = GarmentGeometry {
+            positions: &positions,
+            normals: &normals,
+            pattern: &[[0.0; 2]; 3],
+            slots: &[3; 3],
+            occlusion: &[1.0; 3],
+            triangles: &triangles,
+        };
+        assert_eq!(check(&good), "Ok(())");
+        assert_eq!(
+            check(&GarmentGeometry {
+                occlusion: &[1.0; 2],
+                ..good
+            }),
+            "garments.occlusion: 2"
+        );
+        assert_eq!(
+            check(&GarmentGeometry {
+                triangles: &[[0, 1, 3]],
+                ..good
+            }),
+            "garments.triangles: triangle 0 = [0, 1, 3]"
+        );
+        // Slot 0 (the top) is not worn.
+        assert_eq!(
+            check(&GarmentGeometry {
+                slots: &[3, 0, 3],
+                ..good
+            }),
+            "garments.slots: slot 0"
+        );
+        let bad = GarmentGeometry {
+            normals: &broken,
+            ..good
+        };
+        assert_eq!(check(&bad), "garments.normals: entry 1 = [0.0, 0.0, NaN]");
+    }
 
     #[test]
     fn mesh_validation_names_the_field() {
