@@ -332,6 +332,7 @@ fn standing_frame(vertices: &[[f32; 3]], size: u32) -> FrameInput<'_> {
     let f = 1.2 * size as f32;
     FrameInput {
         vertices_cam: vertices,
+        normals_cam: None,
         fx: f,
         fy: f,
         cx: size as f32 / 2.0,

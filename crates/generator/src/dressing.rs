@@ -19,15 +19,33 @@ use pdhuman_wardrobe::{
 
 use crate::sample::Draw;
 
-/// The garments of `mesh` on a draw's posed body, in its camera frame.
-pub fn pose_on_draw(mesh: &GarmentMesh, wardrobe: &Wardrobe, draw: &Draw) -> PosedGarments {
-    let body: Vec<[f32; 3]> = draw
-        .vertices_cam
-        .iter()
-        .map(|p| p.map(|c| c as f32))
-        .collect();
-    let joints = draw.joints_cam.map(|j| j.map(|c| c as f32));
-    mesh.pose(wardrobe, &body, &joints)
+/// A draw's posed body as the renderer takes it: single-precision vertices in the camera frame
+/// and their smooth normals, computed once on the drawing threads for the garments and the
+/// renderer both.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraBody {
+    pub vertices: Vec<[f32; 3]>,
+    pub normals: Vec<[f32; 3]>,
+}
+
+impl CameraBody {
+    /// The body of `draw`, whose mesh has `triangles`.
+    pub fn of(draw: &Draw, triangles: &[[u32; 3]]) -> Self {
+        let vertices: Vec<[f32; 3]> = draw
+            .vertices_cam
+            .iter()
+            .map(|p| p.map(|c| c as f32))
+            .collect();
+        let mut normals = vec![[0.0; 3]; vertices.len()];
+        pdhuman_render::vertex_normals(&vertices, triangles, &mut normals);
+        CameraBody { vertices, normals }
+    }
+
+    /// The garments of `mesh` on this body, whose joints are `draw`'s.
+    pub fn dress(&self, mesh: &GarmentMesh, wardrobe: &Wardrobe, draw: &Draw) -> PosedGarments {
+        let joints = draw.joints_cam.map(|j| j.map(|c| c as f32));
+        mesh.pose(wardrobe, &self.vertices, &self.normals, &joints)
+    }
 }
 
 /// What a sample wears, as drawn.
@@ -289,11 +307,10 @@ mod tests {
     ) -> PosedGarments {
         let body = model.forward(params).unwrap();
         let vertices: Vec<[f32; 3]> = body.vertices.iter().map(|p| p.map(|c| c as f32)).collect();
-        mesh.pose(
-            wardrobe,
-            &vertices,
-            &body.joints.map(|j| j.map(|c| c as f32)),
-        )
+        let mut normals = vec![[0.0; 3]; vertices.len()];
+        pdhuman_render::vertex_normals(&vertices, model.faces(), &mut normals);
+        let joints = body.joints.map(|j| j.map(|c| c as f32));
+        mesh.pose(wardrobe, &vertices, &normals, &joints)
     }
 
     fn rest() -> SmplParams {

@@ -16,7 +16,7 @@ use pdhuman_wardrobe::{Named, SLOT_BOTTOM, SLOT_HAIR, Wardrobe};
 use rayon::prelude::*;
 
 use crate::appearance::{AppearanceSettings, draw_appearance};
-use crate::dressing::pose_on_draw;
+use crate::dressing::CameraBody;
 use crate::generate::Inputs;
 use crate::sample::{DrawError, DrawSettings, SampleStream};
 use crate::seed::sample_seed;
@@ -115,7 +115,7 @@ pub fn measure_garments(
             let started = Instant::now();
             let mesh = wardrobe.dress(&painted, g);
             let dressed = Instant::now();
-            let posed = pose_on_draw(&mesh, wardrobe, &draw);
+            let posed = CameraBody::of(&draw, triangles).dress(&mesh, wardrobe, &draw);
             let dress_ms = (dressed - started).as_secs_f64() * 1e3;
             let pose_ms = dressed.elapsed().as_secs_f64() * 1e3;
             let body: Vec<Vec3> = draw

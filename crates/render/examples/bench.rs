@@ -54,6 +54,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     let frame = |i: u32| FrameInput {
         vertices_cam: &posed[i as usize % posed.len()],
+        normals_cam: None,
         fx: 443.0,
         fy: 443.0,
         cx: 256.0,

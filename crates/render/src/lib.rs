@@ -113,6 +113,9 @@ pub struct SkinAlbedo {
 pub struct FrameInput<'a> {
     /// Posed vertices in the OpenCV camera frame (x right, y down, z forward), metres.
     pub vertices_cam: &'a [[f32; 3]],
+    /// Their smooth normals ([`vertex_normals`] of `vertices_cam`) when the caller has them
+    /// already, computed off the render thread; `None` computes them here.
+    pub normals_cam: Option<&'a [[f32; 3]]>,
     /// Intrinsics in pixels; pixel (i, j) has its centre at (i + 0.5, j + 0.5).
     pub fx: f32,
     pub fy: f32,

@@ -241,6 +241,7 @@ mod tests {
     fn supersampling_scales_the_intrinsics_so_each_pixel_covers_its_block() {
         let frame = FrameInput {
             vertices_cam: &[],
+            normals_cam: None,
             fx: 100.0,
             fy: 90.0,
             cx: 64.0,

@@ -64,6 +64,7 @@ fn fixture() -> Option<MutexGuard<'static, Fixture>> {
 fn frame(vertices: &[[f32; 3]], environment: usize, rotation: f32) -> FrameInput<'_> {
     FrameInput {
         vertices_cam: vertices,
+        normals_cam: None,
         fx: 180.0,
         fy: 170.0,
         cx: 120.0,

@@ -342,10 +342,6 @@ impl Wardrobe {
         &sorted[start..end.max(start)]
     }
 
-    pub fn vertex_count(&self) -> usize {
-        self.rest.len()
-    }
-
     /// Whether garment vertices over joint `a`'s part may lie in joint `b`'s capsule: the same
     /// limb, a parent and child (cloth over a joint covers both), or two parts of the trunk.
     fn related(&self, a: usize, b: usize) -> bool {

@@ -31,10 +31,9 @@ impl Wardrobe {
         p
     }
 
-    /// Outward unit normals of the body at `positions`.
-    pub(crate) fn normals(&self, positions: &[[f32; 3]]) -> Vec<Vec3> {
-        let mut normals = vec![[0.0; 3]; positions.len()];
-        pdhuman_render::vertex_normals(positions, &self.triangles, &mut normals);
+    /// Outward unit normals from the body's smooth normals (`pdhuman_render::vertex_normals`,
+    /// which follow the winding).
+    fn outward(&self, normals: &[[f32; 3]]) -> Vec<Vec3> {
         let sign = if self.inward_winding { -1.0 } else { 1.0 };
         normals.iter().map(|&n| Vec3::from(n) * sign).collect()
     }
@@ -54,17 +53,19 @@ impl Wardrobe {
 }
 
 impl GarmentMesh {
-    /// The garments on the body posed at `body` with its 24 joints at `joints` (the same frame
-    /// as the result: world or camera).
+    /// The garments on the body posed at `body`, whose smooth normals are `body_normals`
+    /// (`pdhuman_render::vertex_normals`, the renderer's own), with its 24 joints at `joints`
+    /// (the same frame as the result: world or camera).
     pub fn pose(
         &self,
         wardrobe: &Wardrobe,
         body: &[[f32; 3]],
+        body_normals: &[[f32; 3]],
         joints: &[[f32; 3]; 24],
     ) -> PosedGarments {
         let positions: Vec<Vec3> = body.iter().map(|&p| Vec3::from(p)).collect();
         let joints = joints.map(Vec3::from);
-        let normals = wardrobe.normals(body);
+        let normals = wardrobe.outward(body_normals);
         let areas = wardrobe.vertex_areas(&positions);
         let grid = VertexGrid::new(&positions, GRID_CELL_M);
         let mut pushed = 0;

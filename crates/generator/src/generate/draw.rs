@@ -9,7 +9,7 @@ use pdhuman_wardrobe::{GarmentMesh, PosedGarments};
 use rayon::prelude::*;
 
 use crate::appearance::{Appearance, AppearanceSettings, draw_appearance};
-use crate::dressing::pose_on_draw;
+use crate::dressing::CameraBody;
 use crate::sample::{Draw, Rejection, SampleStream};
 use crate::seed::sample_seed;
 
@@ -30,8 +30,11 @@ pub(super) struct Pending<'a> {
     /// drawing threads, not on the render thread, whose serial work bounds the rate on a fast
     /// GPU.
     pub clothing: Option<BakedClothing>,
-    /// The outfit's garments with geometry, posed on this draw's body (rendered samples with a
-    /// wardrobe only), dressed here on the drawing threads too.
+    /// The draw's body as the renderer takes it (rendered samples only), made here on the
+    /// drawing threads for the renderer and the garments both.
+    pub body: Option<CameraBody>,
+    /// The outfit's garments with geometry, posed on that body (rendered samples with a wardrobe
+    /// only), dressed here on the drawing threads too.
     pub garments: Option<Dressed>,
 }
 
@@ -84,6 +87,7 @@ pub(super) fn draw_sample<'a>(run: &'a SplitRun, index: u64) -> Result<Pending<'
         appearance,
         backplate,
         clothing,
+        body,
         garments,
     } = draw_look(run, &mut stream, &draw, index)?;
     run.clock.add(Stage::Draw, started);
@@ -95,6 +99,7 @@ pub(super) fn draw_sample<'a>(run: &'a SplitRun, index: u64) -> Result<Pending<'
         appearance,
         backplate,
         clothing,
+        body,
         garments,
     })
 }
@@ -122,11 +127,13 @@ pub(super) fn redraw(
         pending.appearance,
         pending.backplate,
         pending.clothing,
+        pending.body,
         pending.garments,
     ) = (
         look.appearance,
         look.backplate,
         look.clothing,
+        look.body,
         look.garments,
     );
     run.clock.add(Stage::Draw, started);
@@ -138,12 +145,13 @@ struct Look {
     appearance: Appearance,
     backplate: Option<Backplate>,
     clothing: Option<BakedClothing>,
+    body: Option<CameraBody>,
     garments: Option<Dressed>,
 }
 
 /// Draws a sample's appearance (after its camera, from its stream) and, when the sample is
-/// rendered, bakes its clothing and, with a photograph behind it, cuts the photograph's
-/// backplate.
+/// rendered, makes its body's mesh for the renderer, bakes its clothing, dresses it and, with a
+/// photograph behind it, cuts the photograph's backplate.
 fn draw_look(
     run: &SplitRun,
     stream: &mut SampleStream,
@@ -182,15 +190,18 @@ fn draw_look(
         }
         _ => None,
     };
-    let painted = if run.records_only {
-        None
+    let (body, painted) = if run.records_only {
+        (None, None)
     } else {
-        appearance.clothing()
+        (
+            Some(CameraBody::of(draw, inputs.model.faces())),
+            appearance.clothing(),
+        )
     };
-    let garments = match (inputs.wardrobe, &appearance.wardrobe, &painted) {
-        (Some(wardrobe), Some(look), Some(painted)) => {
+    let garments = match (inputs.wardrobe, &appearance.wardrobe, &painted, &body) {
+        (Some(wardrobe), Some(look), Some(painted), Some(body)) => {
             let mesh = wardrobe.dress(painted, &look.garments);
-            let posed = pose_on_draw(&mesh, wardrobe, draw);
+            let posed = body.dress(&mesh, wardrobe, draw);
             Some(Dressed { mesh, posed })
         }
         _ => None,
@@ -199,6 +210,7 @@ fn draw_look(
         appearance,
         backplate,
         clothing: painted.map(BakedClothing::new),
+        body,
         garments,
     })
 }

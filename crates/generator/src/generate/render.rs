@@ -104,14 +104,8 @@ fn render_and_test<'a>(
         }
         if let Some(pending) = queue.pop_front() {
             let rendering = Instant::now();
-            let vertices: Vec<[f32; 3]> = pending
-                .draw
-                .vertices_cam
-                .iter()
-                .map(|p| p.map(|c| c as f32))
-                .collect();
             renderer
-                .submit(&frame_input(&pending, &vertices), pending.index)
+                .submit(&frame_input(&pending), pending.index)
                 .map_err(|source| GenerateError::Render {
                     split: run.split,
                     index: pending.index,
@@ -189,12 +183,17 @@ impl<'a> Tests<'a, '_> {
 }
 
 /// The renderer's view of a drawn sample.
-fn frame_input<'v>(pending: &'v Pending, vertices: &'v [[f32; 3]]) -> FrameInput<'v> {
+fn frame_input<'v>(pending: &'v Pending) -> FrameInput<'v> {
+    let body = pending
+        .body
+        .as_ref()
+        .expect("every sample drawn to be rendered has its body's mesh");
     let camera = &pending.draw.camera;
     let r = camera.rotation;
     let a = &pending.appearance;
     FrameInput {
-        vertices_cam: vertices,
+        vertices_cam: &body.vertices,
+        normals_cam: Some(&body.normals),
         fx: camera.intrinsics.fx as f32,
         fy: camera.intrinsics.fy as f32,
         cx: camera.intrinsics.cx as f32,

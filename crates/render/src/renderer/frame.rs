@@ -15,7 +15,7 @@ impl Renderer {
         validate_frame(frame, self.mesh.vertex_count, self.irradiance_sh.len())?;
         let plate_size = self.textures.backplate_size((self.width, self.height));
         validate_materials(frame, self.mesh.dressable, plate_size)?;
-        self.mesh.pose(frame.vertices_cam);
+        self.mesh.pose(frame.vertices_cam, frame.normals_cam);
         self.garments
             .prepare(&self.gpu.device, frame.garments.as_ref());
         let r = frame.camera_to_world;

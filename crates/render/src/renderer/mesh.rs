@@ -72,13 +72,20 @@ impl MeshBuffers {
         }
     }
 
-    /// Computes the posed corners of `vertices_cam` (already validated) into the scratch.
-    pub fn pose(&mut self, vertices_cam: &[[f32; 3]]) {
-        vertex_normals(vertices_cam, &self.triangles, &mut self.normal_scratch);
+    /// Computes the posed corners of `vertices_cam` (already validated) into the scratch, with
+    /// `normals_cam` as their normals, or their normals computed here.
+    pub fn pose(&mut self, vertices_cam: &[[f32; 3]], normals_cam: Option<&[[f32; 3]]>) {
+        let normals = match normals_cam {
+            Some(normals) => normals,
+            None => {
+                vertex_normals(vertices_cam, &self.triangles, &mut self.normal_scratch);
+                &self.normal_scratch
+            }
+        };
         for (slot, &v) in self.corner_scratch.iter_mut().zip(&self.corner_vertices) {
             *slot = PosedCorner {
                 position: vertices_cam[v as usize],
-                normal: self.normal_scratch[v as usize],
+                normal: normals[v as usize],
             };
         }
     }

@@ -231,23 +231,23 @@ pub(super) fn validate_frame(
             found,
         })
     };
-    if frame.vertices_cam.len() != vertex_count {
-        return invalid(
-            "vertices_cam",
-            &format!("{vertex_count} vertices (the topology's vertex_count)"),
-            frame.vertices_cam.len().to_string(),
-        );
-    }
-    if let Some(i) = frame
-        .vertices_cam
-        .iter()
-        .position(|v| v.iter().any(|c| !c.is_finite()))
-    {
-        return invalid(
-            "vertices_cam",
-            "finite coordinates",
-            format!("vertex {i} = {:?}", frame.vertices_cam[i]),
-        );
+    let given = [Some(frame.vertices_cam), frame.normals_cam];
+    for (field, values) in ["vertices_cam", "normals_cam"].into_iter().zip(given) {
+        let Some(values) = values else { continue };
+        if values.len() != vertex_count {
+            return invalid(
+                field,
+                &format!("{vertex_count} vertices (the topology's vertex_count)"),
+                values.len().to_string(),
+            );
+        }
+        if let Some(i) = values.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
+            return invalid(
+                field,
+                "finite coordinates",
+                format!("vertex {i} = {:?}", values[i]),
+            );
+        }
     }
     for (field, value) in [("fx", frame.fx), ("fy", frame.fy)] {
         if !(value.is_finite() && value > 0.0) {

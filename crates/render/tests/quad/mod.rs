@@ -129,6 +129,7 @@ pub fn open_renderer_of_size(
 pub fn frame<'a>(vertices: &'a [[f32; 3]], clothing: Option<&'a BakedClothing>) -> FrameInput<'a> {
     FrameInput {
         vertices_cam: vertices,
+        normals_cam: None,
         fx: 80.0,
         fy: 80.0,
         cx: 48.0,
