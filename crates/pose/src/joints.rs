@@ -83,6 +83,20 @@ impl SmplJoint {
     pub fn is_right(self) -> bool {
         self.name().starts_with("right_")
     }
+
+    /// The same joint on the other side (itself for the spine, neck, head and pelvis).
+    pub fn mirror(self) -> SmplJoint {
+        let name = self.name();
+        let other = if let Some(rest) = name.strip_prefix("left_") {
+            format!("right_{rest}")
+        } else if let Some(rest) = name.strip_prefix("right_") {
+            format!("left_{rest}")
+        } else {
+            return self;
+        };
+        let index = JOINT_NAMES.iter().position(|n| *n == other);
+        index.map_or(self, |i| Self::ALL[i])
+    }
 }
 
 /// SMPL's joint names and kinematic tree (docs/ARCHITECTURE.md), as the body crate defines them.
@@ -134,6 +148,13 @@ mod tests {
         assert_eq!(SmplJoint::Head.parent(), Some(SmplJoint::Neck));
         assert_eq!(SmplJoint::LeftCollar.parent(), Some(SmplJoint::Spine3));
         assert!(SmplJoint::RightElbow.is_right() && !SmplJoint::LeftElbow.is_right());
+        assert_eq!(SmplJoint::RightElbow.mirror(), SmplJoint::LeftElbow);
+        assert_eq!(SmplJoint::LeftCollar.mirror(), SmplJoint::RightCollar);
+        assert_eq!(SmplJoint::Spine2.mirror(), SmplJoint::Spine2);
+        for joint in SmplJoint::ALL {
+            assert_eq!(joint.mirror().mirror(), joint);
+            assert_eq!(joint.mirror().parent(), joint.parent().map(SmplJoint::mirror));
+        }
         // Every parent precedes its child, which the forward kinematics rely on.
         assert!(
             PARENTS

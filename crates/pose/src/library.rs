@@ -19,8 +19,8 @@
 //!   lies it on its back, `z = -90` on its left side.
 
 use crate::joints::{NUM_BODY_POSE_JOINTS, SmplJoint};
-use crate::limits::{anatomical_rotation, body_joint};
-use crate::rotation::{from_euler_deg, to_axis_angle};
+use crate::limits::{anatomical_euler, anatomical_rotation, body_joint, euler_solutions};
+use crate::rotation::{from_axis_angle, from_euler_deg, to_axis_angle};
 
 /// One pose as anatomical Euler angles (degrees): the global orientation and the 23 body joints in
 /// `body_pose` order.
@@ -38,6 +38,20 @@ pub struct SmplPose {
     pub body_pose: [[f64; 3]; NUM_BODY_POSE_JOINTS],
 }
 
+impl SmplPose {
+    /// The anatomical Euler angles of this pose ([`EulerPose::to_smpl`] recomposes it exactly);
+    /// each joint takes the decomposition nearest its limits.
+    pub fn to_euler(&self) -> EulerPose {
+        let global = euler_solutions(&from_axis_angle(self.global_orient))[0];
+        EulerPose {
+            global_deg: global,
+            body_deg: std::array::from_fn(|slot| {
+                anatomical_euler(body_joint(slot), &from_axis_angle(self.body_pose[slot]))
+            }),
+        }
+    }
+}
+
 /// One frame of a motion file: its index in the file and its pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MotionFrame {
@@ -46,6 +60,19 @@ pub struct MotionFrame {
 }
 
 impl EulerPose {
+    /// The pose reflected through the body's sagittal plane (x -> -x): left and right joints swap
+    /// their anatomical angles (which are written mirrored, so they carry over unchanged), and the
+    /// global orientation keeps its X rotation and negates Y and Z.
+    pub fn mirrored(&self) -> EulerPose {
+        let [x, y, z] = self.global_deg;
+        EulerPose {
+            global_deg: [x, -y, -z],
+            body_deg: std::array::from_fn(|slot| {
+                self.body_deg[body_joint(slot).mirror().index() - 1]
+            }),
+        }
+    }
+
     pub fn to_smpl(&self) -> SmplPose {
         SmplPose {
             global_orient: to_axis_angle(&from_euler_deg(self.global_deg)),

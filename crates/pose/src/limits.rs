@@ -83,26 +83,56 @@ pub fn anatomical_rotation(joint: SmplJoint, euler_deg: [f64; 3]) -> Mat3 {
     }
 }
 
+/// The two Euler solutions `[x, y, z]` (degrees) of `R = Rz Ry Rx`: `R[2][0] = -sin y`,
+/// `R[2][1] / R[2][2] = tan x`, `R[1][0] / R[0][0] = tan z`. Either recomposes `m`.
+pub(crate) fn euler_solutions(m: &Mat3) -> [[f64; 3]; 2] {
+    let y = (-m[2][0]).clamp(-1.0, 1.0).asin();
+    let x = m[2][1].atan2(m[2][2]);
+    let z = m[1][0].atan2(m[0][0]);
+    let wrap = |a: f64| (a + 3.0 * 180.0).rem_euclid(360.0) - 180.0;
+    let first = [x, y, z].map(f64::to_degrees);
+    let second = [
+        wrap(first[0] + 180.0),
+        wrap(180.0 - first[1]),
+        wrap(first[2] + 180.0),
+    ];
+    [first, second]
+}
+
+/// A body joint's local rotation as anatomical Euler angles (right-side mirrored), the inverse of
+/// [`anatomical_rotation`]: of the two solutions, the one that lies least far outside the joint's
+/// box (the first when both are inside), so that a captured pose reads as the limits do.
+pub(crate) fn anatomical_euler(joint: SmplJoint, m: &Mat3) -> [f64; 3] {
+    let solutions = euler_solutions(m).map(|[x, y, z]| {
+        if joint.is_right() {
+            [x, -y, -z]
+        } else {
+            [x, y, z]
+        }
+    });
+    let Some(limits) = joint_limits(joint) else {
+        return solutions[0];
+    };
+    let outside = |e: &[f64; 3]| -> f64 {
+        limits
+            .ranges()
+            .iter()
+            .zip(e)
+            .map(|([lo, hi], v)| (lo - v).max(v - hi).max(0.0))
+            .sum()
+    };
+    if outside(&solutions[1]) < outside(&solutions[0]) {
+        solutions[1]
+    } else {
+        solutions[0]
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
     use crate::rotation::{apply, mul, rot_x, rot_y, rot_z};
-
-    /// The two Euler solutions `[x, y, z]` (degrees) of `R = Rz Ry Rx`, computed independently of
-    /// `from_euler_deg`: `R[2][0] = -sin y`, `R[2][1] / R[2][2] = tan x`, `R[1][0] / R[0][0] = tan z`.
-    pub(crate) fn euler_solutions(m: &Mat3) -> [[f64; 3]; 2] {
-        let y = (-m[2][0]).clamp(-1.0, 1.0).asin();
-        let x = m[2][1].atan2(m[2][2]);
-        let z = m[1][0].atan2(m[0][0]);
-        let wrap = |a: f64| (a + 3.0 * 180.0).rem_euclid(360.0) - 180.0;
-        let first = [x, y, z].map(f64::to_degrees);
-        let second = [
-            wrap(first[0] + 180.0),
-            wrap(180.0 - first[1]),
-            wrap(first[2] + 180.0),
-        ];
-        [first, second]
-    }
+    use crate::rotation::from_axis_angle;
 
     /// True when a local rotation matrix has an anatomical Euler decomposition inside the joint's box.
     pub(crate) fn rotation_within_limits(joint: SmplJoint, m: &Mat3, tol_deg: f64) -> bool {
@@ -135,6 +165,37 @@ pub(crate) mod tests {
             &mul(&rot_y(b[1].to_radians()), &rot_x(b[0].to_radians())),
         );
         crate::rotation::tests::assert_mat_close(&mb, &m, 1e-12);
+    }
+
+    #[test]
+    fn anatomical_euler_inverts_anatomical_rotation_inside_the_limits() {
+        // Corners and the centre of every joint's box (pulled in 1 degree, off the y = ±90
+        // singularity), on both sides: the decomposition returns the angles that made the rotation.
+        for slot in 0..NUM_BODY_POSE_JOINTS {
+            let joint = body_joint(slot);
+            let r = BODY_LIMITS[slot].ranges();
+            for corner in 0..9 {
+                let e: [f64; 3] = std::array::from_fn(|i| {
+                    let [lo, hi] = r[i];
+                    let (lo, hi) = ((lo + 1.0).max(-89.0), (hi - 1.0).min(89.0));
+                    match corner {
+                        8 => 0.5 * (lo + hi),
+                        c if c >> i & 1 == 1 => hi,
+                        _ => lo,
+                    }
+                });
+                let back = anatomical_euler(joint, &anatomical_rotation(joint, e));
+                assert!(
+                    (0..3).all(|i| (back[i] - e[i]).abs() < 1e-9),
+                    "{}: {e:?} came back as {back:?}",
+                    joint.name()
+                );
+            }
+        }
+        // A rotation outside the box still recomposes exactly.
+        let m = from_axis_angle([0.3, -2.0, 1.1]);
+        let back = anatomical_rotation(SmplJoint::RightKnee, anatomical_euler(SmplJoint::RightKnee, &m));
+        crate::rotation::tests::assert_mat_close(&back, &m, 1e-12);
     }
 
     #[test]

@@ -15,7 +15,7 @@ use crate::collision::CollisionCheck;
 use crate::deepmimic::{read_deepmimic, retarget_deepmimic};
 use crate::error::PoseError;
 use crate::joints::{NUM_BODY_POSE_JOINTS, SmplJoint};
-use crate::library::{EulerPose, LibraryPose, MotionFrame, library};
+use crate::library::{EulerPose, LibraryPose, MotionFrame, SmplPose, library};
 use crate::limits::{BODY_LIMITS, body_joint};
 use crate::retarget::{BvhSkeleton, retarget_bvh};
 
@@ -50,6 +50,7 @@ impl Default for PoseSampling {
                     weight: 1.0,
                     files: ClipFiles::Default,
                     stride: unit_stride(),
+                    augment: true,
                 },
             ],
             collision: CollisionCheck::default(),
@@ -85,10 +86,9 @@ pub enum PoseSource {
         #[serde(default)]
         skeleton: BvhSkeleton,
     },
-    /// DeepMimic clips (JSON, 44 numbers a frame) retargeted onto SMPL; frames are used as they
-    /// are. `files = "default"` means the 15 clips pybullet ships, from the cache once
-    /// `pdhuman assets fetch` has installed them; without them the source is left out and the
-    /// sampler says so ([`PoseSampler::fell_back`]).
+    /// DeepMimic clips (JSON, 44 numbers a frame) retargeted onto SMPL. `files = "default"` means
+    /// the 15 clips pybullet ships, from the cache once `pdhuman assets fetch` has installed them;
+    /// without them the source is left out and the sampler says so ([`PoseSampler::fell_back`]).
     Deepmimic {
         #[serde(default = "unit_weight")]
         weight: f64,
@@ -96,6 +96,11 @@ pub enum PoseSource {
         /// Keep every `stride`-th frame (default 1: the clips are short, 25 to 227 frames).
         #[serde(default = "unit_stride")]
         stride: usize,
+        /// Mirror each drawn frame left to right with probability 1/2 and perturb it as library
+        /// poses are (default true): 15 clips hold few distinct poses, and both sides of each motion
+        /// are as human as the captured one ([`augmented_frame`]). `false` uses frames as they are.
+        #[serde(default = "yes")]
+        augment: bool,
     },
 }
 
@@ -158,6 +163,10 @@ fn unit_stride() -> usize {
     1
 }
 
+fn yes() -> bool {
+    true
+}
+
 impl PoseSource {
     fn weight(&self) -> f64 {
         match self {
@@ -175,7 +184,8 @@ pub struct SampledPose {
     pub global_orient: [f64; 3],
     pub body_pose: [[f64; 3]; NUM_BODY_POSE_JOINTS],
     /// `library:<name>#<k>`, `amass:<file name>#<frame>`, `bvh:<file name>#<frame>` or
-    /// `deepmimic:<clip name>#<frame>` (the file name without `.txt`).
+    /// `deepmimic:<clip name>#<frame>` (the file name without `.txt`), augmented
+    /// `deepmimic:<clip name>#<frame>~<k>` or, mirrored, `~m<k>`.
     pub source: String,
 }
 
@@ -313,31 +323,52 @@ pub fn perturbed_library_pose(pose: &LibraryPose, k: u32, sampling: &PoseSamplin
     }
 }
 
-/// The perturbed anatomical Euler angles behind [`perturbed_library_pose`]. The stream always yields
-/// 3 normals for the global orientation then 3 per body joint in order, whatever the deviations.
+/// The perturbed anatomical Euler angles behind [`perturbed_library_pose`].
 pub(crate) fn perturbed_euler(pose: &LibraryPose, k: u32, sampling: &PoseSampling) -> EulerPose {
+    perturb(pose.euler(), k, sampling)
+}
+
+/// `euler` with the seeded noise of perturbation `k`. The stream always yields 3 normals for the
+/// global orientation then 3 per body joint in order, whatever the deviations. Each noisy angle is
+/// clamped to its joint's limits, widened to hold the unperturbed angle: the noise never takes a
+/// joint outside its range, nor further out than a captured pose already was. (Library poses lie
+/// inside their limits, so for them this is the plain clamp.)
+fn perturb(mut euler: EulerPose, k: u32, sampling: &PoseSampling) -> EulerPose {
     let mut noise = ChaCha8Rng::seed_from_u64(u64::from(k));
     let mut normal = move || -> f64 { noise.sample(StandardNormal) };
-    let mut euler = pose.euler();
     for angle in &mut euler.global_deg {
         *angle += sampling.global_orient_std_deg * normal();
     }
     for (slot, angles) in euler.body_deg.iter_mut().enumerate() {
         let std = sampling.joint_std(body_joint(slot));
-        let noisy = angles.map(|a| a + std * normal());
-        *angles = BODY_LIMITS[slot].clamp(noisy);
+        let limits = BODY_LIMITS[slot];
+        let ranges = [limits.x, limits.y, limits.z];
+        *angles = std::array::from_fn(|i| {
+            let [lo, hi] = ranges[i];
+            let at = angles[i];
+            (at + std * normal()).clamp(lo.min(at), hi.max(at))
+        });
     }
     euler
+}
+
+/// A captured frame as drawn from an augmented source: mirrored when `mirror`, then perturbed
+/// with perturbation `k` as library poses are.
+pub fn augmented_frame(pose: &SmplPose, mirror: bool, k: u32, sampling: &PoseSampling) -> SmplPose {
+    let euler = pose.to_euler();
+    let euler = if mirror { euler.mirrored() } else { euler };
+    perturb(euler, k, sampling).to_smpl()
 }
 
 /// A loaded pose source.
 #[derive(Debug)]
 enum Loaded {
     Library,
-    /// Frames of all files of one source; `prefix` is `amass` or `bvh`.
+    /// Frames of all files of one source; `prefix` is `amass`, `bvh` or `deepmimic`.
     Motion {
         prefix: &'static str,
         frames: Vec<(String, MotionFrame)>,
+        augment: bool,
     },
 }
 
@@ -371,7 +402,12 @@ impl PoseSampler {
         for source in &sampling.sources {
             let loaded = match source {
                 PoseSource::Library { .. } => Loaded::Library,
-                PoseSource::Deepmimic { files, stride, .. } => {
+                PoseSource::Deepmimic {
+                    files,
+                    stride,
+                    augment,
+                    ..
+                } => {
                     let files: Vec<PathBuf> = match (files, default_clips) {
                         (ClipFiles::Paths(files), _) => {
                             files.iter().map(|f| base_dir.join(f)).collect()
@@ -394,6 +430,7 @@ impl PoseSampler {
                     Loaded::Motion {
                         prefix: "deepmimic",
                         frames,
+                        augment: *augment,
                     }
                 }
                 PoseSource::Amass { files, stride, .. } => {
@@ -406,6 +443,7 @@ impl PoseSampler {
                     Loaded::Motion {
                         prefix: "amass",
                         frames,
+                        augment: false,
                     }
                 }
                 PoseSource::Bvh {
@@ -424,6 +462,7 @@ impl PoseSampler {
                     Loaded::Motion {
                         prefix: "bvh",
                         frames,
+                        augment: false,
                     }
                 }
             };
@@ -465,12 +504,28 @@ impl PoseSampler {
             .or_else(|| self.sources.iter().rev().find(|(w, _)| *w > 0.0))
             .map(|(_, s)| s);
         match chosen {
-            Some(Loaded::Motion { prefix, frames }) if !frames.is_empty() => {
+            Some(Loaded::Motion {
+                prefix,
+                frames,
+                augment,
+            }) if !frames.is_empty() => {
                 let (name, frame) = &frames[rng.random_range(0..frames.len())];
-                SampledPose {
-                    global_orient: frame.pose.global_orient,
-                    body_pose: frame.pose.body_pose,
-                    source: format!("{prefix}:{name}#{}", frame.frame),
+                let source = format!("{prefix}:{name}#{}", frame.frame);
+                if *augment {
+                    let mirror: bool = rng.random();
+                    let k: u32 = rng.random();
+                    let pose = augmented_frame(&frame.pose, mirror, k, &self.sampling);
+                    SampledPose {
+                        global_orient: pose.global_orient,
+                        body_pose: pose.body_pose,
+                        source: format!("{source}~{}{k}", if mirror { "m" } else { "" }),
+                    }
+                } else {
+                    SampledPose {
+                        global_orient: frame.pose.global_orient,
+                        body_pose: frame.pose.body_pose,
+                        source,
+                    }
                 }
             }
             // Loaders never return a motion source without frames; the guard keeps this panic-free.
@@ -512,11 +567,13 @@ mod tests {
                     weight: 1.0,
                     files: ClipFiles::Default,
                     stride: 1,
+                    augment: true,
                 },
                 PoseSource::Deepmimic {
                     weight: 1.0,
                     files: ClipFiles::Paths(vec!["clips/run.txt".into()]),
                     stride: 1,
+                    augment: false,
                 },
             ],
             ..PoseSampling::default()
@@ -686,6 +743,8 @@ mod tests {
 #[cfg(test)]
 mod sampler_tests {
     use super::*;
+    use crate::limits::tests::rotation_within_limits;
+    use crate::rotation::from_axis_angle;
     use crate::retarget::tests::{cmu_skeleton, write_bvh};
     use crate::test_support::write_npz;
 
@@ -798,6 +857,7 @@ mod sampler_tests {
         let frames: std::collections::BTreeSet<_> = sources
             .iter()
             .filter_map(|s| s.strip_prefix("deepmimic:humanoid3d_wave#"))
+            .map(|s| s.split('~').next().unwrap())
             .collect();
         assert_eq!(frames.into_iter().collect::<Vec<_>>(), ["0", "1", "2"]);
 
@@ -825,7 +885,152 @@ mod sampler_tests {
         assert!(message.contains("\"default\" or a list"), "{message}");
         assert_eq!(
             serde_json::to_value(&default.sources[1]).unwrap(),
-            serde_json::json!({"kind": "deepmimic", "weight": 3.0, "files": "default", "stride": 1})
+            serde_json::json!({"kind": "deepmimic", "weight": 3.0, "files": "default", "stride": 1, "augment": true})
         );
+    }
+
+    /// A captured-looking pose: the library's `kick_front_right` with its right knee hyperextended
+    /// 10 degrees (outside the knee's [0, 150]), as a retargeted capture may be.
+    fn captured_pose() -> SmplPose {
+        let mut euler = crate::library::library_pose("kick_front_right").unwrap().euler();
+        euler.body_deg[SmplJoint::RightKnee.index() - 1][0] = -10.0;
+        euler.to_smpl()
+    }
+
+    fn assert_pose_close(a: &SmplPose, b: &SmplPose, tol: f64) {
+        let rotations = |p: &SmplPose| {
+            std::iter::once(p.global_orient)
+                .chain(p.body_pose)
+                .map(|r| from_axis_angle(r))
+                .collect::<Vec<_>>()
+        };
+        for (i, (ra, rb)) in rotations(a).iter().zip(rotations(b)).enumerate() {
+            let diff = (0..3)
+                .flat_map(|r| (0..3).map(move |c| (ra[r][c] - rb[r][c]).abs()))
+                .fold(0.0, f64::max);
+            assert!(diff < tol, "joint {i}: rotations differ by {diff}");
+        }
+    }
+
+    #[test]
+    fn an_augmented_frame_without_noise_or_mirror_is_the_frame() {
+        let pose = captured_pose();
+        let still = PoseSampling {
+            perturbation_std_deg: 0.0,
+            global_orient_std_deg: 0.0,
+            ..PoseSampling::default()
+        };
+        assert_pose_close(&augmented_frame(&pose, false, 17, &still), &pose, 1e-12);
+        let twice = augmented_frame(&augmented_frame(&pose, true, 1, &still), true, 2, &still);
+        assert_pose_close(&twice, &pose, 1e-12);
+    }
+
+    #[test]
+    fn a_mirrored_frame_is_the_frame_reflected_through_the_sagittal_plane() {
+        // Posed on the left/right symmetric nominal skeleton, the mirrored pose's joints are the
+        // original's with x negated and left and right swapped.
+        let pose = captured_pose();
+        let still = PoseSampling {
+            perturbation_std_deg: 0.0,
+            global_orient_std_deg: 0.0,
+            ..PoseSampling::default()
+        };
+        let mirrored = augmented_frame(&pose, true, 0, &still);
+        let rest = &crate::joints::NOMINAL_REST_JOINTS;
+        let original = crate::test_support::posed_joints(rest, &pose);
+        let reflected = crate::test_support::posed_joints(rest, &mirrored);
+        for joint in SmplJoint::ALL {
+            let [x, y, z] = original[joint.index()];
+            let m = reflected[joint.mirror().index()];
+            let error = (m[0] + x).abs().max((m[1] - y).abs()).max((m[2] - z).abs());
+            assert!(error < 1e-9, "{}: {error} m", joint.name());
+        }
+        // The kicking right leg is now the left one.
+        let foot = |joints: &[[f64; 3]; 24], j: SmplJoint| joints[j.index()][2];
+        assert!(foot(&original, SmplJoint::RightAnkle) > 0.3);
+        assert!(foot(&reflected, SmplJoint::LeftAnkle) > 0.3);
+    }
+
+    #[test]
+    fn augmentation_noise_stays_inside_the_limits_or_the_capture() {
+        let pose = captured_pose();
+        let loud = PoseSampling {
+            perturbation_std_deg: 25.0,
+            ..PoseSampling::default()
+        };
+        let knee = SmplJoint::RightKnee.index() - 1;
+        let mut below_zero = 0;
+        for k in 0..300 {
+            let drawn = augmented_frame(&pose, false, k, &loud);
+            for (slot, rotation) in drawn.body_pose.iter().enumerate() {
+                let joint = body_joint(slot);
+                let tolerance = if slot == knee { 10.0 + 1e-6 } else { 1e-6 };
+                assert!(
+                    rotation_within_limits(joint, &from_axis_angle(*rotation), tolerance),
+                    "#{k}: {} = {rotation:?} outside its limits",
+                    joint.name()
+                );
+            }
+            let bend = crate::limits::anatomical_euler(
+                SmplJoint::RightKnee,
+                &from_axis_angle(drawn.body_pose[knee]),
+            )[0];
+            below_zero += usize::from(bend < 0.0);
+        }
+        // The noise spreads the hyperextended knee both ways, never past the captured -10.
+        assert!(below_zero > 30, "{below_zero}");
+    }
+
+    #[test]
+    fn augmented_clip_sources_reproduce_their_pose_and_mirror_half_the_draws() {
+        let dir = tempfile::tempdir().unwrap();
+        let frame = crate::deepmimic::rest_frame(0.9);
+        let row = format!("{:?}", frame.to_vec());
+        std::fs::write(
+            dir.path().join("humanoid3d_still.txt"),
+            format!("{{\"Loop\": \"none\", \"Frames\": [{row}, {row}]}}"),
+        )
+        .unwrap();
+        let sampling: PoseSampling = toml::from_str(
+            "[[sources]]\nkind = \"deepmimic\"\nfiles = [\"humanoid3d_still.txt\"]\n",
+        )
+        .unwrap();
+        let sampler = PoseSampler::load(&sampling, dir.path()).unwrap();
+        let clip = read_deepmimic(dir.path().join("humanoid3d_still.txt")).unwrap();
+        let frames = retarget_deepmimic(&clip, 1).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut mirrored = 0;
+        for _ in 0..400 {
+            let drawn = sampler.sample(&mut rng);
+            let (frame, augmentation) = drawn
+                .source
+                .strip_prefix("deepmimic:humanoid3d_still#")
+                .and_then(|s| s.split_once('~'))
+                .unwrap_or_else(|| panic!("{}", drawn.source));
+            let (mirror, k) = match augmentation.strip_prefix('m') {
+                Some(k) => (true, k),
+                None => (false, augmentation),
+            };
+            mirrored += usize::from(mirror);
+            let frame: usize = frame.parse().unwrap();
+            let again = augmented_frame(&frames[frame].pose, mirror, k.parse().unwrap(), &sampling);
+            assert_eq!((again.global_orient, again.body_pose), (drawn.global_orient, drawn.body_pose));
+        }
+        // 200 expected, binomial std 10.
+        assert!((mirrored as i64 - 200).abs() < 50, "{mirrored}");
+
+        let plain: PoseSampling = toml::from_str(
+            "[[sources]]\nkind = \"deepmimic\"\nfiles = [\"humanoid3d_still.txt\"]\naugment = false\n",
+        )
+        .unwrap();
+        let sampler = PoseSampler::load(&plain, dir.path()).unwrap();
+        let drawn = sampler.sample(&mut rng);
+        let frame: usize = drawn
+            .source
+            .strip_prefix("deepmimic:humanoid3d_still#")
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert_eq!(drawn.body_pose, frames[frame].pose.body_pose);
     }
 }
