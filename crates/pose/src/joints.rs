@@ -153,7 +153,10 @@ mod tests {
         assert_eq!(SmplJoint::Spine2.mirror(), SmplJoint::Spine2);
         for joint in SmplJoint::ALL {
             assert_eq!(joint.mirror().mirror(), joint);
-            assert_eq!(joint.mirror().parent(), joint.parent().map(SmplJoint::mirror));
+            assert_eq!(
+                joint.mirror().parent(),
+                joint.parent().map(SmplJoint::mirror)
+            );
         }
         // Every parent precedes its child, which the forward kinematics rely on.
         assert!(

@@ -39,6 +39,5 @@ pub use limits::{BODY_LIMITS, JointLimits, anatomical_rotation, joint_limits};
 pub use retarget::{BvhSkeleton, RetargetedMotion, retarget_bvh};
 pub use sampling::{
     ClipFiles, PoseSampler, PoseSampling, PoseSource, SampledPose, augmented_frame,
-    perturbed_library_pose,
-    sample_library_pose,
+    perturbed_library_pose, sample_library_pose,
 };

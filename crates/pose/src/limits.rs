@@ -131,8 +131,8 @@ pub(crate) fn anatomical_euler(joint: SmplJoint, m: &Mat3) -> [f64; 3] {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::rotation::{apply, mul, rot_x, rot_y, rot_z};
     use crate::rotation::from_axis_angle;
+    use crate::rotation::{apply, mul, rot_x, rot_y, rot_z};
 
     /// True when a local rotation matrix has an anatomical Euler decomposition inside the joint's box.
     pub(crate) fn rotation_within_limits(joint: SmplJoint, m: &Mat3, tol_deg: f64) -> bool {
@@ -194,7 +194,10 @@ pub(crate) mod tests {
         }
         // A rotation outside the box still recomposes exactly.
         let m = from_axis_angle([0.3, -2.0, 1.1]);
-        let back = anatomical_rotation(SmplJoint::RightKnee, anatomical_euler(SmplJoint::RightKnee, &m));
+        let back = anatomical_rotation(
+            SmplJoint::RightKnee,
+            anatomical_euler(SmplJoint::RightKnee, &m),
+        );
         crate::rotation::tests::assert_mat_close(&back, &m, 1e-12);
     }
 

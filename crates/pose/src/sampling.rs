@@ -744,8 +744,8 @@ mod tests {
 mod sampler_tests {
     use super::*;
     use crate::limits::tests::rotation_within_limits;
-    use crate::rotation::from_axis_angle;
     use crate::retarget::tests::{cmu_skeleton, write_bvh};
+    use crate::rotation::from_axis_angle;
     use crate::test_support::write_npz;
 
     #[test]
@@ -892,7 +892,9 @@ mod sampler_tests {
     /// A captured-looking pose: the library's `kick_front_right` with its right knee hyperextended
     /// 10 degrees (outside the knee's [0, 150]), as a retargeted capture may be.
     fn captured_pose() -> SmplPose {
-        let mut euler = crate::library::library_pose("kick_front_right").unwrap().euler();
+        let mut euler = crate::library::library_pose("kick_front_right")
+            .unwrap()
+            .euler();
         euler.body_deg[SmplJoint::RightKnee.index() - 1][0] = -10.0;
         euler.to_smpl()
     }
@@ -901,7 +903,7 @@ mod sampler_tests {
         let rotations = |p: &SmplPose| {
             std::iter::once(p.global_orient)
                 .chain(p.body_pose)
-                .map(|r| from_axis_angle(r))
+                .map(from_axis_angle)
                 .collect::<Vec<_>>()
         };
         for (i, (ra, rb)) in rotations(a).iter().zip(rotations(b)).enumerate() {
@@ -1014,7 +1016,10 @@ mod sampler_tests {
             mirrored += usize::from(mirror);
             let frame: usize = frame.parse().unwrap();
             let again = augmented_frame(&frames[frame].pose, mirror, k.parse().unwrap(), &sampling);
-            assert_eq!((again.global_orient, again.body_pose), (drawn.global_orient, drawn.body_pose));
+            assert_eq!(
+                (again.global_orient, again.body_pose),
+                (drawn.global_orient, drawn.body_pose)
+            );
         }
         // 200 expected, binomial std 10.
         assert!((mirrored as i64 - 200).abs() < 50, "{mirrored}");
