@@ -91,7 +91,7 @@ fn the_default_recipe_gives_varied_poses_skins_clothes_and_environments() {
     assert_eq!(records.len(), COUNT);
 
     // Poses: at least 40 distinct library poses, each joint inside its limits, and about a
-    // quarter captured motion (the recipe's weights 3 : 1) when the clips are installed.
+    // quarter captured motion (the recipe's weights 2.7 : 1) when the clips are installed.
     let mut poses = BTreeSet::new();
     let mut captured = 0;
     for r in &records {

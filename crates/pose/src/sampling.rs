@@ -38,14 +38,15 @@ pub struct PoseSampling {
 }
 
 impl Default for PoseSampling {
-    /// The library (3/4) and pybullet's DeepMimic clips (1/4); docs/POSES.md, "The default mix".
+    /// The library (weight 2.7) and pybullet's DeepMimic clips (weight 1, 27 %); docs/POSES.md,
+    /// "The default mix".
     fn default() -> Self {
         Self {
             perturbation_std_deg: 8.0,
             joint_std_deg: BTreeMap::new(),
             global_orient_std_deg: 3.0,
             sources: vec![
-                PoseSource::Library { weight: 3.0 },
+                PoseSource::Library { weight: 2.7 },
                 PoseSource::Deepmimic {
                     weight: 1.0,
                     files: ClipFiles::Default,
