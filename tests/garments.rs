@@ -151,3 +151,74 @@ fn painted_and_geometric_clothing_share_every_label() {
     }
     assert!(compared >= 2, "only {compared} samples drawn alike");
 }
+
+/// `pdhuman stats` prints what the people wear and the clothed margin; both are recomputed here
+/// from the records and from the mask and IUV images read with the image crate.
+#[test]
+fn stats_prints_what_people_wear_and_the_clothed_margin() {
+    let dir = temp_dir();
+    let dressed = tiny_with(dir.path(), "clothing = true");
+    let out = dir.path().join("on");
+    generate(&dressed, &out);
+    let printed = String::from_utf8(run_ok(&["stats", &path_str(&out)]).stdout).unwrap();
+    let train = printed
+        .split("train: what ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no wear figures for train in:\n{printed}"));
+    let line = |name: &str| -> &str {
+        train
+            .lines()
+            .find_map(|l| l.trim_start().strip_prefix(name))
+            .unwrap_or_else(|| panic!("no `{name}` line in:\n{train}"))
+            .trim()
+    };
+
+    let records = records(&out, "train");
+    let n = records.len() as f64;
+    let share = |count: usize| format!("{:.1} %", 100.0 * count as f64 / n);
+    let mut garments = std::collections::BTreeMap::<String, usize>::new();
+    for r in &records {
+        for g in r["appearance"]["garments"].as_array().unwrap() {
+            *garments
+                .entry(g["type"].as_str().unwrap().to_string())
+                .or_default() += 1;
+        }
+    }
+    let expected: Vec<String> = garments
+        .iter()
+        .map(|(kind, &count)| format!("{kind} {}", share(count)))
+        .collect();
+    assert_eq!(line("garments"), expected.join(", "));
+    let standing_off = records
+        .iter()
+        .filter(|r| {
+            r["appearance"]["garments"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|g| g["ease_m"].as_f64().unwrap() > 0.01)
+        })
+        .count();
+    assert!(
+        line("ease").starts_with(&share(standing_off)),
+        "{}",
+        line("ease")
+    );
+
+    let mut margins: Vec<f64> = records
+        .iter()
+        .map(|r| {
+            let (person, worn) = person_and_worn(&out, r);
+            worn as f64 / person as f64
+        })
+        .collect();
+    margins.sort_by(f64::total_cmp);
+    let median = margins[((margins.len() - 1) as f64 * 0.5).round() as usize];
+    assert!(median > 0.0, "dressed people cover more than their body");
+    let margin = line("margin");
+    assert!(
+        margin.contains(&format!("median {median:.3},"))
+            && margin.ends_with("outside the mask: 0"),
+        "{margin} (expected median {median:.3})"
+    );
+}

@@ -33,8 +33,12 @@ Examples:
 Rows are the training split and the test protocols p1..p5 (tau >= 1.4 ... 3.0); each cell shows
 our mean beside the paper's. Then per split: how many distinct poses its first 2,000 samples hold
 (greedy clusters of root-aligned joints at 10 cm mean per-joint distance) and the reach (how far
-the nearest vertex stands in front of the pelvis along the camera's axis), by pose source. Records-only datasets (generate --records-only) work too: tau then
-comes from the vertices, which makes stats a quick check of a recipe before rendering.")]
+the nearest vertex stands in front of the pelvis along the camera's axis), by pose source, and what
+the people wear: the share in each garment type, hair style and footwear, the share wearing a
+garment more than 1 cm off the body, and, from the images of the first 2,000 samples, the clothed
+margin (mask pixels beyond the IUV body, over mask pixels). Records-only datasets (generate
+--records-only) work too, without the margin: tau then comes from the vertices, which makes stats a
+quick check of a recipe before rendering.")]
 pub struct StatsArgs {
     /// The dataset directory.
     dir: PathBuf,
@@ -96,6 +100,20 @@ fn print_pose_stats(dir: &std::path::Path) -> Result<()> {
     Ok(())
 }
 
+/// Per split: what the people wear and how far the clothed person stands beyond the bare body
+/// (docs/CLOTHING.md).
+fn print_wear_stats(dir: &std::path::Path) -> Result<()> {
+    let dataset = pdhuman_export::source::Dataset::open(dir)?;
+    for split in dataset.splits() {
+        let stats = pdhuman_export::wear::wear_stats(&dataset, split)?;
+        print!(
+            "{}",
+            pdhuman_export::wear::render_wear_stats(split.name(), &stats)
+        );
+    }
+    Ok(())
+}
+
 pub fn run_stats(args: &StatsArgs) -> Result<ExitCode> {
     let columns = pdhuman_format::stats::dataset_columns(&args.dir)?;
     let manifest = pdhuman_format::manifest::DatasetManifest::read(&args.dir)?;
@@ -119,6 +137,7 @@ pub fn run_stats(args: &StatsArgs) -> Result<ExitCode> {
     }
     if !args.json {
         print_pose_stats(&args.dir)?;
+        print_wear_stats(&args.dir)?;
     }
     if let Some(dir) = &args.plots {
         let dataset = pdhuman_export::source::Dataset::open(&args.dir)?;

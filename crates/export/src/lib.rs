@@ -12,6 +12,7 @@ pub mod glb;
 pub mod plots;
 pub mod preview;
 pub mod source;
+pub mod wear;
 pub mod webdataset;
 
 pub use error::ExportError;

@@ -107,6 +107,30 @@ impl Dataset {
             mask,
         })
     }
+
+    /// The part index image and the person mask of `record`, the two images that say where the
+    /// bare body and the dressed person are (without decoding the other three).
+    pub fn load_person(
+        &self,
+        record: &SampleRecord,
+        what: &'static str,
+    ) -> Result<PersonImages, ExportError> {
+        let [_, iuv, _, _, mask] = self.files(record, what)?;
+        let [width, height] = record.image_size;
+        let size = Size { width, height };
+        let (part, _) = decode_iuv(&self.root.join(&iuv.path), size)?;
+        let mask = decode_mask(&self.root.join(&mask.path), size)?;
+        Ok(PersonImages { part, mask })
+    }
+}
+
+/// [`Dataset::load_person`]'s images, row-major from the top-left pixel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PersonImages {
+    /// Part index I: 0 background, 1..=24 the SMPL part.
+    pub part: Vec<u8>,
+    /// The person (body, garments, hair, shoes): 255 seen, 0 not.
+    pub mask: Vec<u8>,
 }
 
 /// One sample's images, row-major from the top-left pixel.
