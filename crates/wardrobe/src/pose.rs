@@ -94,11 +94,12 @@ impl GarmentMesh {
                 // Under the nearest skin, or under the nearest skin of another part (a thigh
                 // folded onto the belly buries the cloth there in its own flesh).
                 let other_part = |v: usize| usize::from(wardrobe.vertex_joint[v]) != own;
-                for v in grid
-                    .nearest(&positions, p, b.reach_m, other_part)
-                    .into_iter()
-                    .flatten()
-                {
+                let near = if b.reach_m > 0.0 {
+                    grid.nearest(&positions, p, b.reach_m, other_part)
+                } else {
+                    [None; 2]
+                };
+                for v in near.into_iter().flatten() {
                     let height = (p - positions[v]).dot(normals[v]);
                     if height < PUSH_OUT_MARGIN_M {
                         p += normals[v] * (PUSH_OUT_MARGIN_M - height);
@@ -136,9 +137,9 @@ impl GarmentMesh {
     }
 }
 
-/// Side of the push-out grid's cells: more than twice a shell's reach, so a shell vertex's query
-/// looks into at most 2x2x2 cells.
-const GRID_CELL_M: f32 = 0.04;
+/// Side of the push-out grid's cells: a shell's reach, so a shell vertex's query looks into at
+/// most 3x3x3 cells, 2.4 times less volume than 2x2x2 cells twice as large.
+const GRID_CELL_M: f32 = 0.02;
 
 /// The posed body's vertices binned in a uniform grid, for nearest-vertex queries.
 struct VertexGrid {
