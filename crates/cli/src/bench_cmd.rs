@@ -59,8 +59,8 @@ pub struct BenchArgs {
     quality: Option<u64>,
     /// Instead of the end-to-end run: dress N sampled people (no rendering) and report what they
     /// wear, their garment meshes, the CPU time to dress and pose them, and how deep garment
-    /// vertices sit inside the posed body by a winding-number test, apart for self-intersecting
-    /// poses.
+    /// vertices sit inside the posed body by a winding-number test, apart for cloth over skin the
+    /// pose buries in the body (where the body intersects itself).
     #[arg(long, value_name = "N")]
     garments: Option<u64>,
     /// Garment vertices per person that get the inside test (with --garments).
@@ -398,11 +398,25 @@ fn print_garment_report(r: &garment_report::GarmentReport, seconds: f64) {
         r.pose_ms,
         100.0 * r.pushed_share
     );
+    println!(
+        "skin showing through: {} of {} garment pixels ({:.3} %), every {}th row and column ray-cast",
+        r.show_through_pixels,
+        r.garment_pixels,
+        100.0 * r.show_through_pixels as f64 / r.garment_pixels.max(1) as f64,
+        garment_report::SHOW_THROUGH_STRIDE
+    );
+    println!(
+        "the pose buries some tested garment vertex's skin inside the body in {} of {} people",
+        r.poses_burying_skin, r.samples
+    );
     for (name, c) in [
-        ("poses without self-intersection", &r.clean),
-        ("self-intersecting poses", &r.self_intersecting),
+        ("over skin outside the body", &r.over_clean_skin),
+        (
+            "over skin the pose buries in the body (the body intersects itself there)",
+            &r.over_buried_skin,
+        ),
     ] {
-        println!("{name}: {}", c.poses);
+        println!("garment vertices {name}:");
         for (class, p) in [
             ("tops, trousers, shoes", &c.garments),
             ("skirts and dresses", &c.skirts),

@@ -88,7 +88,10 @@ pub fn wear_stats(dataset: &Dataset, split: Split) -> Result<WearStats, ExportEr
 }
 
 /// The margin of each record's images, then its quantiles.
-fn clothed_margin(dataset: &Dataset, records: &[SampleRecord]) -> Result<ClothedMargin, ExportError> {
+fn clothed_margin(
+    dataset: &Dataset,
+    records: &[SampleRecord],
+) -> Result<ClothedMargin, ExportError> {
     let per_sample = records
         .par_iter()
         .map(|record| {

@@ -1,17 +1,19 @@
 //! What the wardrobe makes of sampled people (`pdhuman bench --garments N`): the mix of what
 //! they wear, the size of their garment meshes, the time to dress and pose them, and how deep
 //! garment vertices end up inside the posed body by an independent inside test (the winding
-//! number, not the push-out's nearest-vertex test), apart for poses whose body intersects itself.
+//! number, not the push-out's nearest-vertex test), apart for cloth over skin that the pose buries
+//! in the body itself; and, ray-cast on a pixel grid by the checker's independent caster, the share
+//! of garment pixels where skin shows through cloth the pose buried just under it.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
 
 use glam::Vec3;
 use pdhuman_camera::CameraSampler;
+use pdhuman_check::raycast::{Intrinsics, RayCaster};
 use pdhuman_format::Split;
-use pdhuman_pose::{ADULT_HEIGHT_M, intersects_itself};
 use pdhuman_recipe::GarmentStyle;
-use pdhuman_wardrobe::inside::{Penetration, penetration};
+use pdhuman_wardrobe::inside::{Penetration, penetration, winding_number};
 use pdhuman_wardrobe::{Named, SLOT_BOTTOM, SLOT_HAIR, Wardrobe};
 use rayon::prelude::*;
 
@@ -24,7 +26,6 @@ use crate::seed::sample_seed;
 /// Penetration by class: tops, trousers and shoes; skirts and dresses; hair.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Classes {
-    pub poses: usize,
     pub garments: Penetration,
     pub skirts: Penetration,
     pub hair: Penetration,
@@ -43,10 +44,20 @@ pub struct GarmentReport {
     pub pose_ms: f64,
     /// Share of garment vertices the push-out moved.
     pub pushed_share: f64,
-    /// Poses whose body does not intersect itself (the capsule test), and those that do.
-    pub clean: Classes,
-    pub self_intersecting: Classes,
+    /// Tested garment vertices over skin outside the body, and over skin the pose buries inside
+    /// the body (`Wardrobe::skin_buried`: the body intersects itself there).
+    pub over_clean_skin: Classes,
+    pub over_buried_skin: Classes,
+    /// Samples with at least one tested vertex over buried skin.
+    pub poses_burying_skin: usize,
+    /// Grid pixels ([`SHOW_THROUGH_STRIDE`]) where a garment is seen, or would be seen but for
+    /// skin in front of it, and those where skin shows through: [`show_through`].
+    pub garment_pixels: usize,
+    pub show_through_pixels: usize,
 }
+
+/// Every this many rows and columns of a sample's image, a pixel is cast for [`show_through`].
+pub const SHOW_THROUGH_STRIDE: u32 = 4;
 
 /// One sample's measurements.
 struct One {
@@ -56,8 +67,10 @@ struct One {
     dress_ms: f64,
     pose_ms: f64,
     pushed: usize,
-    self_intersecting: bool,
-    classes: Classes,
+    /// Over clean skin, over buried skin.
+    classes: [Classes; 2],
+    /// [`show_through`]'s counts.
+    pixels: [usize; 2],
 }
 
 /// Dresses the first `count` training samples of `inputs`' recipe (drawn as `generate` draws
@@ -81,19 +94,6 @@ pub fn measure_garments(
         wardrobe: (spec.garments == GarmentStyle::Geometry).then_some(&spec.wardrobe),
     };
     let triangles = inputs.model.faces();
-    // The capsule test's radii scale with the body's rest height.
-    let (low, high) = inputs
-        .model
-        .v_template()
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p[1]), hi.max(p[1]))
-        });
-    let height = if high > low {
-        high - low
-    } else {
-        ADULT_HEIGHT_M
-    };
     let ones = (0..count)
         .into_par_iter()
         .map(|index| {
@@ -115,27 +115,32 @@ pub fn measure_garments(
             let started = Instant::now();
             let mesh = wardrobe.dress(&painted, g);
             let dressed = Instant::now();
-            let posed = CameraBody::of(&draw, triangles).dress(&mesh, wardrobe, &draw);
+            let body = CameraBody::of(&draw, triangles);
+            let posed = body.dress(&mesh, wardrobe, &draw);
             let dress_ms = (dressed - started).as_secs_f64() * 1e3;
             let pose_ms = dressed.elapsed().as_secs_f64() * 1e3;
-            let body: Vec<Vec3> = draw
-                .vertices_cam
-                .iter()
-                .map(|p| Vec3::from(p.map(|c| c as f32)))
-                .collect();
+            let skin: Vec<Vec3> = body.vertices.iter().map(|&p| Vec3::from(p)).collect();
             let skirt = g.bottom.is_some_and(|b| b.0.is_skirt());
-            let mut classes = Classes::default();
+            let mut classes = [Classes::default(); 2];
             let step = (posed.positions.len() / points.max(1)).max(1);
             for (i, p) in posed.positions.iter().enumerate().step_by(step) {
-                let result = penetration(&body, triangles, &[Vec3::from(*p)]);
+                let result = penetration(&skin, triangles, &[Vec3::from(*p)]);
+                let buried = wardrobe.skin_buried(&skin, &body.normals, mesh.skin_vertex(i));
+                let over = &mut classes[usize::from(buried)];
                 let class = match mesh.slots()[i] {
-                    SLOT_HAIR => &mut classes.hair,
-                    SLOT_BOTTOM if skirt => &mut classes.skirts,
-                    _ => &mut classes.garments,
+                    SLOT_HAIR => &mut over.hair,
+                    SLOT_BOTTOM if skirt => &mut over.skirts,
+                    _ => &mut over.garments,
                 };
                 class.add(result);
             }
-            let self_intersecting = intersects_itself(&draw.joints_cam, height, 0.02);
+            let pixels = show_through(
+                &draw.camera.intrinsics,
+                &body.vertices,
+                triangles,
+                &posed.positions,
+                mesh.triangles(),
+            );
             Ok(Some(One {
                 kinds,
                 vertices: mesh.vertex_count(),
@@ -143,8 +148,8 @@ pub fn measure_garments(
                 dress_ms,
                 pose_ms,
                 pushed: posed.pushed,
-                self_intersecting,
                 classes,
+                pixels,
             }))
         })
         .collect::<Result<Vec<_>, DrawError>>()?;
@@ -169,18 +174,20 @@ pub fn measure_garments(
         report.mean_triangles += one.triangles as f64;
         report.dress_ms += one.dress_ms;
         report.pose_ms += one.pose_ms;
-        let into = if one.self_intersecting {
-            &mut report.self_intersecting
-        } else {
-            &mut report.clean
-        };
-        into.poses += 1;
-        for (total, class) in [
-            (&mut into.garments, one.classes.garments),
-            (&mut into.skirts, one.classes.skirts),
-            (&mut into.hair, one.classes.hair),
-        ] {
-            total.add(class);
+        report.poses_burying_skin += usize::from(one.classes[1] != Classes::default());
+        report.garment_pixels += one.pixels[0];
+        report.show_through_pixels += one.pixels[1];
+        for (into, classes) in [&mut report.over_clean_skin, &mut report.over_buried_skin]
+            .into_iter()
+            .zip(one.classes)
+        {
+            for (total, class) in [
+                (&mut into.garments, classes.garments),
+                (&mut into.skirts, classes.skirts),
+                (&mut into.hair, classes.hair),
+            ] {
+                total.add(class);
+            }
         }
     }
     let n = report.samples.max(1) as f64;
@@ -190,4 +197,117 @@ pub fn measure_garments(
     report.pose_ms /= n;
     report.pushed_share = pushed as f64 / vertices.max(1) as f64;
     Ok(report)
+}
+
+/// On every [`SHOW_THROUGH_STRIDE`]-th pixel of the image, the camera ray against the posed body
+/// and the posed garments (camera frame): `[garment pixels, show-through pixels]`. A garment pixel
+/// is one whose ray meets a garment before the body, or meets the body first and then a garment
+/// point that lies inside the body (winding number): there the cloth would be seen if the pose had
+/// not buried it, and skin shows through instead. Cloth behind a body part and outside the body
+/// (a shirt behind a hand) is not a garment pixel.
+fn show_through(
+    intrinsics: &pdhuman_camera::Intrinsics,
+    body: &[[f32; 3]],
+    body_triangles: &[[u32; 3]],
+    garments: &[[f32; 3]],
+    garment_triangles: &[[u32; 3]],
+) -> [usize; 2] {
+    let (Ok(skin), Ok(cloth)) = (
+        RayCaster::new(body, body_triangles),
+        RayCaster::new(garments, garment_triangles),
+    ) else {
+        return [0, 0];
+    };
+    let k = Intrinsics {
+        fx: intrinsics.fx,
+        fy: intrinsics.fy,
+        cx: intrinsics.cx,
+        cy: intrinsics.cy,
+    };
+    let body: Vec<Vec3> = body.iter().map(|&p| Vec3::from(p)).collect();
+    let mut counts = [0, 0];
+    for j in (0..intrinsics.height).step_by(SHOW_THROUGH_STRIDE as usize) {
+        for i in (0..intrinsics.width).step_by(SHOW_THROUGH_STRIDE as usize) {
+            let Some(g) = cloth.cast_pixel(&k, i, j) else {
+                continue;
+            };
+            match skin.cast_pixel(&k, i, j) {
+                Some(b) if b.z < g.z => {
+                    let dir = k.ray_direction(f64::from(i) + 0.5, f64::from(j) + 0.5);
+                    let point = Vec3::from(dir.map(|c| (c * g.z) as f32));
+                    if winding_number(point, &body, body_triangles) > 0.5 {
+                        counts[0] += 1;
+                        counts[1] += 1;
+                    }
+                }
+                _ => counts[0] += 1,
+            }
+        }
+    }
+    counts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cube of side `side` centred at `centre`, outward winding, as a triangle mesh.
+    fn cube(centre: [f32; 3], side: f32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let v = (0..8)
+            .map(|i| {
+                let corner = [i & 1, (i >> 1) & 1, (i >> 2) & 1];
+                std::array::from_fn(|k| centre[k] + (corner[k] as f32 - 0.5) * side)
+            })
+            .collect();
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let t = quads
+            .iter()
+            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+            .collect();
+        (v, t)
+    }
+
+    /// A square of side 0.6 facing the camera at depth `z`.
+    fn square(z: f32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let v = vec![
+            [-0.3, -0.3, z],
+            [0.3, -0.3, z],
+            [0.3, 0.3, z],
+            [-0.3, 0.3, z],
+        ];
+        (v, vec![[0, 1, 2], [0, 2, 3]])
+    }
+
+    #[test]
+    fn show_through_counts_cloth_seen_and_cloth_buried_under_skin() {
+        let k = pdhuman_camera::Intrinsics {
+            fx: 64.0,
+            fy: 64.0,
+            cx: 32.0,
+            cy: 32.0,
+            width: 64,
+            height: 64,
+        };
+        let (body, body_t) = cube([0.0, 0.0, 3.0], 1.0);
+        let count = |z: f32| {
+            let (cloth, cloth_t) = square(z);
+            show_through(&k, &body, &body_t, &cloth, &cloth_t)
+        };
+        // In front of the body, the square is seen on every grid pixel it covers: it spans
+        // 64 * 0.6 / 2.4 = 16 pixels, 4 grid columns and rows of stride 4.
+        let front = count(2.4);
+        assert_eq!(front, [16, 0]);
+        // Inside the body, the skin hides all of it: every one of its pixels shows skin through.
+        let inside = count(3.2);
+        assert!(inside[0] > 0 && inside[1] == inside[0], "{inside:?}");
+        // Behind the body and outside it, it is hidden, which is no fault of the cloth.
+        assert_eq!(count(4.0), [0, 0]);
+    }
 }

@@ -12,11 +12,6 @@ use crate::{
     HEAD, LEFT_HIP, NECK, RIGHT_HIP, SLOT_BOTTOM, SLOT_HAIR, SLOT_SHOES, SLOT_TOP, Wardrobe,
 };
 
-/// The nearest-skin push-out's reach for surfaces of rings (skirts, long hair, ponytails,
-/// buns): none. They stand centimetres off the skin, where the nearest vertex's normal says little
-/// about inside and outside; only the limbs' capsules push them.
-const RING_REACH_M: f32 = 0.0;
-
 /// Body anchors a garment vertex may blend.
 pub(crate) const MAX_ANCHORS: usize = 3;
 
@@ -30,8 +25,6 @@ pub(crate) struct Binding {
     pub offsets: [Vec3; MAX_ANCHORS],
     /// Fold height at rest; posing scales it by how compressed the skin under it is.
     pub fold_m: f32,
-    /// How far from the posed body the push-out looks for skin that swallowed this vertex.
-    pub reach_m: f32,
 }
 
 impl Binding {
@@ -67,6 +60,11 @@ pub struct GarmentMesh {
 }
 
 impl GarmentMesh {
+    /// The body vertex garment vertex `i` is bound to most: the skin it covers.
+    pub fn skin_vertex(&self, i: usize) -> usize {
+        self.bindings[i].dominant_anchor() as usize
+    }
+
     pub fn vertex_count(&self) -> usize {
         self.bindings.len()
     }
@@ -165,13 +163,12 @@ impl<'w> Builder<'w> {
     }
 
     /// A binding at rest point `p`, blended from `anchors` with `weights`.
-    fn bind(&self, p: Vec3, anchors: &[(u32, f32)], reach_m: f32) -> Binding {
+    fn bind(&self, p: Vec3, anchors: &[(u32, f32)]) -> Binding {
         let mut b = Binding {
             anchors: [0; MAX_ANCHORS],
             weights: [0.0; MAX_ANCHORS],
             offsets: [Vec3::ZERO; MAX_ANCHORS],
             fold_m: 0.0,
-            reach_m,
         };
         let anchors = &anchors[..anchors.len().min(MAX_ANCHORS)];
         let total: f32 = anchors.iter().map(|a| a.1).sum();
@@ -225,7 +222,7 @@ impl<'w> Builder<'w> {
                     let c = &w.vertex_corner[v as usize];
                     let d = offset(c, v as usize);
                     let p = w.rest[v as usize] + w.rest_normals[v as usize] * d;
-                    let mut b = self.bind(p, &[(v, 1.0)], 0.02);
+                    let mut b = self.bind(p, &[(v, 1.0)]);
                     b.fold_m = cut.fold_m * fold_weight(c) * fold_wave(c.pattern, f32::from(slot));
                     shell[id] = self.push(b, slot, w.corners[t][k].pattern);
                 }
@@ -376,7 +373,7 @@ impl<'w> Builder<'w> {
                     });
                     anchors.extend(nearest.map(|&v| (v, 1.0)));
                 }
-                let b = self.bind(p, &anchors, RING_REACH_M);
+                let b = self.bind(p, &anchors);
                 ring.push((b, [theta * 0.15, y]));
             }
             if ring.len() == ANGLES {
@@ -446,7 +443,7 @@ impl<'w> Builder<'w> {
                 if anchors.is_empty() {
                     continue;
                 }
-                ring.push((self.bind(p, &anchors, RING_REACH_M), [theta * 0.1, y]));
+                ring.push((self.bind(p, &anchors), [theta * 0.1, y]));
             }
             if ring.len() == ANGLES {
                 rings.push(ring);
@@ -484,10 +481,7 @@ impl<'w> Builder<'w> {
                 .map(|j| {
                     let a = j as f32 / SIDES as f32 * TAU;
                     let p = centre + Vec3::new(a.cos() * radius, 0.0, a.sin() * radius);
-                    (
-                        self.bind(p, &[(anchor, 1.0)], RING_REACH_M),
-                        [a * 0.02, p.y],
-                    )
+                    (self.bind(p, &[(anchor, 1.0)]), [a * 0.02, p.y])
                 })
                 .collect();
             rings.push(ring);
@@ -512,10 +506,7 @@ impl<'w> Builder<'w> {
                         let a = TAU * j as f32 / SLICES as f32;
                         let d = Vec3::new(phi.sin() * a.cos(), phi.cos(), phi.sin() * a.sin());
                         let p = centre + d * radius;
-                        (
-                            self.bind(p, &[(anchor, 1.0)], RING_REACH_M),
-                            [a * radius, phi * radius],
-                        )
+                        (self.bind(p, &[(anchor, 1.0)]), [a * radius, phi * radius])
                     })
                     .collect()
             })

@@ -50,11 +50,19 @@ impl Capsule {
     }
 
     /// `p` moved out of the capsule between the posed joints to `margin` beyond its surface, or
-    /// `None` when it is outside already.
-    pub fn push_out(&self, p: Vec3, joints: &[Vec3; 24], margin: f32) -> Option<Vec3> {
+    /// `None` when it is outside already. `span` is the part of the segment (0 at `joint`, 1 at
+    /// `child`) that counts: `[0, 1]` for the whole limb, less to leave out the end at a joint the
+    /// cloth's own part shares with it.
+    pub fn push_out(
+        &self,
+        p: Vec3,
+        joints: &[Vec3; 24],
+        margin: f32,
+        span: [f32; 2],
+    ) -> Option<Vec3> {
         let (a, b) = (joints[self.joint], joints[self.child]);
         let axis = b - a;
-        let t = ((p - a).dot(axis) / axis.length_squared().max(1e-12)).clamp(0.0, 1.0);
+        let t = ((p - a).dot(axis) / axis.length_squared().max(1e-12)).clamp(span[0], span[1]);
         let centre = a + axis * t;
         let away = p - centre;
         let d = away.length();
@@ -80,6 +88,8 @@ fn segment_distance(p: Vec3, a: Vec3, b: Vec3) -> f32 {
 mod tests {
     use super::*;
 
+    const WHOLE: [f32; 2] = [0.0, 1.0];
+
     #[test]
     fn points_inside_are_pushed_radially_to_the_surface_and_points_outside_stay() {
         let mut joints = [Vec3::ZERO; 24];
@@ -90,16 +100,33 @@ mod tests {
             radius: 0.1,
         };
         let out = c
-            .push_out(Vec3::new(0.03, 0.5, 0.04), &joints, 0.002)
+            .push_out(Vec3::new(0.03, 0.5, 0.04), &joints, 0.002, WHOLE)
             .unwrap();
         assert!(
             (out - Vec3::new(0.102 * 0.6, 0.5, 0.102 * 0.8)).length() < 1e-6,
             "{out}"
         );
-        assert_eq!(c.push_out(Vec3::new(0.2, 0.5, 0.0), &joints, 0.002), None);
+        assert_eq!(
+            c.push_out(Vec3::new(0.2, 0.5, 0.0), &joints, 0.002, WHOLE),
+            None
+        );
         // Past the end, towards the hemispherical cap.
-        let cap = c.push_out(Vec3::new(0.0, 1.05, 0.0), &joints, 0.0).unwrap();
+        let cap = c
+            .push_out(Vec3::new(0.0, 1.05, 0.0), &joints, 0.0, WHOLE)
+            .unwrap();
         assert!((cap - Vec3::new(0.0, 1.1, 0.0)).length() < 1e-6, "{cap}");
+        // A span that leaves out the first 30 % keeps points near the joint where they are, and
+        // ends in a cap of its own there.
+        let near_joint = Vec3::new(0.03, 0.1, 0.0);
+        assert!(c.push_out(near_joint, &joints, 0.0, WHOLE).is_some());
+        assert_eq!(c.push_out(near_joint, &joints, 0.0, [0.3, 1.0]), None);
+        let trimmed = c
+            .push_out(Vec3::new(0.0, 0.25, 0.0), &joints, 0.0, [0.3, 1.0])
+            .unwrap();
+        assert!(
+            (trimmed - Vec3::new(0.0, 0.2, 0.0)).length() < 1e-6,
+            "{trimmed}"
+        );
     }
 
     #[test]

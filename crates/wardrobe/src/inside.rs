@@ -7,6 +7,8 @@
 
 use glam::Vec3;
 
+use crate::Wardrobe;
+
 /// The winding number of the triangle mesh around `p`.
 pub fn winding_number(p: Vec3, positions: &[Vec3], triangles: &[[u32; 3]]) -> f32 {
     let mut total = 0.0f64;
@@ -101,6 +103,26 @@ pub fn penetration(positions: &[Vec3], triangles: &[[u32; 3]], points: &[Vec3]) 
     result
 }
 
+/// How far out along its normal a skin point is tested by [`vertex_buried`].
+const SKIN_PROBE_M: f32 = 0.002;
+
+/// Whether mesh vertex `v`, whose outward unit normal is `outward`, lies inside the mesh itself:
+/// the point 2 mm out along the normal has a winding number above 1/2. On a body, that is skin a
+/// pose buries in another part (a raised thigh's skin sunk into the belly): the body intersects
+/// itself there, and cloth bound to that skin lies inside the body with it.
+pub fn vertex_buried(positions: &[Vec3], triangles: &[[u32; 3]], v: usize, outward: Vec3) -> bool {
+    winding_number(positions[v] + outward * SKIN_PROBE_M, positions, triangles) > 0.5
+}
+
+impl Wardrobe {
+    /// [`vertex_buried`] for the posed body `body`, whose smooth normals (following its winding,
+    /// `pdhuman_render::vertex_normals`) are `normals`.
+    pub fn skin_buried(&self, body: &[Vec3], normals: &[[f32; 3]], v: usize) -> bool {
+        let sign = if self.inward_winding { -1.0 } else { 1.0 };
+        vertex_buried(body, &self.triangles, v, Vec3::from(normals[v]) * sign)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,6 +154,28 @@ mod tests {
         assert!((winding_number(Vec3::new(0.4, -0.3, 0.2), &v, &t).abs() - 1.0).abs() < 1e-5);
         assert!(winding_number(Vec3::new(0.6, 0.0, 0.0), &v, &t).abs() < 1e-5);
         assert!(winding_number(Vec3::new(3.0, 2.0, -1.0), &v, &t).abs() < 1e-5);
+    }
+
+    #[test]
+    fn a_vertex_is_buried_where_another_part_of_the_mesh_encloses_it() {
+        // A unit cube and a box of 1 x 1.5 x 1.5 moved 0.6 along x: the cube's four corners at
+        // x = 0.5 lie inside the box, its others and all of the box's outside the cube.
+        let (mut v, mut t) = cube();
+        let (second, faces) = cube();
+        let centre = Vec3::new(0.6, 0.0, 0.0);
+        v.extend(
+            second
+                .iter()
+                .map(|p| *p * Vec3::new(1.0, 1.5, 1.5) + centre),
+        );
+        t.extend(faces.iter().map(|f| f.map(|i| i + 8)));
+        let buried: Vec<usize> = (0..v.len())
+            .filter(|&i| {
+                let from = if i < 8 { Vec3::ZERO } else { centre };
+                vertex_buried(&v, &t, i, (v[i] - from).normalize())
+            })
+            .collect();
+        assert_eq!(buried, [1, 3, 5, 7]);
     }
 
     #[test]

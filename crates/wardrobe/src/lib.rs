@@ -152,6 +152,9 @@ pub struct Wardrobe {
 
 /// No triangle across an edge (an open edge of the body mesh).
 const NO_TRIANGLE: u32 = u32::MAX;
+/// The share of a parent's or child's capsule, from the joint it shares with the cloth's part,
+/// that does not push the cloth out ([`Wardrobe::capsule_span`]).
+const SHARED_JOINT_SPAN: f32 = 0.3;
 
 impl Wardrobe {
     pub fn new(body: RestBody) -> Result<Self, WardrobeError> {
@@ -342,14 +345,24 @@ impl Wardrobe {
         &sorted[start..end.max(start)]
     }
 
-    /// Whether garment vertices over joint `a`'s part may lie in joint `b`'s capsule: the same
-    /// limb, a parent and child (cloth over a joint covers both), or two parts of the trunk.
-    fn related(&self, a: usize, b: usize) -> bool {
+    /// Which part of `capsule` garment vertices over joint `own`'s part are pushed out of
+    /// (`Capsule::push_out`'s span), or `None` when they may lie anywhere in it: their own limb,
+    /// two parts of the trunk, or a parent's limb that does not end at their joint. Cloth over a
+    /// joint covers both its limbs, so a parent's or child's capsule counts only away from the
+    /// joint they share: a thigh raised into a jacket's hem, or a calf pressed into the back of
+    /// the thigh, pushes the cloth out; the cloth across the hip or the knee stays where it is.
+    fn capsule_span(&self, own: usize, capsule: &Capsule) -> Option<[f32; 2]> {
         const TRUNK: [usize; 7] = [0, 3, 6, 9, 12, 13, 14];
-        a == b
-            || self.parents[a] == Some(b)
-            || self.parents[b] == Some(a)
-            || (TRUNK.contains(&a) && TRUNK.contains(&b))
+        let b = capsule.joint;
+        if own == b || (TRUNK.contains(&own) && TRUNK.contains(&b)) {
+            None
+        } else if self.parents[b] == Some(own) {
+            Some([SHARED_JOINT_SPAN, 1.0])
+        } else if self.parents[own] == Some(b) {
+            (capsule.child == own).then_some([0.0, 1.0 - SHARED_JOINT_SPAN])
+        } else {
+            Some([0.0, 1.0])
+        }
     }
 
     fn zone(&self, v: usize) -> Zone {

@@ -83,10 +83,10 @@ impl GarmentMesh {
                 let own = usize::from(wardrobe.vertex_joint[b.dominant_anchor() as usize]);
                 let mut moved = false;
                 for capsule in &wardrobe.capsules {
-                    if wardrobe.related(own, capsule.joint) {
+                    let Some(span) = wardrobe.capsule_span(own, capsule) else {
                         continue;
-                    }
-                    if let Some(out) = capsule.push_out(p, &joints, PUSH_OUT_MARGIN_M) {
+                    };
+                    if let Some(out) = capsule.push_out(p, &joints, PUSH_OUT_MARGIN_M, span) {
                         p = out;
                         moved = true;
                     }
@@ -94,12 +94,11 @@ impl GarmentMesh {
                 // Under the nearest skin, or under the nearest skin of another part (a thigh
                 // folded onto the belly buries the cloth there in its own flesh).
                 let other_part = |v: usize| usize::from(wardrobe.vertex_joint[v]) != own;
-                let near = if b.reach_m > 0.0 {
-                    grid.nearest(&positions, p, b.reach_m, other_part)
-                } else {
-                    [None; 2]
-                };
-                for v in near.into_iter().flatten() {
+                for v in grid
+                    .nearest(&positions, p, PUSH_OUT_REACH_M, other_part)
+                    .into_iter()
+                    .flatten()
+                {
                     let height = (p - positions[v]).dot(normals[v]);
                     if height < PUSH_OUT_MARGIN_M {
                         p += normals[v] * (PUSH_OUT_MARGIN_M - height);
@@ -137,9 +136,14 @@ impl GarmentMesh {
     }
 }
 
-/// Side of the push-out grid's cells: a shell's reach, so a shell vertex's query looks into at
-/// most 3x3x3 cells, 2.4 times less volume than 2x2x2 cells twice as large.
-const GRID_CELL_M: f32 = 0.02;
+/// How far from a garment vertex the push-out looks for skin that swallowed it. Skin further away
+/// says little about inside and outside (its normal may face another way); the capsules reach
+/// deeper.
+const PUSH_OUT_REACH_M: f32 = 0.02;
+
+/// Side of the push-out grid's cells: the push-out's reach, so a query looks into at most 3x3x3
+/// cells, 2.4 times less volume than 2x2x2 cells twice as large.
+const GRID_CELL_M: f32 = PUSH_OUT_REACH_M;
 
 /// The posed body's vertices binned in a uniform grid, for nearest-vertex queries.
 struct VertexGrid {
