@@ -217,8 +217,7 @@ fn stats_prints_what_people_wear_and_the_clothed_margin() {
     assert!(median > 0.0, "dressed people cover more than their body");
     let margin = line("margin");
     assert!(
-        margin.contains(&format!("median {median:.3},"))
-            && margin.ends_with("outside the mask: 0"),
+        margin.contains(&format!("median {median:.3},")) && margin.ends_with("outside the mask: 0"),
         "{margin} (expected median {median:.3})"
     );
 }
