@@ -1,11 +1,12 @@
 //! The post-process antialiasing of [`crate::Antialiasing::Fxaa`]: an FXAA 3.11-class filter
 //! (Lottes, "FXAA", NVIDIA white paper 2009, and the FXAA 3.11 quality algorithm, 2011), written
 //! for this renderer and run on the read-back RGB image. The labels never pass through it: the
-//! filter only reads the part labels, to find the geometry edges it smooths.
+//! filter only reads the part labels and the person mask, to find the geometry edges it smooths.
 //!
-//! It runs on the CPU because it touches so few pixels: only those whose part label differs from
-//! a 4-neighbour's (the silhouette, a limb in front of the body, a seam between parts), a few
-//! thousand per frame. Everything else is already filtered where it is drawn (environment and
+//! It runs on the CPU because it touches so few pixels: only those whose part label or person
+//! mask differs from a 4-neighbour's (the silhouette, a garment's, hair's or shoe's outline
+//! against the background, a limb in front of the body, a seam between parts), a few thousand per
+//! frame. Everything else is already filtered where it is drawn (environment and
 //! patterns by mip maps, the photograph is an image) and keeps its drawn bytes exactly. As a
 //! render pass on lavapipe the same filter cost about 10 ms of CPU a frame even when every
 //! fragment was discarded (docs/PERFORMANCE.md), against about 2 ms here, on the encode
@@ -36,7 +37,8 @@ const STEP_LENGTHS: [f32; 8] = [1.0, 1.0, 1.0, 1.5, 2.0, 2.0, 4.0, 8.0];
 pub(crate) fn filter_geometry_edges(images: &mut RenderedImages) {
     let image = Linear::new(images);
     let width = image.width;
-    let filtered: Vec<(usize, [u8; 3])> = geometry_edges(&images.part, width, image.height)
+    let edges = geometry_edges(&surface_labels(images), width, image.height);
+    let filtered: Vec<(usize, [u8; 3])> = edges
         .into_iter()
         .filter_map(|pixel| {
             let rgb = filter_pixel(&image, pixel % width, pixel / width)?;
@@ -48,7 +50,19 @@ pub(crate) fn filter_geometry_edges(images: &mut RenderedImages) {
     }
 }
 
-/// The row-major indices of the pixels with a 4-neighbour of another part label: both pixels of
+/// Each pixel's part label (0..=24) with the person mask as a sixth bit, so that an edge of either
+/// is an edge of the result. Undressed, the mask is exactly the body (its parts), so the edges are
+/// the part edges alone and the filtered bytes those of the parts alone.
+fn surface_labels(images: &RenderedImages) -> Vec<u8> {
+    images
+        .part
+        .iter()
+        .zip(&images.mask)
+        .map(|(&part, &mask)| part | (u8::from(mask != 0) << 5))
+        .collect()
+}
+
+/// The row-major indices of the pixels with a 4-neighbour of another label: both pixels of
 /// every step of a staircase edge. Found a row at a time by comparing whole rows with the rows
 /// above and below and with themselves shifted by a pixel, loops the compiler vectorises, then
 /// skipping 8 pixels at a time where none differs: 0.2 ms a 512x512 frame against 0.8 to 1.4 ms
@@ -326,6 +340,32 @@ mod tests {
         }
         assert!(changed > 0, "the staircase's step was not smoothed");
         assert_eq!(filtered.part, original.part);
+    }
+
+    #[test]
+    fn a_garment_outline_is_an_edge_and_the_bare_body_keeps_its_part_edges() {
+        // A garment over the background: no body part there, but the mask's staircase.
+        let mut dressed = staircase();
+        dressed.mask = dressed
+            .part
+            .iter()
+            .map(|&p| if p != 0 { 255 } else { 0 })
+            .collect();
+        dressed.part.fill(0);
+        let mut filtered = dressed.clone();
+        filter_geometry_edges(&mut filtered);
+        assert_ne!(
+            filtered.rgb, dressed.rgb,
+            "the garment's outline was not smoothed"
+        );
+        // The same staircase as body parts with a mask that is exactly the body filters alike.
+        let mut bare = staircase();
+        bare.mask = dressed.mask.clone();
+        let mut parts_only = staircase();
+        filter_geometry_edges(&mut bare);
+        filter_geometry_edges(&mut parts_only);
+        assert_eq!(bare.rgb, parts_only.rgb);
+        assert_eq!(bare.rgb, filtered.rgb);
     }
 
     #[test]
