@@ -269,7 +269,8 @@ fn coco_file_is_what_pycocotools_reads() {
     let out = tmp.path().join("coco.json");
     run_ok(&["export", "coco", &path_str(root), "--out", &path_str(&out)]);
     let coco: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    // The masks, decoded here from the RLE, are the IUV images' body pixels.
+    // The masks, decoded here from the RLE, are the person masks' pixels (which hold the IUV
+    // images' body pixels).
     for (image, annotation) in coco["images"]
         .as_array()
         .unwrap()
@@ -277,12 +278,13 @@ fn coco_file_is_what_pycocotools_reads() {
         .zip(coco["annotations"].as_array().unwrap())
     {
         let split = image["split"].as_str().unwrap();
-        let iuv = image::open(root.join(format!(
-            "images/{split}/iuv/{}.png",
-            image["sample_id"].as_str().unwrap()
-        )))
-        .unwrap()
-        .into_rgb16();
+        let sample = image["sample_id"].as_str().unwrap();
+        let person = image::open(root.join(format!("images/{split}/mask/{sample}.png")))
+            .unwrap()
+            .into_luma8();
+        let iuv = image::open(root.join(format!("images/{split}/iuv/{sample}.png")))
+            .unwrap()
+            .into_rgb16();
         let (w, h) = iuv.dimensions();
         let mut mask = vec![false; (w * h) as usize];
         let (mut at, mut value) = (0usize, false);
@@ -295,8 +297,13 @@ fn coco_file_is_what_pycocotools_reads() {
             value = !value;
         }
         assert_eq!(at, (w * h) as usize);
-        let expected: Vec<bool> = iuv.pixels().map(|p| p.0[0] > 0).collect();
+        let expected: Vec<bool> = person.pixels().map(|p| p.0[0] == 255).collect();
         assert_eq!(mask, expected, "image {}", image["id"]);
+        assert!(
+            iuv.pixels().zip(&expected).all(|(p, &m)| p.0[0] == 0 || m),
+            "image {}: a body pixel outside the segmentation",
+            image["id"]
+        );
         assert_eq!(
             annotation["area"].as_f64().unwrap(),
             expected.iter().filter(|b| **b).count() as f64

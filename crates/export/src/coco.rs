@@ -6,8 +6,9 @@
 //! few centimetres inside COCO's annotated hip points, so expect a small offset there), while
 //! nose, eyes and ears have no SMPL joint: they are written as (0, 0, 0), COCO's "not labelled".
 //! Visibility: 2 where the record's `joints_visible` is true, 1 where the joint is inside the image
-//! but hidden behind the body, 0 (with x = y = 0) outside the image. The segmentation is the body
-//! mask of the IUV image (part > 0) as uncompressed RLE, and `area` its pixel count.
+//! but hidden behind the body, 0 (with x = y = 0) outside the image. The segmentation is the person
+//! mask (body, garments, hair, shoes: what COCO's annotators outline) as uncompressed RLE, and
+//! `area` its pixel count; the box stays the body's `bbox_xywh`.
 
 use serde::Serialize;
 
@@ -162,8 +163,8 @@ pub fn export_coco(dataset: &Dataset, splits: &[Split]) -> Result<CocoFile, Expo
         for record in dataset.records(split)? {
             let id = images.len() as u64 + 1;
             let segmentation = match record.files {
-                Some(_) => Some(body_rle(
-                    &dataset.load_images(&record, "the COCO segmentation")?.part,
+                Some(_) => Some(mask_rle(
+                    &dataset.load_person(&record, "the COCO segmentation")?.mask,
                     record.image_size,
                 )),
                 None => None,
@@ -246,13 +247,14 @@ pub fn coco_keypoints(record: &SampleRecord) -> Vec<f64> {
     out
 }
 
-/// The mask `part > 0` of a row-major image as column-major uncompressed RLE.
-pub fn body_rle(part: &[u8], [width, height]: [u32; 2]) -> Rle {
+/// The nonzero pixels of a row-major image (a mask, or part labels) as column-major
+/// uncompressed RLE.
+pub fn mask_rle(mask: &[u8], [width, height]: [u32; 2]) -> Rle {
     let mut counts = Vec::new();
     let (mut current, mut run) = (false, 0u64);
     for x in 0..width as usize {
         for y in 0..height as usize {
-            let inside = part[y * width as usize + x] > 0;
+            let inside = mask[y * width as usize + x] > 0;
             if inside != current {
                 counts.push(run);
                 (current, run) = (inside, 0);
@@ -276,11 +278,11 @@ mod tests {
         // 3 wide, 2 high, row-major:  0 1 1
         //                             1 1 0
         // Column-major: col 0 = [0, 1], col 1 = [1, 1], col 2 = [1, 0] → 0 | 1 1 1 1 | 0.
-        let rle = body_rle(&[0, 1, 1, 1, 1, 0], [3, 2]);
+        let rle = mask_rle(&[0, 255, 255, 255, 255, 0], [3, 2]);
         assert_eq!(rle.counts, vec![1, 4, 1]);
         assert_eq!(rle.size, [2, 3]);
         // A mask starting with the body gets an empty leading background run.
-        assert_eq!(body_rle(&[5, 0], [2, 1]).counts, vec![0, 1, 1]);
+        assert_eq!(mask_rle(&[255, 0], [2, 1]).counts, vec![0, 1, 1]);
     }
 
     #[test]
