@@ -117,15 +117,15 @@ pub fn draw_wardrobe(
     let top_cut = match top_kind {
         TopKind::TShirt => ([0.005, 0.02], [0.0, 0.01], [0.002, 0.006], [0.002, 0.003]),
         TopKind::LongSleeve => ([0.003, 0.015], [0.0, 0.01], [0.003, 0.007], [0.002, 0.003]),
-        TopKind::LooseShirt => ([0.015, 0.035], [0.02, 0.05], [0.004, 0.01], [0.002, 0.003]),
+        TopKind::LooseShirt => ([0.01, 0.025], [0.01, 0.03], [0.004, 0.01], [0.002, 0.003]),
         TopKind::Jacket => ([0.02, 0.04], [0.005, 0.02], [0.004, 0.008], [0.006, 0.01]),
     };
     let bottom_cut = match bottom_kind {
-        BottomKind::Trousers => ([0.01, 0.03], [0.005, 0.02], [0.003, 0.008], [0.002, 0.004]),
+        BottomKind::Trousers => ([0.006, 0.018], [0.0, 0.012], [0.003, 0.008], [0.002, 0.004]),
         BottomKind::Jeans => ([0.004, 0.012], [0.0, 0.008], [0.003, 0.006], [0.003, 0.004]),
         BottomKind::Shorts => ([0.01, 0.025], [0.01, 0.03], [0.002, 0.005], [0.002, 0.004]),
         BottomKind::Skirt | BottomKind::Dress => {
-            ([0.008, 0.02], [0.03, 0.12], [0.0, 0.0], [0.002, 0.004])
+            ([0.008, 0.02], [0.02, 0.08], [0.0, 0.0], [0.002, 0.004])
         }
     };
     let cut = |ranges: ([f64; 2], [f64; 2], [f64; 2], [f64; 2]), first: usize| Cut {
@@ -196,7 +196,7 @@ fn fit_bottom(bottom: &mut Garment, kind: BottomKind, fabric: FabricKind, u: f64
         BottomKind::Trousers | BottomKind::Jeans => (1.85 + 0.12 * u, "trousers"),
         BottomKind::Shorts => (0.4 + 0.35 * u, "shorts"),
         BottomKind::Skirt => (0.45 + 0.85 * u, "skirt"),
-        BottomKind::Dress => (0.7 + 0.9 * u, "skirt"),
+        BottomKind::Dress => (0.6 + 0.6 * u, "skirt"),
     };
     bottom.kind = kind_name.to_owned();
     set(bottom, "hem", hem);
