@@ -251,29 +251,6 @@ fn show_through(
 mod tests {
     use super::*;
 
-    /// A cube of side `side` centred at `centre`, outward winding, as a triangle mesh.
-    fn cube(centre: [f32; 3], side: f32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
-        let v = (0..8)
-            .map(|i| {
-                let corner = [i & 1, (i >> 1) & 1, (i >> 2) & 1];
-                std::array::from_fn(|k| centre[k] + (corner[k] as f32 - 0.5) * side)
-            })
-            .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let t = quads
-            .iter()
-            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-            .collect();
-        (v, t)
-    }
-
     /// A square of side 0.6 facing the camera at depth `z`.
     fn square(z: f32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
         let v = vec![
@@ -295,7 +272,7 @@ mod tests {
             width: 64,
             height: 64,
         };
-        let (body, body_t) = cube([0.0, 0.0, 3.0], 1.0);
+        let (body, body_t) = pdhuman_testkit::box_mesh([0.0, 0.0, 3.0], [1.0; 3]);
         let count = |z: f32| {
             let (cloth, cloth_t) = square(z);
             show_through(&k, &body, &body_t, &cloth, &cloth_t)

@@ -127,24 +127,15 @@ impl Wardrobe {
 mod tests {
     use super::*;
 
+    /// A box as the inside tests take it.
+    fn box_of(centre: [f32; 3], size: [f32; 3]) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let (v, t) = pdhuman_testkit::box_mesh(centre, size);
+        (v.into_iter().map(Vec3::from).collect(), t)
+    }
+
     /// A unit cube centred at the origin, outward winding.
     fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>) {
-        let v: Vec<Vec3> = (0..8)
-            .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) - 0.5)
-            .collect();
-        let quads = [
-            [0, 2, 3, 1],
-            [4, 5, 7, 6],
-            [0, 1, 5, 4],
-            [2, 6, 7, 3],
-            [0, 4, 6, 2],
-            [1, 3, 7, 5],
-        ];
-        let t = quads
-            .iter()
-            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-            .collect();
-        (v, t)
+        box_of([0.0; 3], [1.0; 3])
     }
 
     #[test]
@@ -161,13 +152,9 @@ mod tests {
         // A unit cube and a box of 1 x 1.5 x 1.5 moved 0.6 along x: the cube's four corners at
         // x = 0.5 lie inside the box, its others and all of the box's outside the cube.
         let (mut v, mut t) = cube();
-        let (second, faces) = cube();
         let centre = Vec3::new(0.6, 0.0, 0.0);
-        v.extend(
-            second
-                .iter()
-                .map(|p| *p * Vec3::new(1.0, 1.5, 1.5) + centre),
-        );
+        let (second, faces) = box_of(centre.to_array(), [1.0, 1.5, 1.5]);
+        v.extend(second);
         t.extend(faces.iter().map(|f| f.map(|i| i + 8)));
         let buried: Vec<usize> = (0..v.len())
             .filter(|&i| {
