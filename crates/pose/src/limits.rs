@@ -34,6 +34,15 @@ impl JointLimits {
             .all(|([lo, hi], v)| (*lo..=*hi).contains(&v))
     }
 
+    /// The box grown just enough to hold `euler_deg`.
+    pub fn widened_to(&self, euler_deg: [f64; 3]) -> JointLimits {
+        let [x, y, z] = [0, 1, 2].map(|i| {
+            let [lo, hi] = self.ranges()[i];
+            [lo.min(euler_deg[i]), hi.max(euler_deg[i])]
+        });
+        JointLimits { x, y, z }
+    }
+
     /// Each angle moved to the nearest value inside its range.
     pub fn clamp(&self, euler_deg: [f64; 3]) -> [f64; 3] {
         let r = self.ranges();
@@ -263,5 +272,10 @@ pub(crate) mod tests {
     fn clamp_moves_only_the_out_of_range_angles() {
         assert_eq!(KNEE.clamp([-12.0, 3.0, 9.0]), [0.0, 3.0, 5.0]);
         assert!(KNEE.contains(KNEE.clamp([400.0, -400.0, 0.0])));
+        // Widened to hold a hyperextended knee, the box keeps it and clamps beyond it.
+        let captured = KNEE.widened_to([-12.0, 3.0, 9.0]);
+        assert_eq!(captured.clamp([-12.0, 3.0, 9.0]), [-12.0, 3.0, 9.0]);
+        assert_eq!(captured.clamp([-20.0, 30.0, 12.0]), [-12.0, 20.0, 9.0]);
+        assert_eq!(KNEE.widened_to([10.0, 0.0, 0.0]), KNEE);
     }
 }

@@ -342,13 +342,8 @@ fn perturb(mut euler: EulerPose, k: u32, sampling: &PoseSampling) -> EulerPose {
     }
     for (slot, angles) in euler.body_deg.iter_mut().enumerate() {
         let std = sampling.joint_std(body_joint(slot));
-        let limits = BODY_LIMITS[slot];
-        let ranges = [limits.x, limits.y, limits.z];
-        *angles = std::array::from_fn(|i| {
-            let [lo, hi] = ranges[i];
-            let at = angles[i];
-            (at + std * normal()).clamp(lo.min(at), hi.max(at))
-        });
+        let noisy = angles.map(|a| a + std * normal());
+        *angles = BODY_LIMITS[slot].widened_to(*angles).clamp(noisy);
     }
     euler
 }
