@@ -60,7 +60,8 @@ pub struct BenchArgs {
     /// Instead of the end-to-end run: dress N sampled people (no rendering) and report what they
     /// wear, their garment meshes, the CPU time to dress and pose them, and how deep garment
     /// vertices sit inside the posed body by a winding-number test, apart for cloth over skin the
-    /// pose buries in the body (where the body intersects itself).
+    /// pose buries in the body (where the body intersects itself), and the share of garment pixels
+    /// where skin shows through (ray-cast on every 4th row and column).
     #[arg(long, value_name = "N")]
     garments: Option<u64>,
     /// Garment vertices per person that get the inside test (with --garments).
