@@ -226,10 +226,13 @@ def main():
     parser.add_argument("--confirm", type=int, default=4000, help="records per split to confirm with")
     parser.add_argument("--confirm-seed", type=int, default=1, help="recipe seed of the confirmation (the proposal uses 0)")
     parser.add_argument("--confirm-only", type=int, metavar="N", help="only confirm manifests/pdhuman.toml")
+    parser.add_argument("--fill", type=float, nargs=2, metavar=("LO", "HI"), default=(0.35, 1.5),
+                        help="the fill filter, kept fixed: records cannot be reweighted through it")
     args = parser.parse_args()
+    PROPOSAL_CAMERA["fill"] = f"[{args.fill[0]}, {args.fill[1]}]"
 
     if args.confirm_only is None:
-        out = args.work / f"proposal-{args.proposal}"
+        out = args.work / f"proposal-{args.proposal}-fill{args.fill[0]}-{args.fill[1]}"
         generate(args.pdhuman, recipe_with(PROPOSAL_CAMERA, args.proposal, 1, "proposal", 0), out)
         records = load(out, "train")
         proposal = Proposal(records)
@@ -246,7 +249,7 @@ def main():
         for key, value in camera.items():
             print(f"{key} = {value}")
         text = recipe_with(camera, args.confirm, args.confirm, "fitted", args.confirm_seed)
-        out = args.work / f"confirm-fitted-{args.confirm}-seed{args.confirm_seed}"
+        out = args.work / f"confirm-fitted-{args.confirm}-seed{args.confirm_seed}-fill{args.fill[0]}-{args.fill[1]}"
     else:
         text = recipe_with({}, args.confirm_only, args.confirm_only, "confirm", args.confirm_seed)
         out = args.work / f"confirm-manifest-{args.confirm_only}-seed{args.confirm_seed}"
