@@ -247,20 +247,16 @@ pub fn pose_set_text(rows: &[DollyZoomRow], poses: &str) -> String {
         "dolly zoom over {poses}, each turned to face the camera, {IMAGE_PX}x{IMAGE_PX}, body height = {FILL} of the frame at the pelvis depth\n\
          means over the poses; tau: max T_z/z over the ray-cast visible surface; error: mean |weak - perspective| of the 24 joints (px)\n\
          (a pose with a vertex within {NEAR_M} m of the camera is left out of that row)\n\
-         {:>6} {:>6} {:>8} {:>7} {:>8} {:>10} {:>11} {:>10}\n",
-        "T_z m", "poses", "FoV deg", "tau", "paper", "tau verts", "error px", "paper px"
+         {:>6} {:>6} {:>8} {}\n",
+        "T_z m", "poses", "FoV deg", TAU_AND_ERROR_HEADER
     );
     for r in rows {
         out.push_str(&format!(
-            "{:>6.2} {:>6} {:>8.2} {:>7.3} {:>8.2} {:>10.3} {:>11.3} {:>10.2}\n",
+            "{:>6.2} {:>6} {:>8.2} {}\n",
             r.t_z_m,
             r.poses,
             r.fov_deg,
-            r.tau,
-            r.paper_tau,
-            r.tau_vertices,
-            r.joint_error_px,
-            r.paper_error_px
+            tau_and_error_cells(r)
         ));
     }
     out
@@ -271,23 +267,30 @@ pub fn to_text(rows: &[DollyZoomRow]) -> String {
     let mut out = format!(
         "dolly zoom, {IMAGE_PX}x{IMAGE_PX}, body height = {FILL} of the frame at the pelvis depth, arms lowered {ARM_LOWERING_DEG} deg\n\
          tau: max T_z/z over the ray-cast visible surface; error: mean |weak - perspective| of the 24 joints (px)\n\
-         {:>6} {:>8} {:>9} {:>7} {:>8} {:>10} {:>11} {:>10}\n",
-        "T_z m", "FoV deg", "f px", "tau", "paper", "tau verts", "error px", "paper px"
+         {:>6} {:>8} {:>9} {}\n",
+        "T_z m", "FoV deg", "f px", TAU_AND_ERROR_HEADER
     );
     for r in rows {
         out.push_str(&format!(
-            "{:>6.2} {:>8.2} {:>9.2} {:>7.3} {:>8.2} {:>10.3} {:>11.3} {:>10.2}\n",
+            "{:>6.2} {:>8.2} {:>9.2} {}\n",
             r.t_z_m,
             r.fov_deg,
             r.focal_px,
-            r.tau,
-            r.paper_tau,
-            r.tau_vertices,
-            r.joint_error_px,
-            r.paper_error_px
+            tau_and_error_cells(r)
         ));
     }
     out
+}
+
+/// The columns both tables end with: our tau beside the paper's, tau over every vertex, our
+/// joint error beside the paper's.
+const TAU_AND_ERROR_HEADER: &str = "    tau    paper  tau verts    error px   paper px";
+
+fn tau_and_error_cells(r: &DollyZoomRow) -> String {
+    format!(
+        "{:>7.3} {:>8.2} {:>10.3} {:>11.3} {:>10.2}",
+        r.tau, r.paper_tau, r.tau_vertices, r.joint_error_px, r.paper_error_px
+    )
 }
 
 #[cfg(test)]
