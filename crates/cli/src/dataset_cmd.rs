@@ -81,34 +81,25 @@ pub fn run_merge(args: &MergeArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Per split: distinct poses among the first samples and the reach (docs/POSES.md).
-fn print_pose_stats(dir: &std::path::Path) -> Result<()> {
-    let Some(manifest) = pdhuman_format::manifest::DatasetManifest::read(dir)? else {
-        return Ok(());
-    };
-    for &split in manifest.splits.keys() {
-        let records = pdhuman_format::finish::read_records(dir, split)?;
+/// Per split, from one read of its records: distinct poses among the first samples and the reach
+/// (docs/POSES.md), then what the people wear and how far the clothed person stands beyond the
+/// bare body (docs/CLOTHING.md).
+fn print_split_stats(dir: &std::path::Path) -> Result<()> {
+    let dataset = pdhuman_export::source::Dataset::open(dir)?;
+    for split in dataset.splits() {
+        let records = dataset.records(split)?;
         if records.is_empty() {
             continue;
         }
-        let stats = pdhuman_format::stats::poses::pose_stats(&records);
+        let poses = pdhuman_format::stats::poses::pose_stats(&records);
         print!(
             "{}",
-            pdhuman_format::stats::poses::render_pose_stats(split.name(), &stats)
+            pdhuman_format::stats::poses::render_pose_stats(split.name(), &poses)
         );
-    }
-    Ok(())
-}
-
-/// Per split: what the people wear and how far the clothed person stands beyond the bare body
-/// (docs/CLOTHING.md).
-fn print_wear_stats(dir: &std::path::Path) -> Result<()> {
-    let dataset = pdhuman_export::source::Dataset::open(dir)?;
-    for split in dataset.splits() {
-        let stats = pdhuman_export::wear::wear_stats(&dataset, split)?;
+        let wear = pdhuman_export::wear::wear_stats(&dataset, &records)?;
         print!(
             "{}",
-            pdhuman_export::wear::render_wear_stats(split.name(), &stats)
+            pdhuman_export::wear::render_wear_stats(split.name(), &wear)
         );
     }
     Ok(())
@@ -136,8 +127,7 @@ pub fn run_stats(args: &StatsArgs) -> Result<ExitCode> {
         None => print!("{}", pdhuman_format::stats::render_table(&columns, width)),
     }
     if !args.json {
-        print_pose_stats(&args.dir)?;
-        print_wear_stats(&args.dir)?;
+        print_split_stats(&args.dir)?;
     }
     if let Some(dir) = &args.plots {
         let dataset = pdhuman_export::source::Dataset::open(&args.dir)?;

@@ -5,7 +5,6 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use pdhuman_format::Split;
 use pdhuman_format::record::SampleRecord;
 use rayon::prelude::*;
 
@@ -47,9 +46,9 @@ pub struct ClothedMargin {
     pub body_outside_mask: usize,
 }
 
-/// The wear figures of `split`; the margin reads images only when the dataset has them.
-pub fn wear_stats(dataset: &Dataset, split: Split) -> Result<WearStats, ExportError> {
-    let records = dataset.records(split)?;
+/// The wear figures of `records` (one split of `dataset`, in index order); the margin reads
+/// images only when the dataset has them.
+pub fn wear_stats(dataset: &Dataset, records: &[SampleRecord]) -> Result<WearStats, ExportError> {
     let mut stats = WearStats {
         samples: records.len(),
         dressed: 0,
@@ -59,7 +58,7 @@ pub fn wear_stats(dataset: &Dataset, split: Split) -> Result<WearStats, ExportEr
         standing_off: 0,
         margin: None,
     };
-    for record in &records {
+    for record in records {
         let look = &record.appearance;
         let Some(garments) = &look.garments else {
             continue;
