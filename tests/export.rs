@@ -113,6 +113,13 @@ fn preview_rgb_tiles_are_the_rgb_files_away_from_the_marks() {
         let layout = SheetLayout::new([w, h], tile.unwrap_or(w), 3);
         assert_eq!(sheet.dimensions(), layout.size(), "tile {tile:?}");
         let (tw, th) = layout.tile;
+        // Nearest neighbour: the source pixel under tile pixel (i, j)'s centre.
+        let source_pixel = |i: u32, j: u32| {
+            (
+                (((f64::from(i) + 0.5) * f64::from(w) / f64::from(tw)) as u32).min(w - 1),
+                (((f64::from(j) + 0.5) * f64::from(h) / f64::from(th)) as u32).min(h - 1),
+            )
+        };
         for (row, record) in records.iter().take(3).enumerate() {
             let source = rgb_file(root, record);
             let (x0, y0) = layout.tile_origin(row as u32, Column::Rgb);
@@ -120,11 +127,7 @@ fn preview_rgb_tiles_are_the_rgb_files_away_from_the_marks() {
             let (mut equal, mut marked) = (0, 0);
             for j in 0..th {
                 for i in 0..tw {
-                    // Nearest neighbour: the source pixel under the tile pixel's centre.
-                    let sx =
-                        (((f64::from(i) + 0.5) * f64::from(w) / f64::from(tw)) as u32).min(w - 1);
-                    let sy =
-                        (((f64::from(j) + 0.5) * f64::from(h) / f64::from(th)) as u32).min(h - 1);
+                    let (sx, sy) = source_pixel(i, j);
                     if sheet.get_pixel(x0 + i, y0 + j) == source.get_pixel(sx, sy) {
                         equal += 1;
                     } else {
@@ -149,10 +152,7 @@ fn preview_rgb_tiles_are_the_rgb_files_away_from_the_marks() {
             let mut shown = [0usize; 3];
             for j in 0..th {
                 for i in 0..tw {
-                    let sx =
-                        (((f64::from(i) + 0.5) * f64::from(w) / f64::from(tw)) as u32).min(w - 1);
-                    let sy =
-                        (((f64::from(j) + 0.5) * f64::from(h) / f64::from(th)) as u32).min(h - 1);
+                    let (sx, sy) = source_pixel(i, j);
                     let (person, body) = (mask.get_pixel(sx, sy).0[0], iuv.get_pixel(sx, sy).0[0]);
                     let (colour, k) = match (person, body) {
                         (0, _) => ([0, 0, 0], 0),
